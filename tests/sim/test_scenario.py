@@ -17,6 +17,7 @@ kind = "jsbsim"
 [vehicles.B]
 kind = "prescribed"
 body_rates_rad_s = [0.0, 3.0, 0.0]
+initial = {north_ft = -3000.0}
 """
 
 

@@ -21,17 +21,27 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
-from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr,
-                      ValidationError, model_validator)
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, StrictBool,
+                      StrictStr, ValidationError, model_validator)
 
 from ..errors import DualdomeInputError
+from ..textio import parse_toml, read_text_file
 
 DEFAULT_SCENARIO_NAME = "default.toml"
+
+# Two aircraft closer than this at the start would overlap (an F-16 is 49.3 ft long, 32.7 ft
+# across); a formation offset shorter than this puts the wingman inside the leader.
+MIN_SEPARATION_FT = 50.0
+# Prescribed body rates: 2.5 times Table 1's largest (p, 8 rad/s); the twice-amplitude replays
+# of the paper's manoeuvres stay below it, and nothing a gimbal servo could follow lies beyond.
+MAX_BODY_RATE_RAD_S = 20.0
+# A trimmed JSBSim start with a bank is a steady coordinated turn at n = 1 / cos(roll):
+# 80 deg is 5.8 g, inside every pilot's 9 g; steeper banks are not steady flight.
+MAX_TRIM_ROLL_DEG = 80.0
 
 
 class ScenarioError(DualdomeInputError):
@@ -63,13 +73,24 @@ class _Model(BaseModel):
 
 
 class InitialConditions(_Model):
-    """Initial state of one aircraft, relative to the scenario origin."""
+    """Initial state of a JSBSim aircraft, relative to the scenario origin.
 
-    north_ft: Number = 0.0
-    east_ft: Number = 0.0
+    JSBSim trims the aircraft (engines running, steady flight): the trim finds the pitch
+    attitude, so there is no ``pitch_deg`` here; a nonzero ``roll_deg`` is trimmed as a
+    steady coordinated turn (``MAX_TRIM_ROLL_DEG``).
+    """
+
+    north_ft: Number = Field(0.0, ge=-1.0e6, le=1.0e6)
+    east_ft: Number = Field(0.0, ge=-1.0e6, le=1.0e6)
     altitude_ft: Number = Field(20000.0, gt=0.0, le=100000.0)
     mach: Number = Field(0.9, gt=0.0, le=3.0)
     heading_deg: Number = Field(0.0, ge=-360.0, le=360.0)
+    roll_deg: Number = Field(0.0, ge=-MAX_TRIM_ROLL_DEG, le=MAX_TRIM_ROLL_DEG)
+
+
+class PrescribedInitialConditions(InitialConditions):
+    """Initial state of a prescribed-motion vehicle: any attitude (nothing is trimmed)."""
+
     pitch_deg: Number = Field(0.0, ge=-90.0, le=90.0)
     roll_deg: Number = Field(0.0, ge=-180.0, le=180.0)
 
@@ -92,7 +113,7 @@ class PursuitPilot(_Model):
     """Chases another vehicle (noncooperative mode): pure or lead pursuit."""
 
     kind: Literal["pursuit"]
-    target: str
+    target: StrictStr
     law: Literal["pure", "lead"] = "lead"
     max_load_factor_g: Number = Field(6.0, gt=1.0, le=9.0)
 
@@ -104,10 +125,17 @@ class FormationPilot(_Model):
     """
 
     kind: Literal["formation"]
-    leader: str
-    offset_ft: list[Number] = Field(default_factory=lambda: [-300.0, 300.0, 0.0],
-                                    min_length=3, max_length=3)
+    leader: StrictStr
+    offset_ft: list[Annotated[Number, Field(ge=-45000.0, le=45000.0)]] = \
+        Field(default_factory=lambda: [-300.0, 300.0, 0.0], min_length=3, max_length=3)
     max_load_factor_g: Number = Field(4.0, gt=1.0, le=9.0)
+
+    @model_validator(mode="after")
+    def _apart(self):
+        if math.hypot(*self.offset_ft) < MIN_SEPARATION_FT:
+            raise ValueError(f"offset_ft: must put the wingman at least {MIN_SEPARATION_FT:g} ft from the "
+                             f"leader, got {math.hypot(*self.offset_ft):.3g} ft")
+        return self
 
 
 class HoldPilot(_Model):
@@ -124,7 +152,7 @@ class JSBSimVehicleConfig(_Model):
     """An aircraft flown by JSBSim (any bundled aircraft by name), with a pilot."""
 
     kind: Literal["jsbsim"]
-    aircraft: str = "f16"
+    aircraft: StrictStr = Field("f16", min_length=1, max_length=64)
     initial: InitialConditions = Field(default_factory=InitialConditions)
     pilot: Pilot = Field(default_factory=lambda: HoldPilot(kind="hold"))
 
@@ -135,10 +163,11 @@ class PrescribedVehicleConfig(_Model):
     :class:`dualdome.vehicle.prescribed.RecordedRates`, relative to the scenario file)."""
 
     kind: Literal["prescribed"]
-    initial: InitialConditions = Field(default_factory=InitialConditions)
-    body_rates_rad_s: list[Number] | None = Field(None, min_length=3, max_length=3)
+    initial: PrescribedInitialConditions = Field(default_factory=PrescribedInitialConditions)
+    body_rates_rad_s: list[Annotated[Number, Field(ge=-MAX_BODY_RATE_RAD_S, le=MAX_BODY_RATE_RAD_S)]] | None = \
+        Field(None, min_length=3, max_length=3)
     onset_lag_s: Number = Field(0.1, ge=0.0, le=60.0)
-    rates_file: str | None = None
+    rates_file: StrictStr | None = Field(None, min_length=1)
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -165,9 +194,9 @@ class StationConfig(_Model):
     drive_gain_per_s: Number | None = Field(None, ge=0.0, le=1000.0)
     alpha0_deg: Number | None = Field(None, ge=-360.0, le=360.0)
     servos: Literal["model", "perfect"] = "model"
-    servo_file: str | None = None
-    inertia_file: str | None = None
-    projection_file: str | None = None
+    servo_file: StrictStr | None = Field(None, min_length=1)
+    inertia_file: StrictStr | None = Field(None, min_length=1)
+    projection_file: StrictStr | None = Field(None, min_length=1)
 
 
 class Origin(_Model):
@@ -181,8 +210,8 @@ class Origin(_Model):
 class Outputs(_Model):
     """What a run writes into its folder (the HDF5 log always)."""
 
-    report: bool = True
-    tacview: bool = True
+    report: StrictBool = True
+    tacview: StrictBool = True
     tacview_rate_hz: Number = Field(10.0, gt=0.0, le=1000.0)
     flush_interval_s: Number = Field(1.0, gt=0.0, le=1.0)
 
@@ -190,7 +219,7 @@ class Outputs(_Model):
 class Scenario(_Model):
     """One run of the dual simulator."""
 
-    title: str = "dualdome scenario"
+    title: StrictStr = Field("dualdome scenario", max_length=200)
     mode: Literal["cooperative", "noncooperative"]
     duration_s: Number = Field(gt=0.0, le=36000.0)
     frame_rate_hz: Number = Field(50.0, gt=0.0, le=2000.0)
@@ -210,8 +239,19 @@ class Scenario(_Model):
             problems.append(f"vehicles: the dual simulator flies exactly two vehicles, got "
                             f"{len(names)} ({', '.join(names) or 'none'})")
         for name in names:
-            if not name.isidentifier():
-                problems.append(f"vehicles.{name}: a vehicle name must be a plain identifier")
+            if not name.isidentifier() or len(name) > 32:
+                problems.append(f"vehicles.{name[:40]}: a vehicle name must be a plain identifier of at most "
+                                "32 characters")
+        if self.duration_s * self.frame_rate_hz < 1.0 - 1e-9:
+            problems.append(f"duration_s: must hold at least one frame (1 / frame_rate_hz = "
+                            f"{1.0 / self.frame_rate_hz:g} s), got {self.duration_s:g}")
+        if len(names) == 2:
+            (na, a), (nb, b) = self.vehicles.items()
+            gap = math.dist((a.initial.north_ft, a.initial.east_ft, a.initial.altitude_ft),
+                            (b.initial.north_ft, b.initial.east_ft, b.initial.altitude_ft))
+            if gap < MIN_SEPARATION_FT:
+                problems.append(f"vehicles.{nb}.initial: must start at least {MIN_SEPARATION_FT:g} ft from "
+                                f"vehicle {na}, got {gap:.3g} ft")
         for name in self.stations:
             if name not in self.vehicles:
                 problems.append(f"stations.{name}: no vehicle of that name "
@@ -283,14 +323,26 @@ _MESSAGES = {
 _TAGS = {"jsbsim", "prescribed", "manoeuvre", "pursuit", "formation", "hold"}
 
 
-def _field_names() -> list[str]:
-    """Every field name of every scenario table (for "did you mean" hints)."""
-    names: list[str] = []
-    for cls in (InitialConditions, ManoeuvrePilot, PursuitPilot, FormationPilot, HoldPilot,
-                JSBSimVehicleConfig, PrescribedVehicleConfig, StationConfig, Origin, Outputs,
+# Where each key of a scenario may stand, for the hints of an unknown-key message.
+_TABLE_NAMES = {
+    "InitialConditions": "a JSBSim vehicle's initial table", "PrescribedInitialConditions":
+    "a prescribed vehicle's initial table", "ManoeuvrePilot": "a manoeuvre pilot", "PursuitPilot":
+    "a pursuit pilot", "FormationPilot": "a formation pilot", "HoldPilot": "a hold pilot",
+    "JSBSimVehicleConfig": "a jsbsim vehicle", "PrescribedVehicleConfig": "a prescribed vehicle",
+    "StationConfig": "a station table", "Origin": "the origin table", "Outputs": "the outputs table",
+    "Scenario": "the top level"}
+
+
+def _field_owners() -> dict[str, list[str]]:
+    """Every key of every scenario table -> the tables it belongs to."""
+    owners: dict[str, list[str]] = {}
+    for cls in (InitialConditions, PrescribedInitialConditions, ManoeuvrePilot, PursuitPilot, FormationPilot,
+                HoldPilot, JSBSimVehicleConfig, PrescribedVehicleConfig, StationConfig, Origin, Outputs,
                 Scenario):
-        names.extend(cls.model_fields)
-    return sorted(set(names))
+        for key in cls.model_fields:
+            if key != "kind":
+                owners.setdefault(key, []).append(_TABLE_NAMES[cls.__name__])
+    return {k: sorted(set(v)) for k, v in owners.items()}
 
 
 def _format_error(err: dict) -> str:
@@ -302,7 +354,11 @@ def _format_error(err: dict) -> str:
     kind = err["type"]
     if kind == "extra_forbidden":
         key = loc[-1] if loc else ""
-        close = difflib.get_close_matches(key, _field_names(), n=1, cutoff=0.6)
+        owners = _field_owners().get(key)
+        if owners:
+            # A real key, but of another table (``target`` on a manoeuvre pilot, say).
+            return f"{path}: not a key of this table; {key} belongs to {' or '.join(owners)}"
+        close = difflib.get_close_matches(key, list(_field_owners()), n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]}?)" if close else ""
         return f"{path}: unknown key{hint}"
     if kind == "value_error":
@@ -329,9 +385,9 @@ def parse_scenario(text: str, source: str = "scenario") -> Scenario:
         Where it came from (a file name), used in the message of a TOML syntax error.
     """
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"{source}: not valid TOML: {exc}"]) from None
+        data = parse_toml(text, source)
+    except DualdomeInputError as exc:
+        raise ScenarioError([str(exc)]) from None
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
@@ -355,9 +411,9 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         return parse_scenario(default_scenario_text(), source=DEFAULT_SCENARIO_NAME)
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError([f"scenario: cannot read {path}: {exc.strerror}"]) from None
+        text = read_text_file(path, "scenario")
+    except DualdomeInputError as exc:
+        raise ScenarioError([str(exc)]) from None
     scenario = parse_scenario(text, source=str(path))
     scenario._base_dir = str(path.resolve().parent)
     return scenario
