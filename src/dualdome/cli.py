@@ -25,6 +25,42 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+def bounded(lo: float, hi: float, *, lo_open: bool = False, unit: str = ""):
+    """An argparse ``type``: a finite float in [lo, hi] (``(lo, hi]`` with ``lo_open``).
+
+    A value outside is a usage error naming the option, one line, exit status 2.
+    """
+    left = "(" if lo_open else "["
+
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+        if not (math.isfinite(x) and (x > lo if lo_open else x >= lo) and x <= hi):
+            raise argparse.ArgumentTypeError(f"must be in {left}{lo:g}, {hi:g}]{unit}, got {text}")
+        return x
+
+    parse.__name__ = "number"
+    return parse
+
+
+def range_help(text: str, lo: float, hi: float, *, lo_open: bool = False, unit: str = "") -> str:
+    """``text`` followed by the option's range and default, as ``--help`` shows them."""
+    left = "(" if lo_open else "["
+    return f"{text}; {left}{lo:g}, {hi:g}]{unit}, default %(default)s"
+
+
+# Ranges of the gimbal tracker's options. Rates: 2.5 times Table 1's largest body rate; the
+# step: a tenth of the 4 ms hardware bound at most, 10 us at least; steps: what the tracker's
+# history (about 220 bytes a step) and its CSV hold comfortably in memory.
+MAX_RATE = 20.0          # rad/s
+MAX_GAIN = 1000.0        # rad/s, as a station's drive_gain_per_s
+MAX_DURATION = 600.0     # s
+MIN_DT, MAX_DT = 1e-5, 0.01   # s
+MAX_STEPS = 1e6
+
+
 def _add_gimbal(sub) -> None:
     from .gimbal.drive_laws import LAWS
     from .gimbal.tracker import DEFAULT_DT, DEFAULT_LAG, TABLE2_PRESETS
@@ -35,17 +71,25 @@ def _add_gimbal(sub) -> None:
                     "offset four-axis gimbal and a fourth-axis drive law; print the maxima and write a "
                     "CSV and a PNG of the time histories.")
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--rates", nargs=3, type=float, metavar=("P", "Q", "R"), help="body rates, rad/s")
+    src.add_argument("--rates", nargs=3, type=bounded(-MAX_RATE, MAX_RATE), metavar=("P", "Q", "R"),
+                     help=f"body rates, rad/s, each in [-{MAX_RATE:g}, {MAX_RATE:g}]")
     src.add_argument("--preset", choices=sorted(TABLE2_PRESETS), default=None,
                      help="a Table 2 rate vector (default roll6pitch3 = (6, 3, 0) rad/s)")
     p.add_argument("--law", default="eq4", choices=sorted(LAWS), help="fourth-axis drive law (default eq4)")
-    p.add_argument("--gain", type=float, default=50.0, help="drive-law gain K, rad/s (default 50)")
-    p.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
-    p.add_argument("--alpha0", type=float, default=0.0, help="initial fourth-axis angle, deg")
-    p.add_argument("--pitch0", type=float, default=30.0, help="initial aircraft pitch attitude, deg (default 30)")
-    p.add_argument("--lag", type=float, default=DEFAULT_LAG, help=f"onset lag, s (default {DEFAULT_LAG:g})")
-    p.add_argument("--dt", type=float, default=DEFAULT_DT, help=f"step, s (default {DEFAULT_DT:g})")
-    p.add_argument("--beta", type=float, default=30.0, help="gimbal offset, deg (default 30)")
+    p.add_argument("--gain", type=bounded(0.0, MAX_GAIN), default=50.0,
+                   help=range_help("drive-law gain K, rad/s", 0.0, MAX_GAIN))
+    p.add_argument("--duration", type=bounded(0.0, MAX_DURATION, lo_open=True), default=10.0,
+                   help=range_help("seconds", 0.0, MAX_DURATION, lo_open=True) +
+                   f"; at most {MAX_STEPS:.0e} steps of --dt")
+    p.add_argument("--alpha0", type=bounded(-360.0, 360.0), default=0.0,
+                   help=range_help("initial fourth-axis angle, deg", -360.0, 360.0))
+    p.add_argument("--pitch0", type=bounded(-90.0, 90.0), default=30.0,
+                   help=range_help("initial aircraft pitch attitude, deg", -90.0, 90.0))
+    p.add_argument("--lag", type=bounded(0.0, 60.0), default=DEFAULT_LAG, help=range_help("onset lag, s", 0.0, 60.0))
+    p.add_argument("--dt", type=bounded(MIN_DT, MAX_DT), default=DEFAULT_DT,
+                   help=range_help("integration step, s", MIN_DT, MAX_DT))
+    p.add_argument("--beta", type=bounded(0.0, 90.0, lo_open=True), default=30.0,
+                   help=range_help("gimbal offset, deg", 0.0, 90.0, lo_open=True))
     p.add_argument("--out", type=Path, default=Path("dualdome-gimbal"), help="output folder")
     p.set_defaults(func=_run_gimbal)
 
@@ -59,8 +103,9 @@ def _run_gimbal(args) -> int:
     else:
         name = args.preset or "roll6pitch3"
         rates, label = TABLE2_PRESETS[name], f"Table 2 preset {name} {TABLE2_PRESETS[name]} rad/s"
-    if not (math.isfinite(args.beta) and 0.0 < args.beta <= 90.0):
-        raise DualdomeInputError(f"--beta: must be in (0, 90] deg, got {args.beta:g}")
+    if args.duration / args.dt > MAX_STEPS:
+        raise DualdomeInputError(f"--duration: {args.duration:g} s at --dt {args.dt:g} s is "
+                                 f"{args.duration / args.dt:.3g} steps, more than {MAX_STEPS:.0e}")
     law = make_law(args.law, args.gain, math.radians(90.0 - args.beta))
     result = track_body_rates(rates, args.duration, law, dt=args.dt, lag=args.lag,
                               alpha0=math.radians(args.alpha0), attitude0=(0.0, math.radians(args.pitch0), 0.0),

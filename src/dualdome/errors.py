@@ -18,10 +18,26 @@ class DualdomeInputError(ValueError):
 
 def require_finite(name: str, value) -> np.ndarray:
     """Return ``value`` as a float array, or raise if any element is NaN or infinite."""
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise DualdomeInputError(f"{name}: must be finite, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DualdomeInputError(f"{name}: must be numbers, got {_short(value)}") from None
+    finite = np.isfinite(arr)
+    if not np.all(finite):
+        if arr.ndim == 0:
+            raise DualdomeInputError(f"{name}: must be finite, got {value!r}")
+        # Name the first bad element, not the whole array (a rate history has thousands).
+        first = tuple(int(i) for i in np.argwhere(~finite)[0])
+        index = first[0] if len(first) == 1 else list(first)
+        raise DualdomeInputError(f"{name}: must be finite, element {index} is {arr[first]!r} "
+                                 f"({int(np.count_nonzero(~finite))} of {arr.size} non-finite)")
     return arr
+
+
+def _short(value, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for messages that must stay one line."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def require_number(name: str, value) -> float:

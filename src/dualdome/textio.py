@@ -20,22 +20,22 @@ _UTF16_BOMS = (codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)
 _UTF32_BOMS = (codecs.BOM_UTF32_LE, codecs.BOM_UTF32_BE)
 
 
-def decode_text(data: bytes, what: str, name: str = "it") -> str:
-    """``data`` as UTF-8 text; raise naming ``what`` (the field, e.g. ``"scenario"``) and ``name``
-    (the file) if it is not."""
+def decode_text(data: bytes, label: str) -> str:
+    """``data`` as UTF-8 text; raise if it is not, the message starting with ``label`` (what the
+    data is, e.g. ``"scenario: x.toml"``)."""
     if data.startswith(_UTF32_BOMS):
-        raise DualdomeInputError(f"{what}: {name} is UTF-32 text; save it as UTF-8")
+        raise DualdomeInputError(f"{label} is UTF-32 text; save it as UTF-8")
     if data.startswith(_UTF16_BOMS):
-        raise DualdomeInputError(f"{what}: {name} is UTF-16 text; save it as UTF-8")
+        raise DualdomeInputError(f"{label} is UTF-16 text; save it as UTF-8")
     if b"\x00" in data:
-        raise DualdomeInputError(f"{what}: {name} is not a text file (it holds NUL bytes)")
+        raise DualdomeInputError(f"{label} is not a text file (it holds NUL bytes)")
     if data.startswith(codecs.BOM_UTF8):
         data = data[len(codecs.BOM_UTF8):]
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = data[:exc.start].count(b"\n") + 1
-        raise DualdomeInputError(f"{what}: {name} is not UTF-8 text (byte 0x{data[exc.start]:02x} on line "
+        raise DualdomeInputError(f"{label} is not UTF-8 text (byte 0x{data[exc.start]:02x} on line "
                                  f"{line}); save it as UTF-8") from None
 
 
@@ -53,7 +53,7 @@ def read_text_file(path: str | Path, what: str) -> str:
     if len(data) > MAX_TEXT_BYTES:
         raise DualdomeInputError(f"{what}: {path} is larger than {MAX_TEXT_BYTES // (1024 * 1024)} MiB; "
                                  "not a dualdome file")
-    return decode_text(data, what, str(path))
+    return decode_text(data, f"{what}: {path}")
 
 
 def parse_toml(text: str, what: str) -> dict:

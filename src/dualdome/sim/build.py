@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import DualdomeInputError
 from ..units import FOOT
 from ..vehicle.state import VehicleState
-from .scenario import (FormationPilot, HoldPilot, JSBSimVehicleConfig, ManoeuvrePilot,
+from .scenario import (MAX_BODY_RATE_RAD_S, FormationPilot, HoldPilot, JSBSimVehicleConfig, ManoeuvrePilot,
                        PrescribedVehicleConfig, PursuitPilot, Scenario, StationConfig,
                        resolve_path)
 from .simulator import Simulator
@@ -40,9 +40,12 @@ class PilotedJSBSim:
         self.name = name
         self.config = config
         self.substeps = max(1, math.ceil(scenario.frame_dt / JSBSIM_MAX_DT - 1e-9))
-        self.fdm = JSBSimVehicle(config.aircraft, name, dt=scenario.frame_dt, substeps=self.substeps,
-                                 origin_lat=math.radians(scenario.origin.latitude_deg),
-                                 origin_lon=math.radians(scenario.origin.longitude_deg))
+        try:
+            self.fdm = JSBSimVehicle(config.aircraft, name, dt=scenario.frame_dt, substeps=self.substeps,
+                                     origin_lat=math.radians(scenario.origin.latitude_deg),
+                                     origin_lon=math.radians(scenario.origin.longitude_deg))
+        except DualdomeInputError as exc:
+            raise DualdomeInputError(f"vehicles.{name}.{exc}") from None
         self.pilot = None
         self.state: VehicleState | None = None
 
@@ -121,8 +124,12 @@ class PrescribedMotion:
             path = resolve_path(scenario, config.rates_file)
             try:
                 rates = RecordedRates.from_file(path)
-            except (OSError, ValueError) as exc:
-                raise DualdomeInputError(f"vehicles.{name}.rates_file: cannot read {path}: {exc}") from None
+            except DualdomeInputError as exc:
+                raise DualdomeInputError(f"vehicles.{name}.rates_file: {str(exc).removeprefix('path: ')}") from None
+            peak = float(np.max(np.abs(rates.omega)))
+            if peak > MAX_BODY_RATE_RAD_S:
+                raise DualdomeInputError(f"vehicles.{name}.rates_file: {path}: body rates must stay within "
+                                         f"{MAX_BODY_RATE_RAD_S:g} rad/s, got {peak:.4g}")
         else:
             rates = LaggedConstantRates(config.body_rates_rad_s, config.onset_lag_s)
         self.substeps = max(1, math.ceil(scenario.frame_dt / JSBSIM_MAX_DT - 1e-9))

@@ -23,7 +23,7 @@ from pathlib import Path
 from ..errors import DualdomeInputError
 from .channels import DELTA_XYZ
 from .recorder import Recorder
-from .scenario import load_scenario, source_toml
+from .scenario import load_scenario, source_toml, with_overrides
 
 LOG_NAME = "log.h5"
 REPORT_NAME = "report.html"
@@ -47,7 +47,8 @@ def register(subparsers) -> None:
     run.add_argument("--servos", choices=("model", "perfect"), default=None,
                      help="override every station's servo model")
     run.add_argument("--duration", type=float, default=None, metavar="S",
-                     help="override the scenario's duration, s")
+                     help="override the scenario's duration, s; the range of duration_s: (0, 36000], "
+                          "at least one frame")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=run_command)
 
@@ -168,11 +169,8 @@ def format_summary(summary: dict) -> str:
 def run_command(args) -> int:
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
-        if not (math.isfinite(args.duration) and args.duration > 0.0):
-            raise DualdomeInputError(f"--duration: must be > 0 s, got {args.duration:g}")
-        scenario = scenario.model_copy(update={"duration_s": args.duration})
-        scenario._source_toml = source_toml(load_scenario(args.scenario)) + \
-            f"\n# dualdome run --duration {args.duration:g}\n"
+        # Through the scenario's own validation: the same range as duration_s in a file.
+        scenario = with_overrides(scenario, {"duration_s": ("--duration", args.duration)})
     summary = run_scenario(scenario, args.out, force=args.force, servos=args.servos,
                            progress=not args.no_progress)
     print(format_summary(summary))

@@ -239,12 +239,22 @@ def open_log(path) -> h5py.File:
     path = Path(path)
     if not path.is_file():
         raise DualdomeInputError(f"log: no such file {path}")
+    if not h5py.is_hdf5(path):
+        raise DualdomeInputError(f"log: {path} is not a dualdome run log (not an HDF5 file)")
     try:
-        return h5py.File(path, "r")
+        log = h5py.File(path, "r")
     except OSError:
         # A writer killed before close leaves the "open for write" flag; SWMR readers
         # are allowed through, and see everything up to the last flush.
-        return h5py.File(path, "r", swmr=True)
+        try:
+            log = h5py.File(path, "r", swmr=True)
+        except OSError as exc:
+            raise DualdomeInputError(f"log: cannot open {path}: {exc}") from None
+    if not (isinstance(log.get("time"), h5py.Dataset) and isinstance(log.get("status"), h5py.Dataset)):
+        log.close()
+        raise DualdomeInputError(f"log: {path} is an HDF5 file but not a dualdome run log "
+                                 "(no time and status datasets)")
+    return log
 
 
 def channel_paths(log: h5py.File) -> list[str]:

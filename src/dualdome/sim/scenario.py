@@ -388,8 +388,16 @@ def parse_scenario(text: str, source: str = "scenario") -> Scenario:
         data = parse_toml(text, source)
     except DualdomeInputError as exc:
         raise ScenarioError([str(exc)]) from None
+    scenario = _validate(data)
+    scenario._source_toml = text
+    return scenario
+
+
+def _validate(data: dict, renames: dict[str, str] | None = None) -> Scenario:
+    """``Scenario.model_validate(data)`` with every problem as one line; ``renames`` maps a field
+    path to the name the user gave it (a command-line option)."""
     try:
-        scenario = Scenario.model_validate(data)
+        return Scenario.model_validate(data)
     except ValidationError as exc:
         problems = []
         for err in exc.errors(include_url=False):
@@ -398,11 +406,26 @@ def parse_scenario(text: str, source: str = "scenario") -> Scenario:
                 problems.extend(cause.problems)
             else:
                 problems.append(_format_error(err))
+        for field, name in (renames or {}).items():
+            problems = [name + p[len(field):] if p.startswith(field + ":") else p for p in problems]
         raise ScenarioError(problems) from None
-    except ScenarioError:
-        raise
-    scenario._source_toml = text
-    return scenario
+
+
+def with_overrides(scenario: Scenario, options: dict[str, tuple[str, object]]) -> Scenario:
+    """A copy of ``scenario`` with top-level fields replaced and validated like the file's own.
+
+    ``options`` maps a field to ``(option name, value)``, e.g. ``{"duration_s": ("--duration", 60.0)}``:
+    a value out of the field's range is refused naming the option. The source TOML kept for the
+    log gets a comment line naming the options.
+    """
+    data = scenario.model_dump()
+    data.update({field: value for field, (_, value) in options.items()})
+    new = _validate(data, {field: name for field, (name, _) in options.items()})
+    said = " ".join(f"{name} {value:g}" if isinstance(value, float) else f"{name} {value}"
+                    for name, value in options.values())
+    new._source_toml = source_toml(scenario) + f"\n# overridden on the command line: {said}\n"
+    new._base_dir = scenario._base_dir
+    return new
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:

@@ -32,8 +32,18 @@ REFERENCE_TIME = "2026-01-01T12:00:00Z"   # a fixed date: the simulation has no 
 
 
 def _escape(text: str) -> str:
-    # ACMI separates properties with commas; a literal one must be escaped.
-    return text.replace(",", "\\,")
+    """``text`` as an ACMI 2.x text property value that cannot break out of its property.
+
+    ACMI separates properties with commas (a literal one is written ``\\,``) and records with
+    line ends; a value continues on the next line only when its line ends with a backslash.
+    So a line end inside the value is written as backslash + line end, a backslash at the end
+    of a line of the value is dropped (it would join the next record), and other control
+    characters become spaces. A title cannot forge an object or a time frame.
+    """
+    text = text.replace("\r\n", "\n").replace("\r", "\n")
+    text = "".join(c if c == "\n" or c.isprintable() else " " for c in text)
+    lines = [line.rstrip("\\ ").replace(",", "\\,") for line in text.split("\n")]
+    return "\\\n".join(lines)
 
 
 def _vehicle_names(log) -> list[str]:

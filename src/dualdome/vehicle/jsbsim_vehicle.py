@@ -269,8 +269,12 @@ class JSBSimVehicle:
         root = jsbsim.get_default_root_dir()
         known = available_aircraft(root)
         if aircraft not in known:
-            raise DualdomeInputError(
-                f"aircraft: unknown {aircraft!r}; JSBSim's bundled aircraft are: {', '.join(known)}")
+            import difflib
+
+            close = difflib.get_close_matches(aircraft, known, n=3, cutoff=0.5)
+            hint = f"closest: {', '.join(close)}" if close else f"e.g. {', '.join(known[:5])}"
+            raise DualdomeInputError(f"aircraft: unknown {aircraft[:40]!r}; JSBSim bundles {len(known)} "
+                                     f"aircraft ({hint})")
         self.aircraft = aircraft
         self.name = str(name)
 

@@ -34,6 +34,7 @@ flight).
 from __future__ import annotations
 
 import csv
+import io
 import math
 from pathlib import Path
 
@@ -43,6 +44,7 @@ from numba import njit
 from ..errors import DualdomeInputError, require_finite, require_number, require_positive
 from ..frames import dcm_from_quat, quat_from_euler321, quat_multiply
 from ..paper_tables import TABLE2_RATES as PAPER_TABLE2
+from ..textio import decode_text
 from ..units import G0
 from .earth import atmosphere_nb, geodetic_from_ned
 from .state import VehicleState
@@ -195,30 +197,51 @@ class RecordedRates:
         q_dot_rad_s2, r_dot_rad_s2``; other columns ignored, so a tracker CSV works) or an NPZ
         (arrays ``t``, ``omega_body`` and optionally ``omega_dot_body``)."""
         path = Path(path)
-        if not path.is_file():
-            raise DualdomeInputError(f"path: no such file {str(path)!r}")
-        if path.suffix == ".npz":
-            with np.load(path) as data:
-                missing = {"t", "omega_body"} - set(data.files)
-                if missing:
-                    raise DualdomeInputError(f"path: {path.name} lacks arrays {sorted(missing)}")
-                dot = data["omega_dot_body"] if "omega_dot_body" in data.files else None
-                return cls(data["t"], data["omega_body"], dot)
-        with open(path, newline="") as fh:
-            reader = csv.DictReader(fh)
-            header = reader.fieldnames or []
-            missing = [c for c in ("t_s", *_RATE_COLUMNS) if c not in header]
-            if missing:
-                raise DualdomeInputError(f"path: {path.name} lacks columns {missing}")
-            rows = list(reader)
         try:
-            t = np.array([float(r["t_s"]) for r in rows])
-            omega = np.array([[float(r[c]) for c in _RATE_COLUMNS] for r in rows])
-            dot = np.array([[float(r[c]) for c in _RATE_DOT_COLUMNS] for r in rows]) \
-                if all(c in header for c in _RATE_DOT_COLUMNS) else None
-        except ValueError as exc:
-            raise DualdomeInputError(f"path: {path.name} has a value that is not a number ({exc})") from None
-        return cls(t, omega, dot)
+            return cls._from_file(path)
+        except DualdomeInputError as exc:
+            raise DualdomeInputError(f"path: {path}: {exc}") from None
+
+    @classmethod
+    def _from_file(cls, path: Path) -> "RecordedRates":
+        if not path.is_file():
+            raise DualdomeInputError("no such file")
+        if path.suffix == ".npz":
+            import zipfile
+
+            try:
+                with np.load(path, allow_pickle=False) as data:
+                    missing = {"t", "omega_body"} - set(data.files)
+                    if missing:
+                        raise DualdomeInputError(f"lacks arrays {sorted(missing)}")
+                    dot = data["omega_dot_body"] if "omega_dot_body" in data.files else None
+                    return cls(data["t"], data["omega_body"], dot)
+            except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+                if isinstance(exc, DualdomeInputError):
+                    raise
+                raise DualdomeInputError(f"not a readable NPZ file ({type(exc).__name__})") from None
+        text = decode_text(path.read_bytes(), "the file")
+        reader = csv.DictReader(io.StringIO(text, newline=""))
+        header = reader.fieldnames or []
+        missing = [c for c in ("t_s", *_RATE_COLUMNS) if c not in header]
+        if missing:
+            raise DualdomeInputError(f"lacks columns {missing}")
+        rows = list(reader)
+        columns = ["t_s", *_RATE_COLUMNS]
+        has_dot = all(c in header for c in _RATE_DOT_COLUMNS)
+        if has_dot:
+            columns += list(_RATE_DOT_COLUMNS)
+        values = np.empty((len(rows), len(columns)))
+        for i, row in enumerate(rows):
+            for j, c in enumerate(columns):
+                try:
+                    values[i, j] = float(row[c])
+                except (TypeError, ValueError):
+                    raise DualdomeInputError(f"row {i + 2}, column {c}: not a number: "
+                                             f"{str(row[c])[:30]!r}") from None
+                if not math.isfinite(values[i, j]):
+                    raise DualdomeInputError(f"row {i + 2}, column {c}: must be finite, got {row[c]!r}")
+        return cls(values[:, 0], values[:, 1:4], values[:, 4:7] if has_dot else None)
 
     def to_file(self, path) -> Path:
         """Write the history as CSV (``from_file`` reads it back exactly) or NPZ by suffix."""
