@@ -172,15 +172,10 @@ def station_defaults() -> dict:
 
 
 def _read_toml(scenario: Scenario, name: str, field: str) -> tuple:
-    import tomllib
+    from ..textio import load_toml_file
 
     path = resolve_path(scenario, name)
-    try:
-        return path, tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise DualdomeInputError(f"{field}: cannot read {path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise DualdomeInputError(f"{field}: {path} is not valid TOML: {exc}") from None
+    return path, load_toml_file(path, field)
 
 
 def make_station(name: str, config: StationConfig, scenario: Scenario):

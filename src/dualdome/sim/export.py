@@ -38,7 +38,6 @@ def _columns(log, path: str, rel: str, n: int):
 def export_csv(log_path, out_dir) -> list[Path]:
     """Write the CSV files of the run log ``log_path`` into ``out_dir``; return their paths."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     with open_log(log_path) as log:
         n = n_frames(log)
@@ -48,6 +47,7 @@ def export_csv(log_path, out_dir) -> list[Path]:
             groups.setdefault(top, []).append(rel)
         if not groups:
             raise DualdomeInputError(f"log: {log_path} holds no channels")
+        out_dir.mkdir(parents=True, exist_ok=True)     # only once the log is known to be one
         t = log["time"][:n]
         for top, rels in groups.items():
             header, blocks = ["time [s]"], [t.reshape(n, 1)]

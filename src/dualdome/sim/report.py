@@ -394,7 +394,8 @@ def write_report(log_path, html_path) -> Path:
                          f"{_trajectory_figure(log, vehicles, n, t)}'>")
         parts.append("<h2>Scenario</h2><pre>"
                      f"{html.escape(str(log.attrs.get('scenario_toml', '')))}</pre>")
-    data = json.dumps([asdict(p) for p in peaks])
+    # "<" written as its JSON escape: no string in the data can close the script element.
+    data = json.dumps([asdict(p) for p in peaks]).replace("<", "\\u003c")
     page = ("<!DOCTYPE html><html><head><meta charset='utf-8'>"
             f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>"
             + "\n".join(parts)

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Annotated, Literal, Union
 
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, StrictBool,
-                      StrictStr, ValidationError, model_validator)
+                      StrictStr, ValidationError, field_validator, model_validator)
 
 from ..errors import DualdomeInputError
 from ..textio import parse_toml, read_text_file
@@ -130,12 +130,13 @@ class FormationPilot(_Model):
         Field(default_factory=lambda: [-300.0, 300.0, 0.0], min_length=3, max_length=3)
     max_load_factor_g: Number = Field(4.0, gt=1.0, le=9.0)
 
-    @model_validator(mode="after")
-    def _apart(self):
-        if math.hypot(*self.offset_ft) < MIN_SEPARATION_FT:
-            raise ValueError(f"offset_ft: must put the wingman at least {MIN_SEPARATION_FT:g} ft from the "
-                             f"leader, got {math.hypot(*self.offset_ft):.3g} ft")
-        return self
+    @field_validator("offset_ft")
+    @classmethod
+    def _apart(cls, offset):
+        if math.hypot(*offset) < MIN_SEPARATION_FT:
+            raise ValueError(f"must put the wingman at least {MIN_SEPARATION_FT:g} ft from the "
+                             f"leader, got {math.hypot(*offset):.3g} ft")
+        return offset
 
 
 class HoldPilot(_Model):
@@ -315,6 +316,8 @@ _MESSAGES = {
     "model_type": lambda e: "must be a table",
     "too_short": lambda e: f"must have at least {e['ctx']['min_length']} items",
     "too_long": lambda e: f"must have at most {e['ctx']['max_length']} items",
+    "string_too_short": lambda e: f"must have at least {e['ctx']['min_length']} characters",
+    "string_too_long": lambda e: f"must have at most {e['ctx']['max_length']} characters",
     "literal_error": lambda e: f"must be one of {e['ctx']['expected']}",
     "union_tag_invalid": lambda e: f"kind must be one of {e['ctx']['expected_tags']}",
     "union_tag_not_found": lambda e: "required value missing: kind",
@@ -370,7 +373,8 @@ def _format_error(err: dict) -> str:
     value = err.get("input")
     if kind not in ("missing", "union_tag_not_found") and isinstance(value, (int, float, str, bool)):
         if ", got " not in msg:
-            msg += f", got {value!r}"
+            shown = repr(value)
+            msg += f", got {shown if len(shown) <= 40 else shown[:37] + '...'}"
     return f"{path}: {msg}"
 
 
