@@ -58,6 +58,17 @@ def station_path(station: str, name: str) -> str:
     return f"{station}/{name}"
 
 
+def table1_bounds(*quantities: str) -> dict:
+    """Dataset attributes with the signed Table 1 bounds of ``quantities`` (one per component).
+
+    The report checks a channel's minimum against ``limit_lower`` and its maximum against
+    ``limit_upper``: Table 1's limits are not all symmetric (n_z from -3 to +10 g).
+    """
+    lower = np.array([TABLE1_LIMITS[q][0] for q in quantities])
+    upper = np.array([TABLE1_LIMITS[q][1] for q in quantities])
+    return {"limit_lower": lower, "limit_upper": upper}
+
+
 def vehicle_channels(name: str) -> list[Channel]:
     """The channels recorded for vehicle ``name`` from its :class:`VehicleState`."""
     g = f"{name}/vehicle"
@@ -73,19 +84,21 @@ def vehicle_channels(name: str) -> list[Channel]:
         Channel(f"{g}/quat_body_from_ned", (4,), "1", "NED->body",
                 "attitude quaternion, scalar first, passive NED -> body", ("w", "x", "y", "z")),
         Channel(f"{g}/omega_body", (3,), "rad/s", "body", "body rates relative to NED",
-                ("p", "q", "r"), TABLE1_BODY_RATES, TABLE1_SOURCE),
+                ("p", "q", "r"), TABLE1_BODY_RATES, TABLE1_SOURCE, extra=table1_bounds("p", "q", "r")),
         Channel(f"{g}/omega_dot_body", (3,), "rad/s^2", "body", "body angular accelerations",
-                ("p_dot", "q_dot", "r_dot"), TABLE1_BODY_ACCELS, TABLE1_SOURCE),
+                ("p_dot", "q_dot", "r_dot"), TABLE1_BODY_ACCELS, TABLE1_SOURCE,
+                extra=table1_bounds("p_dot", "q_dot", "r_dot")),
         Channel(f"{g}/load_factor_normal", (), "g", "body", "normal load factor n_z, +1 in level flight",
-                (), max(abs(x) for x in TABLE1_NORMAL_LOAD), TABLE1_SOURCE + " (+10 to -3 g)"),
+                (), max(abs(x) for x in TABLE1_NORMAL_LOAD), TABLE1_SOURCE + " (+10 to -3 g)",
+                extra=table1_bounds("load_factor_normal")),
         Channel(f"{g}/load_factor_lateral", (), "g", "body", "lateral load factor n_y, + right",
-                (), TABLE1_LATERAL_LOAD, TABLE1_SOURCE),
+                (), TABLE1_LATERAL_LOAD, TABLE1_SOURCE, extra=table1_bounds("load_factor_lateral")),
         Channel(f"{g}/mach", (), "1", "", "Mach number"),
         Channel(f"{g}/true_airspeed", (), "m/s", "", "true airspeed"),
         Channel(f"{g}/angle_of_attack", (), "rad", "body", "angle of attack"),
         Channel(f"{g}/sideslip", (), "rad", "body", "sideslip angle"),
         Channel(f"{g}/rate_of_climb", (), "m/s", "NED", "vertical speed, + up",
-                (), TABLE1_RATE_OF_CLIMB, TABLE1_SOURCE + " (individual)"),
+                (), TABLE1_RATE_OF_CLIMB, TABLE1_SOURCE + " (individual)", extra=table1_bounds("rate_of_climb")),
         Channel(f"{g}/phase", (), "1", "", "name of the pilot's manoeuvre phase (empty: none)",
                 dtype=PHASE_DTYPE),
     ]

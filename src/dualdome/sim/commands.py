@@ -157,11 +157,12 @@ def format_summary(summary: dict) -> str:
         parts = ", ".join(f"|Δ{p.component[1]}| {math.degrees(p.peak):.3g} deg "
                           f"({math.degrees(p.peak) * INCH_PER_DEG:.3g} in.)" for p in ps)
         lines.append(f"station {s}: peak {parts}")
-    over = [p for p in peaks if p.exceeded]
-    lines.append(f"limit exceedances: {len(over)}")
-    for p in over:
-        lines.append(f"  {p.label}: {p.peak:.4g} > {p.limit:.4g} {p.unit} at t = {p.t_peak:.2f} s "
-                     f"({p.limit_source})")
+    from .report import exceedance_lines
+
+    # Signed, in the report's units (deg/s^2, ft/s, ...): "-4.95 < -3 g", not "4.95 > 10 g".
+    crossed = exceedance_lines(peaks)
+    lines.append(f"limit exceedances: {len(crossed)}")
+    lines += [f"  {line}" for line in crossed]
     lines.append("wrote " + ", ".join(str(o) for o in summary["outputs"]))
     return "\n".join(lines)
 

@@ -47,7 +47,13 @@ _DISPLAY = {"rad": ("deg", math.degrees(1.0)), "rad/s": ("deg/s", math.degrees(1
 
 @dataclass
 class Peak:
-    """The largest magnitude of one component of one channel, SI units."""
+    """The extremes of one component of one channel against its limits, SI units.
+
+    ``peak`` is the largest magnitude (what the tables show); ``minimum`` and ``maximum`` are
+    the signed extremes, checked against the signed bounds ``lower`` and ``upper`` (Table 1's
+    are not all symmetric: n_z from -3 to +10 g). A channel with only a magnitude limit has
+    ``lower = -limit``, ``upper = +limit``.
+    """
 
     channel: str          # log path
     component: str        # component name ("" for a scalar)
@@ -55,12 +61,38 @@ class Peak:
     unit: str             # SI unit
     peak: float           # max |x| over the log
     t_peak: float         # time of the peak, s
-    limit: float | None   # design limit, same unit (None: none recorded)
+    limit: float | None   # magnitude limit, same unit (None: none recorded)
     limit_source: str
+    minimum: float = math.nan
+    t_minimum: float = math.nan
+    maximum: float = math.nan
+    t_maximum: float = math.nan
+    lower: float | None = None     # signed bounds (None: unbounded on that side)
+    upper: float | None = None
 
     @property
     def exceeded(self) -> bool:
-        return self.limit is not None and self.peak > self.limit
+        return bool(self.violations())
+
+    def violations(self) -> list[tuple[str, float, float, float]]:
+        """Each bound crossed: ``(side, extreme value, bound, time)``, side "above" or "below"."""
+        out = []
+        upper = self.upper if self.upper is not None else self.limit
+        lower = self.lower if self.lower is not None else (None if self.limit is None else -self.limit)
+        if self.upper is None and self.lower is None and self.limit is not None and math.isnan(self.maximum):
+            # A derived magnitude (no signed extremes): compare the peak with the limit.
+            return [("above", self.peak, self.limit, self.t_peak)] if self.peak > self.limit else []
+        if upper is not None and self.maximum > upper:
+            out.append(("above", self.maximum, upper, self.t_maximum))
+        if lower is not None and self.minimum < lower:
+            out.append(("below", self.minimum, lower, self.t_minimum))
+        return out
+
+
+def display_value(value: float, unit: str) -> tuple[float, str]:
+    """``value`` (SI ``unit``) in the unit a person reads (deg, deg/s, ft, ...), and that unit."""
+    shown, factor = _DISPLAY.get(unit, (unit, 1.0))
+    return value * factor, shown
 
 
 def _peaks_of(log, path: str, label: str, t: np.ndarray, n: int) -> list[Peak]:
@@ -69,15 +101,24 @@ def _peaks_of(log, path: str, label: str, t: np.ndarray, n: int) -> list[Peak]:
     if data.ndim == 1:
         data = data.reshape(n, 1)
     comps = [c for c in str(ds.attrs.get("components", "")).split(",") if c] or [""]
-    limits = ds.attrs.get("limit")
-    limits = None if limits is None else np.broadcast_to(np.asarray(limits, float), (len(comps),))
+
+    def per_component(name):
+        value = ds.attrs.get(name)
+        return None if value is None else np.broadcast_to(np.asarray(value, float), (len(comps),))
+
+    limits, lowers, uppers = per_component("limit"), per_component("limit_lower"), per_component("limit_upper")
     out = []
     for i, comp in enumerate(comps):
-        mag = np.abs(data[:, i])
-        k = int(np.argmax(mag))
+        column = data[:, i]
+        k = int(np.argmax(np.abs(column)))
+        k_min, k_max = int(np.argmin(column)), int(np.argmax(column))
+        limit = None if limits is None else float(limits[i])
+        lower = float(lowers[i]) if lowers is not None else (None if limit is None else -limit)
+        upper = float(uppers[i]) if uppers is not None else limit
         out.append(Peak(path, comp, f"{label} {comp}".strip(), str(ds.attrs.get("unit", "")),
-                        float(mag[k]), float(t[k]), None if limits is None else float(limits[i]),
-                        str(ds.attrs.get("limit_source", ""))))
+                        float(abs(column[k])), float(t[k]), limit, str(ds.attrs.get("limit_source", "")),
+                        float(column[k_min]), float(t[k_min]), float(column[k_max]), float(t[k_max]),
+                        lower, upper))
     return out
 
 
@@ -113,6 +154,13 @@ def peaks_from_log(log_path) -> list[Peak]:
             if station_path(v, RANGE_RATE) in log:
                 p = _peaks_of(log, station_path(v, RANGE_RATE), f"vehicle {v} range rate", t, n)[0]
                 p.limit, p.limit_source = TABLE1_RANGE_RATE, TABLE1_SOURCE
+                p.lower, p.upper = -TABLE1_RANGE_RATE, TABLE1_RANGE_RATE
+                peaks.append(p)
+            if station_path(v, RANGE) in log:
+                # Table 1's simulated range, 300 to 45,000 ft: outside it the target image is clamped.
+                p = _peaks_of(log, station_path(v, RANGE), f"vehicle {v} range", t, n)[0]
+                p.limit, p.limit_source = TABLE1_RANGE[1], TABLE1_SOURCE + " (300-45,000 ft)"
+                p.lower, p.upper = TABLE1_RANGE
                 peaks.append(p)
         vs = vehicles_in(log)
         if len(vs) == 2:
@@ -123,10 +171,11 @@ def peaks_from_log(log_path) -> list[Peak]:
 def _relative_climb_peak(log, vehicles, t, n) -> Peak:
     # A derived quantity: its "channel" names both datasets, first minus second.
     a, b = (f"{v}/vehicle/rate_of_climb" for v in vehicles)
-    mag = np.abs(log[a][:n] - log[b][:n])
-    k = int(np.argmax(mag))
-    return Peak(f"{a}-{b}", "", "relative rate of climb", "m/s", float(mag[k]), float(t[k]),
-                TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE)
+    diff = np.asarray(log[a][:n] - log[b][:n], dtype=float)
+    k, k_min, k_max = int(np.argmax(np.abs(diff))), int(np.argmin(diff)), int(np.argmax(diff))
+    return Peak(f"{a}-{b}", "", "relative rate of climb", "m/s", float(abs(diff[k])), float(t[k]),
+                TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE, float(diff[k_min]), float(t[k_min]),
+                float(diff[k_max]), float(t[k_max]), -TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_RELATIVE_RATE_OF_CLIMB)
 
 
 def range_extent(log, station: str, n: int) -> tuple[float, float] | None:
@@ -321,22 +370,37 @@ def _trajectory_figure(log, vehicles, n: int, t) -> str:
 
 
 def _fmt(x: float | None, factor: float) -> str:
-    return "—" if x is None else f"{x * factor:.4g}"
+    return "—" if x is None or math.isnan(x) else f"{x * factor:.4g}"
 
 
 def _table(peaks: list[Peak]) -> str:
-    head = ("<tr><th>quantity</th><th>peak</th><th>limit</th><th>unit</th><th>at t, s</th>"
-            "<th>limit source</th><th></th></tr>")
+    head = ("<tr><th>quantity</th><th>peak |x|</th><th>min</th><th>max</th><th>limits</th><th>unit</th>"
+            "<th>peak at t, s</th><th>limit source</th><th></th></tr>")
     rows = []
     for p in peaks:
         shown, factor = _DISPLAY.get(p.unit, (p.unit, 1.0))
         if DELTA_XYZ in p.channel:
             shown = f"deg ({p.peak * math.degrees(1.0) * INCH_PER_DEG:.3g} in.)"
+        bounds = "—" if p.lower is None and p.upper is None else \
+            f"{_fmt(p.lower, factor)} to {_fmt(p.upper, factor)}"
         flag = "<b class='over'>exceeded</b>" if p.exceeded else ""
         rows.append(f"<tr><td>{html.escape(p.label)}</td><td>{_fmt(p.peak, factor)}</td>"
-                    f"<td>{_fmt(p.limit, factor)}</td><td>{html.escape(shown)}</td>"
+                    f"<td>{_fmt(p.minimum, factor)}</td><td>{_fmt(p.maximum, factor)}</td>"
+                    f"<td>{bounds}</td><td>{html.escape(shown)}</td>"
                     f"<td>{p.t_peak:.2f}</td><td>{html.escape(p.limit_source)}</td><td>{flag}</td></tr>")
     return f"<table>{head}{''.join(rows)}</table>"
+
+
+def exceedance_lines(peaks: list[Peak]) -> list[str]:
+    """One line per Table 1 or design bound crossed: signed value, bound, unit a person reads, time."""
+    lines = []
+    for p in peaks:
+        for side, value, bound, t in p.violations():
+            shown, unit = display_value(value, p.unit)
+            limit, _ = display_value(bound, p.unit)
+            op = ">" if side == "above" else "<"
+            lines.append(f"{p.label}: {shown:.4g} {op} {limit:.4g} {unit} at t = {t:.2f} s ({p.limit_source})")
+    return lines
 
 
 CSS = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}
@@ -364,9 +428,9 @@ def write_report(log_path, html_path) -> Path:
         parts.append(f"<p>{n} frames, {t[-1] if n else 0.0:.2f} s simulated; log "
                      f"{'complete' if complete else '<b>incomplete (run did not finish)</b>'}; "
                      f"dualdome {html.escape(str(log.attrs.get('package_version', '')))}.</p>")
-        over = [p for p in peaks if p.exceeded]
+        over = exceedance_lines(peaks)
         parts.append(f"<p>Limit exceedances: <b>{len(over)}</b>"
-                     + ("".join(f"<br>{html.escape(p.label)}" for p in over)) + "</p>")
+                     + ("".join(f"<br>{html.escape(line)}" for line in over)) + "</p>")
         for s in stations:
             ext = range_extent(log, s, n)
             if ext:
