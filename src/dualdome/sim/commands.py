@@ -15,7 +15,6 @@ A run folder holds::
 from __future__ import annotations
 
 import math
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -23,6 +22,7 @@ from pathlib import Path
 from ..errors import DualdomeInputError
 from .channels import DELTA_XYZ
 from .recorder import Recorder
+from .runfolder import RunFolder
 from .scenario import load_scenario, source_toml, with_overrides
 
 LOG_NAME = "log.h5"
@@ -63,25 +63,6 @@ def register(subparsers) -> None:
 # ---------------------------------------------------------------------- run
 
 
-def _prepare_folder(out: Path, force: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise DualdomeInputError(f"--out: {out} exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()):
-        if not force:
-            raise DualdomeInputError(f"--out: folder {out} exists and is not empty; "
-                                     "use --force to overwrite its run outputs")
-        for name in RUN_OUTPUTS:
-            target = out / name
-            if target.is_dir():
-                shutil.rmtree(target)
-            elif target.exists():
-                target.unlink()
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise DualdomeInputError(f"--out: cannot create folder {out}: {exc.strerror}") from None
-
-
 def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None = None,
                  progress: bool = False) -> dict:
     """Fly ``scenario`` and write its run folder ``out``; return the summary dict.
@@ -90,14 +71,19 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
     is checked before the first file is written.
     """
     from .build import build_simulator
+
+    folder = RunFolder(out, RUN_OUTPUTS, force=force)
+    folder.check()                           # raises before any work is done
+    sim = build_simulator(scenario, servos=servos)
+    sim.start()
+    with folder:                             # this run owns the folder until its outputs are written
+        return _record_and_report(scenario, sim, out, servos, progress)
+
+
+def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict:
     from .report import peaks_from_log, write_report
     from .tacview import write_acmi
 
-    if out.is_dir() and any(out.iterdir()) and not force:
-        _prepare_folder(out, force)          # raises before any work is done
-    sim = build_simulator(scenario, servos=servos)
-    sim.start()
-    _prepare_folder(out, force)
     log_path = out / LOG_NAME
     attrs = {"scenario_toml": source_toml(scenario), "title": scenario.title,
              "mode": scenario.mode, "frame_rate_hz": scenario.frame_rate_hz,
