@@ -365,3 +365,18 @@ def test_the_default_scenario_is_not_refused_by_the_tighter_schema():
     assert parse_scenario(default_scenario_text()).duration_s > 0
     assert parse_scenario(GOOD).vehicles["B"].initial.north_ft == 3000.0
     assert InitialConditions().roll_deg == 0.0 and ManoeuvrePilot(kind="manoeuvre").amplitude_scale == 1.0
+
+
+def test_export_of_a_truncated_log_fails_fast(tmp_path):
+    # HDF5's SWMR reader retries missing metadata for minutes; a cut-short log must be one line at once.
+    (tmp_path / "s.toml").write_text(GOOD.replace("duration_s = 1.0", "duration_s = 4.0") +
+                                     "[outputs]\nreport = false\ntacview = false\n")
+    proc = _dualdome(["run", "s.toml", "--out", "run", "--no-progress"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    data = (tmp_path / "run" / "log.h5").read_bytes()
+    for fraction in (0.2, 0.5, 0.9):
+        cut = tmp_path / f"cut{fraction}.h5"
+        cut.write_bytes(data[:int(len(data) * fraction)])
+        proc = subprocess.run([sys.executable, "-m", "dualdome", "export", str(cut), "--csv"], cwd=tmp_path,
+                              capture_output=True, text=True, timeout=30)
+        _check_one_line(proc, "is truncated")

@@ -243,7 +243,12 @@ def open_log(path) -> h5py.File:
         raise DualdomeInputError(f"log: {path} is not a dualdome run log (not an HDF5 file)")
     try:
         log = h5py.File(path, "r")
-    except OSError:
+    except OSError as exc:
+        if "truncated file" in str(exc):
+            # Cut short (a copy that stopped, a full disk): HDF5's SWMR reader would retry the
+            # missing metadata for minutes. Fail at once instead.
+            raise DualdomeInputError(f"log: {path} is truncated ({path.stat().st_size} bytes, the file says "
+                                     "it is longer); it cannot be read") from None
         # A writer killed before close leaves the "open for write" flag; SWMR readers
         # are allowed through, and see everything up to the last flush.
         try:
