@@ -19,24 +19,37 @@ from ..errors import DualdomeInputError
 from .recorder import channel_paths, n_frames, open_log
 
 
-def _columns(log, path: str, rel: str, n: int):
+ROWS_PER_BLOCK = 1000     # frames read and written at a time: memory stays flat in the log's length
+
+
+def _header(log, path: str, rel: str) -> list[str]:
     ds = log[path]
     unit = ds.attrs.get("unit", "")
-    data = ds[:n]
-    if data.dtype.kind == "S":          # text (the pilot's phase): written as text
-        return [f"{rel} [text]"], np.array([b.decode("ascii", "replace") for b in data],
-                                           dtype=object).reshape(n, 1)
-    if data.ndim == 1:
-        return [f"{rel} [{unit}]"], data.reshape(n, 1)
-    flat = data.reshape(n, -1)
+    if ds.dtype.kind == "S":            # text (the pilot's phase): written as text
+        return [f"{rel} [text]"]
+    if ds.ndim == 1:
+        return [f"{rel} [{unit}]"]
+    width = int(np.prod(ds.shape[1:]))
     names = [c for c in str(ds.attrs.get("components", "")).split(",") if c]
-    if len(names) != flat.shape[1]:
-        names = [str(i) for i in range(flat.shape[1])]
-    return [f"{rel}.{c} [{unit}]" for c in names], flat
+    if len(names) != width:
+        names = [str(i) for i in range(width)]
+    return [f"{rel}.{c} [{unit}]" for c in names]
+
+
+def _block(ds, start: int, stop: int) -> np.ndarray:
+    """Rows ``start:stop`` of one channel, one column per component (text as Python str)."""
+    data = ds[start:stop]
+    if data.dtype.kind == "S":
+        return np.array([b.decode("ascii", "replace") for b in data], dtype=object).reshape(-1, 1)
+    return data.reshape(stop - start, -1).astype(float)
 
 
 def export_csv(log_path, out_dir) -> list[Path]:
-    """Write the CSV files of the run log ``log_path`` into ``out_dir``; return their paths."""
+    """Write the CSV files of the run log ``log_path`` into ``out_dir``; return their paths.
+
+    The log is read and written ``ROWS_PER_BLOCK`` frames at a time, so an hour-long log
+    exports in the memory of a few thousand rows.
+    """
     out_dir = Path(out_dir)
     written = []
     with open_log(log_path) as log:
@@ -48,20 +61,24 @@ def export_csv(log_path, out_dir) -> list[Path]:
         if not groups:
             raise DualdomeInputError(f"log: {log_path} holds no channels")
         out_dir.mkdir(parents=True, exist_ok=True)     # only once the log is known to be one
-        t = log["time"][:n]
+        time = log["time"]
         for top, rels in groups.items():
-            header, blocks = ["time [s]"], [t.reshape(n, 1)]
-            for rel in rels:
-                names, block = _columns(log, f"{top}/{rel}", rel, n)
-                header += names
-                blocks.append(block if block.dtype == object else block.astype(float))
-            table = np.hstack([b.astype(object) for b in blocks])
+            datasets = [log[f"{top}/{rel}"] for rel in rels]
+            header = ["time [s]"] + [name for rel in rels for name in _header(log, f"{top}/{rel}", rel)]
             target = out_dir / f"{top}.csv"
             tmp = target.with_name(target.name + ".part")
             with open(tmp, "w", newline="") as fh:
                 writer = csv.writer(fh)
                 writer.writerow(header)
-                writer.writerows(table.tolist())
+                for start in range(0, n, ROWS_PER_BLOCK):
+                    stop = min(n, start + ROWS_PER_BLOCK)
+                    blocks = [time[start:stop].reshape(-1, 1)] + [_block(ds, start, stop) for ds in datasets]
+                    if any(b.dtype == object for b in blocks):
+                        table = np.hstack([b.astype(object) for b in blocks])
+                    else:
+                        table = np.hstack(blocks)
+                    # tolist() gives Python floats: the csv module writes their shortest round-trip repr.
+                    writer.writerows(table.tolist())
             tmp.replace(target)
             written.append(target)
     return written

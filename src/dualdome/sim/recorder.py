@@ -123,7 +123,10 @@ class Recorder:
         self.rows_per_flush = max(1, int(math.floor(flush_interval_s / frame_dt + 1e-9)))
         self.n_written = 0
         self._n_buffered = 0
-        self._file = h5py.File(self.path, "w", libver="latest")
+        # No chunk cache: every flush writes whole chunks straight to the file. HDF5's default
+        # cache kept each written chunk, so memory and the time of each flush (which walks the
+        # cache) grew with the run: 0.6 ms a flush at the start, 29 ms after 1,500 s.
+        self._file = h5py.File(self.path, "w", libver="latest", rdcc_nbytes=0, rdcc_nslots=1)
         self._write_root_attrs(attrs or {}, frame_dt, flush_interval_s)
         self._time = np.empty(self.rows_per_flush)
         self._time_ds = self._make_dataset("time", (), "f8")
@@ -241,8 +244,11 @@ def open_log(path) -> h5py.File:
         raise DualdomeInputError(f"log: no such file {path}")
     if not h5py.is_hdf5(path):
         raise DualdomeInputError(f"log: {path} is not a dualdome run log (not an HDF5 file)")
+    # No chunk cache, as in the writer: a reader that walks an hour-long log block by block
+    # (export) otherwise keeps every chunk it has read (380 MB for a 3,600 s log).
+    nocache = {"rdcc_nbytes": 0, "rdcc_nslots": 1}
     try:
-        log = h5py.File(path, "r")
+        log = h5py.File(path, "r", **nocache)
     except OSError as exc:
         if "truncated file" in str(exc):
             # Cut short (a copy that stopped, a full disk): HDF5's SWMR reader would retry the
@@ -252,7 +258,7 @@ def open_log(path) -> h5py.File:
         # A writer killed before close leaves the "open for write" flag; SWMR readers
         # are allowed through, and see everything up to the last flush.
         try:
-            log = h5py.File(path, "r", swmr=True)
+            log = h5py.File(path, "r", swmr=True, **nocache)
         except OSError as exc:
             raise DualdomeInputError(f"log: cannot open {path}: {exc}") from None
     if not (isinstance(log.get("time"), h5py.Dataset) and isinstance(log.get("status"), h5py.Dataset)):
