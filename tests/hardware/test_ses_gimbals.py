@@ -51,11 +51,16 @@ def test_shell_and_ring_formulas_against_numerical_integration():
     z = s + r * np.cos(pp)                                   # upper dome, flat face toward the centre
     ix_shell = np.sum(dm * (yy ** 2 + z ** 2))
     iz_shell = np.sum(dm * (x ** 2 + yy ** 2))
+    # each flange: an annulus of rectangular section centred at z = s, summed over volume elements
     rf = y["flange_mean_radius_in"] * INCH
-    m_fl = rho_al * 2 * math.pi * rf * y["flange_radial_width_in"] * y["flange_axial_height_in"] * INCH ** 2
-    dm_f = m_fl / (2 * n) * np.ones(2 * n)
-    ix_fl = np.sum(dm_f * ((rf * np.sin(az)) ** 2 + s * s))
-    iz_fl = np.sum(dm_f * rf * rf)
+    w, h = y["flange_radial_width_in"] * INCH, y["flange_axial_height_in"] * INCH
+    k = 40
+    rr = rf - 0.5 * w + (np.arange(k) + 0.5) * (w / k)
+    zz = s - 0.5 * h + (np.arange(k) + 0.5) * (h / k)
+    rg, zg, ag = np.meshgrid(rr, zz, az, indexing="ij")
+    dm_f = rho_al * rg * (w / k) * (h / k) * (2 * math.pi / (2 * n))
+    ix_fl = np.sum(dm_f * ((rg * np.sin(ag)) ** 2 + zg ** 2))
+    iz_fl = np.sum(dm_f * rg ** 2)
     ix = 2 * (ix_shell + ix_fl)                               # two domes, two flanges, mirror images
     iz = 2 * (iz_shell + iz_fl)
     est = ses.inertias_from_geometry(geom)[3]

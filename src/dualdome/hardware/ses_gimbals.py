@@ -27,7 +27,6 @@ A simulator frame of ``frame_dt = substeps * dt`` is one :func:`ses_frame_nb` ca
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -44,6 +43,7 @@ from ..gimbal.dynamics import (
     solve_spd4_into_nb,
 )
 from ..units import FOOT, FOOT_POUND, INCH, POUND_MASS, SLUG
+from .data_files import read_inertia_file, read_servo_file
 from .servo import (
     P_COULOMB,
     P_EXPONENT,
@@ -88,6 +88,20 @@ def _data_path(name: str) -> Path:
     return Path(str(resources.files("dualdome") / "data" / name))
 
 
+def _annulus(density: float, mean_radius: float, radial_width: float, axial_height: float):
+    """``(I_normal, I_diameter, mass)`` of a flat annulus of rectangular cross-section (SI).
+
+    Radii ``r -+ w/2``, height ``h``: ``m = rho 2 pi r w h``, ``I_normal = m (r^2 + w^2/4)``,
+    ``I_diameter = m (r^2/2 + w^2/8 + h^2/12)``, so ``2 I_diameter - I_normal = m h^2/6 > 0``:
+    a real ring is strictly inside the triangle inequality (the thin-ring limit ``h -> 0``
+    sits on it, and four-figure rounding can step past it).
+    """
+    m = density * 2.0 * math.pi * mean_radius * radial_width * axial_height
+    normal = m * (mean_radius ** 2 + 0.25 * radial_width ** 2)
+    diameter = m * (0.5 * mean_radius ** 2 + radial_width ** 2 / 8.0 + axial_height ** 2 / 12.0)
+    return normal, diameter, m
+
+
 def inertias_from_geometry(geom: dict) -> np.ndarray:
     """Principal moments (4, 3), kg m^2, from the ``ses_inertias.toml`` geometry tables.
 
@@ -101,15 +115,17 @@ def inertias_from_geometry(geom: dict) -> np.ndarray:
     s = 0.5 * y["hemisphere_separation_in"] * INCH
     m_shell = rho_ac * 2.0 * math.pi * r_shell ** 2 * wall
     r_fl = y["flange_mean_radius_in"] * INCH
-    m_fl = rho_al * 2.0 * math.pi * r_fl * y["flange_radial_width_in"] * y["flange_axial_height_in"] * INCH ** 2
-    yaw_axis = 2 * (2.0 / 3.0 * m_shell * r_shell ** 2) + 2 * m_fl * r_fl ** 2
+    fl_normal, fl_diam, m_fl = _annulus(rho_al, r_fl, y["flange_radial_width_in"] * INCH,
+                                        y["flange_axial_height_in"] * INCH)
+    yaw_axis = 2 * (2.0 / 3.0 * m_shell * r_shell ** 2) + 2 * fl_normal
     yaw_diam = (2 * (2.0 / 3.0 * m_shell * r_shell ** 2 + m_shell * (s * s + s * r_shell))
-                + 2 * (0.5 * m_fl * r_fl ** 2 + m_fl * s * s))
+                + 2 * (fl_diam + m_fl * s * s))
 
     def ring(table):
         r = table["ring_mean_radius_in"] * INCH
-        m = rho_al * 2.0 * math.pi * r * table["ring_radial_width_in"] * table["ring_axial_height_in"] * INCH ** 2
-        return m * r * r, 0.5 * m * r * r, 2.0 * table["hub_mass_lb"] * POUND_MASS * r * r
+        normal, diam, _ = _annulus(rho_al, r, table["ring_radial_width_in"] * INCH,
+                                   table["ring_axial_height_in"] * INCH)
+        return normal, diam, 2.0 * table["hub_mass_lb"] * POUND_MASS * r * r
 
     # pitch: ring normal x, yaw hubs at +-z; roll: ring normal z, pitch hubs at +-y;
     # alpha: ring normal y, fourth-axis hubs at +-x.
@@ -123,30 +139,20 @@ def inertias_from_geometry(geom: dict) -> np.ndarray:
 
 
 def load_default_inertias(path: str | Path | None = None) -> np.ndarray:
-    """Default principal moments (4, 3), kg m^2, read from ``data/ses_inertias.toml``."""
-    data = tomllib.loads(Path(path or _data_path("ses_inertias.toml")).read_text())
-    table = data["inertias"]
-    return check_inertias(np.array([table[f"{g}_slug_ft2"] for g in GIMBAL_NAMES]) * SLUG_FT2,
-                          "ses_inertias")
+    """Principal moments (4, 3), kg m^2, of an inertia file (default: ``data/ses_inertias.toml``).
+
+    Read and checked by :func:`dualdome.hardware.data_files.read_inertia_file` (every
+    body's moments obey the triangle inequality).
+    """
+    return check_inertias(read_inertia_file(path).principal_moments(), "ses_inertias")
 
 
 def load_default_drives(path: str | Path | None = None) -> tuple[list[DriveParams], dict]:
-    """The four drives from ``data/ses_servos.toml`` (SI), and its ``[loop]`` table."""
-    data = tomllib.loads(Path(path or _data_path("ses_servos.toml")).read_text())
-    drives = []
-    for g in GIMBAL_NAMES:
-        t = data[g]
-        drives.append(DriveParams(
-            kind=t["kind"],
-            stall_torque=t["stall_torque_ft_lb"] * FT_LB,
-            slew_rate=t["slew_rate_rad_s"],
-            torque_speed_exponent=t["torque_speed_exponent"],
-            torque_lag=t["torque_lag_s"],
-            coulomb_friction=t["coulomb_friction_ft_lb"] * FT_LB,
-            viscous_friction=t["viscous_friction_ft_lb_s"] * FT_LB,
-            friction_smoothing_rate=t["friction_smoothing_rate_rad_s"],
-        ))
-    return drives, data["loop"]
+    """The four drives (SI) of a servo file (default: ``data/ses_servos.toml``), and its ``[loop]``
+    table (``natural_frequency_rad_s``, ``damping_ratio``); read and checked by
+    :func:`dualdome.hardware.data_files.read_servo_file`."""
+    servo = read_servo_file(path)
+    return servo.drives(), servo.loop.model_dump()
 
 
 # ----------------------------------------------------------------------------
@@ -166,21 +172,29 @@ class SesGimbalParams:
     @classmethod
     def design(cls, inertias=None, beta: float = math.radians(30.0), drives=None,
                wn: float | None = None, zeta: float | None = None,
-               design_angles=(0.0, 0.0, 0.0, 0.0)) -> "SesGimbalParams":
+               design_angles=(0.0, 0.0, 0.0, 0.0), *, servo_file: str | Path | None = None,
+               inertia_file: str | Path | None = None) -> "SesGimbalParams":
         """Tune the four servos to ``wn``, ``zeta`` on the inertias seen at ``design_angles``.
 
-        Defaults: inertias and drives from the data files, wn and zeta from the
-        ``[loop]`` table (25 rad/s, 0.7). The design inertia of each axis is the diagonal
-        element ``M_ii`` of the mass matrix at ``design_angles`` (rad).
+        Defaults come from the data files, read in full by :mod:`dualdome.hardware.data_files`:
+        ``drives``, ``wn`` and ``zeta`` (its ``[loop]`` table) from ``servo_file`` (default
+        ``data/ses_servos.toml``: 25 rad/s, 0.7), ``inertias`` from ``inertia_file`` (default
+        ``data/ses_inertias.toml``). An explicit argument wins over the file. The design
+        inertia of each axis is the diagonal element ``M_ii`` of the mass matrix at
+        ``design_angles`` (rad).
         """
-        inertias = load_default_inertias() if inertias is None else check_inertias(inertias)
+        if inertias is not None and inertia_file is not None:
+            raise DualdomeInputError("inertias: give either inertias or inertia_file, not both")
+        inertias = load_default_inertias(inertia_file) if inertias is None else check_inertias(inertias)
         beta = require_in_range("beta", beta, 0.0, 0.5 * math.pi, lo_open=True)
-        default_drives, loop = load_default_drives()
-        drives = tuple(default_drives if drives is None else drives)
+        if drives is None or wn is None or zeta is None:
+            servo = read_servo_file(servo_file)
+            drives = servo.drives() if drives is None else drives
+            wn = servo.natural_frequency if wn is None else wn
+            zeta = servo.damping_ratio if zeta is None else zeta
+        drives = tuple(drives)
         if len(drives) != 4 or not all(isinstance(d, DriveParams) for d in drives):
             raise DualdomeInputError("drives: must be four DriveParams (alpha, phi, theta, psi)")
-        wn = loop["natural_frequency_rad_s"] if wn is None else wn
-        zeta = loop["damping_ratio"] if zeta is None else zeta
         q = require_finite("design_angles", design_angles).reshape(4)
         mass, _ = mass_matrix_bias_nb(q, np.zeros(4), inertias, beta)
         gains = tuple(design_rate_augmented_gains(mass[i, i], drives[i], wn, zeta) for i in range(4))

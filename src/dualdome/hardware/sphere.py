@@ -16,9 +16,7 @@ function takes the eye position explicitly.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -141,10 +139,12 @@ def require_point_inside(name: str, p, radius: float, margin: float = 0.0) -> np
     return arr
 
 
-def load_projection_data() -> dict:
-    """The packaged ``data/projection.toml`` as a dict (units in the key names)."""
-    path = Path(__file__).resolve().parent.parent / "data" / "projection.toml"
-    return tomllib.loads(path.read_text())
+def load_projection_data(path=None) -> dict:
+    """A projection file (default: the packaged ``data/projection.toml``) as a dict (units in the
+    key names), read and checked by :func:`dualdome.hardware.data_files.read_projection_file`."""
+    from .data_files import read_projection_file
+
+    return read_projection_file(path)
 
 
 @dataclass(frozen=True)

@@ -164,21 +164,16 @@ def station_defaults() -> dict:
     return tomllib.loads(text)
 
 
-def _read_toml(scenario: Scenario, name: str, field: str) -> tuple:
-    import tomllib
-
-    path = resolve_path(scenario, name)
-    try:
-        return path, tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise DualdomeInputError(f"{field}: cannot read {path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise DualdomeInputError(f"{field}: {path} is not valid TOML: {exc}") from None
-
-
 def make_station(name: str, config: StationConfig, scenario: Scenario):
-    """The station (sphere) of vehicle ``name``; unset fields from the data files."""
-    from ..hardware.ses_gimbals import SesGimbalParams, load_default_drives, load_default_inertias
+    """The station (sphere) of vehicle ``name``; unset fields from the data files.
+
+    Every hardware file the station names (``servo_file``, ``inertia_file``,
+    ``projection_file``) is read in full and validated by :mod:`dualdome.hardware.data_files`:
+    the servo file gives the drives AND the loop design (natural frequency, damping) the
+    sky-Earth servos are tuned to.
+    """
+    from ..hardware.data_files import read_inertia_file, read_projection_file, read_servo_file
+    from ..hardware.ses_gimbals import SesGimbalParams
 
     defaults = station_defaults()
     law = config.drive_law or defaults["drive_law"]
@@ -186,17 +181,14 @@ def make_station(name: str, config: StationConfig, scenario: Scenario):
     alpha0 = config.alpha0_deg if config.alpha0_deg is not None else defaults["alpha0_deg"]
     beta = math.radians(config.beta_deg)
     where = f"stations.{name}"
-    inertias = drives = projection = None
+    projection = None
     try:
-        if config.inertia_file:
-            path, _ = _read_toml(scenario, config.inertia_file, f"{where}.inertia_file")
-            inertias = load_default_inertias(path)
-        if config.servo_file:
-            path, _ = _read_toml(scenario, config.servo_file, f"{where}.servo_file")
-            drives = load_default_drives(path)[0]
+        inertias = read_inertia_file(_named(scenario, config.inertia_file)).principal_moments()
+        servo = read_servo_file(_named(scenario, config.servo_file))
         if config.projection_file:
-            _, projection = _read_toml(scenario, config.projection_file, f"{where}.projection_file")
-        params = SesGimbalParams.design(inertias=inertias, beta=beta, drives=drives)
+            projection = read_projection_file(_named(scenario, config.projection_file))
+        params = SesGimbalParams.design(inertias=inertias, beta=beta, drives=servo.drives(),
+                                        wn=servo.natural_frequency, zeta=servo.damping_ratio)
         return DomeStation(name, frame_dt=scenario.frame_dt, beta=beta, law=law, gain=gain,
                            servos=config.servos, substeps=scenario.hardware_substeps,
                            alpha0=math.radians(alpha0), ses_params=params, projection=projection)
@@ -205,7 +197,13 @@ def make_station(name: str, config: StationConfig, scenario: Scenario):
     except DualdomeInputError as exc:
         msg = str(exc)
         top_level = msg.startswith((where, "hardware_substeps"))
-        raise DualdomeInputError(msg if top_level else f"{where}: {msg}") from None
+        raise DualdomeInputError(msg if top_level else
+                                 "\n".join(f"{where}: {line}" for line in msg.splitlines())) from None
+
+
+def _named(scenario: Scenario, name: str | None):
+    """The path of a data file the scenario names (relative to the scenario file), or None."""
+    return None if not name else resolve_path(scenario, name)
 
 
 def build_simulator(scenario: Scenario, *, servos: str | None = None) -> Simulator:
