@@ -1,8 +1,10 @@
 """Paper Table 2 case (p, q, r) = (6, 3, 0) rad/s with drive law Eq. (4), through the hardware model.
 
 Kinematic commands (angles and rates of the four gimbals) come from the lead's tracker
-(dualdome.gimbal.tracker.track_body_rates: constant body rates reached through a 1 s
-first-order lag, as in the paper's Sec. 9); they drive the coupled servo + dynamics model
+(dualdome.gimbal.tracker.track_body_rates: constant body rates reached through a
+first-order lag, as in the paper's Sec. 8.4, "modified by a first-order lag to control the
+onset acceleration"; its 1 s time constant is dualdome's assumption, the paper gives none);
+they drive the coupled servo + dynamics model
 (dualdome.hardware.ses_gimbals). Printed per gimbal: maximum drive torque, rate,
 acceleration, tracking error (command - actual), the deviation from the matched
 reference servo (the 25 rad/s, 0.7 ideal servo fed the same commands: what the paper's

@@ -14,7 +14,8 @@ Magnitudes ``f(theta)`` (``gain`` K in rad/s, ``cone`` in rad, default 60 deg = 
 * ``Eq2``:            ``f = K |sin theta|`` (limit-cycles about a nonzero minimum of |theta|)
 * ``Eq2Constrained``: Eq. (2), but alpha_dot = 0 where K sin theta cannot be driven to zero
   (the attitude's reachable minimum of |theta| is above zero) unless |theta| is still
-  outside the cone: the "two levels, 0 and 60 deg" of the paper
+  outside the cone: the paper's "minimize theta to two different levels, one at 0 deg and
+  the other at 60 deg" (Sec. 8.1)
 * ``Eq3``:            ``f = K H``, H = 1 if |theta| >= cone else 0 (a step at the cone edge)
 * ``Eq4``:            ``f = H K sin(|theta| - cone)`` (continuous at the cone edge)
 * ``Frozen``:         ``f = 0``: a three-gimbal system, for comparison.

@@ -1,8 +1,8 @@
 """Independent derivation of the four-gimbal dynamics by Lagrange's method (sympy.physics.mechanics).
 
-The paper checked its Euler equations (Eqs. 5-8) "by an independent derivation using the
-Lagrange formulation"; this module does the same. The gimbals are sympy rigid bodies in
-frames chained with ``orient_axis`` (sympy's ``B.dcm(A)`` of an axis rotation is the passive
+The paper checked its Euler equations (Eqs. 5-8): "an independent derivation of Eqs. (5-8)
+was made using the Lagrange formulation" (Sec. 8.2); this module does the same. The gimbals
+are sympy rigid bodies in frames chained with ``orient_axis`` (sympy's ``B.dcm(A)`` of an axis rotation is the passive
 matrix of the paper's Eq. (1)); angular velocities come from sympy's own frame kinematics,
 the kinetic energy is ``sum 0.5 w_k . I_k . w_k``, and the drive torques enter as equal and
 opposite torques on neighbouring gimbals. Nothing here shares code with

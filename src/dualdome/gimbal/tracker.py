@@ -7,8 +7,10 @@ alpha under a drive law with classical RK4 at a fixed step, and at every sample
 solves Eq. (1) for the inner three angles and the gimbal rates and accelerations.
 
 Body rates follow the paper's constant-rate test cases (Table 2) with a first-order
-lag onset: ``omega(t) = omega_final (1 - exp(-t / lag))``. The default lag of 1 s keeps
-the onset accelerations within Table 1 (8 rad/s^2 for p = 8 rad/s, 3 rad/s^2 for q, r = 3).
+lag onset: ``omega(t) = omega_final (1 - exp(-t / lag))`` (Sec. 8.4: the rates were
+"modified by a first-order lag to control the onset acceleration"). The paper gives no time
+constant: the default lag of 1 s is dualdome's assumption, chosen so that the onset
+accelerations stay within Table 1 (8 rad/s^2 for p = 8 rad/s, 3 rad/s^2 for q, r = 3).
 
 Fourth-axis acceleration is the backward difference of the commanded alpha_dot over one
 step: it converges to the law's derivative where the law is smooth (Eq. 4) and shows a
@@ -42,7 +44,7 @@ from .kinematics import (
 # Table 2 of the paper: body rates (p, q, r) of the constant-rate test cases, rad/s, by name.
 TABLE2_PRESETS = TABLE2_RATES
 
-DEFAULT_LAG = 1.0   # s, first-order onset lag: keeps onset accelerations within Table 1
+DEFAULT_LAG = 1.0   # s, first-order onset lag [assumption, not the paper's]: onsets within Table 1
 DEFAULT_DT = 0.002  # s
 
 

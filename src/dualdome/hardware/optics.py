@@ -21,7 +21,8 @@ them: it has to know the hardware it drives).
 Target mirror system
 --------------------
 The beam leaves the projector lens along the fixed azimuth axis ``a`` (tilted 25 deg from
-the sphere vertical, paper Sec. 2.3) and meets the mirror at ``mirror_centre``; the mirror
+the sphere vertical: the reading dualdome takes of the paper's "mounted at a 25 deg
+inclination to the sphere horizontal", Sec. 2.3; docs/projection.md gives both readings) and meets the mirror at ``mirror_centre``; the mirror
 turns about ``a`` (azimuth drive, angle A) and about the yoke axis ``a x n(A)``
 (elevation drive), so the reflected beam leaves along
 ``d(A, E) = cos E n(A) + sin E a`` with ``n(A) = cos A x_Q + sin A y_Q``. The mirror

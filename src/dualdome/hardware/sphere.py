@@ -179,7 +179,8 @@ class Sphere:
 
     @property
     def inches_per_degree(self) -> float:
-        """Arc length on the screen per degree seen from the centre, in (paper: "about 4 in")."""
+        """Arc length on the screen per degree seen from the centre, in (paper Sec. 8.4: "One degree of angular
+        separation corresponds to 4 in."; 4.19 in on the 40-ft sphere)."""
         return self.radius * DEG / INCH
 
     def degrees_to_inches(self, angle_deg):

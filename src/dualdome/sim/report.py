@@ -36,7 +36,7 @@ from .channels import (DELTA_COMPONENTS, DELTA_XYZ, GIMBALS, PHASE, RANGE, RANGE
                        TABLE1_RANGE, TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE, station_path)
 from .recorder import is_complete, n_frames, open_log
 
-INCH_PER_DEG = Sphere().inches_per_degree       # 4.19 in on the 40-ft sphere; the paper says "about 4"
+INCH_PER_DEG = Sphere().inches_per_degree       # 4.19 in on the 40-ft sphere; the paper (Sec. 8.4) says 4 in
 ALPHA_MOVING = 1e-9                              # |alpha_dot| above this, rad/s: fourth gimbal moving
 
 # How each unit is shown to people: (display unit, factor from the SI unit).

@@ -8,7 +8,8 @@ One frame (period ``1 / frame_rate_hz``)::
     recorder.append(t, vehicle values + station values)
 
 Both vehicles see each other's state from the start of the frame, so the order in
-which they are stepped does not matter (the facility's central computer did the same).
+which they are stepped does not matter (dualdome's choice; the paper does not say how its
+CDC 6600 program ordered the two vehicles).
 The loop does no I/O of its own: the recorder buffers in memory and writes once per
 flush interval, and the progress callback is called once per simulated second.
 Real-time pacing is a separate concern and lives outside this loop.

@@ -49,7 +49,7 @@ from .state import VehicleState
 
 # Table 2 of the paper by case number 1-4 (the paper's row order), rad/s.
 TABLE2_RATES = dict(enumerate(PAPER_TABLE2.values(), start=1))
-DEFAULT_LAG = 1.0       # s: keeps the onset accelerations within Table 1 (p_dot <= 8 rad/s^2)
+DEFAULT_LAG = 1.0       # s [assumption; Sec. 8.4 gives no value]: onset accelerations within Table 1 (p_dot <= 8 rad/s^2)
 
 _SQRT3 = math.sqrt(3.0)
 _C1 = 0.5 - _SQRT3 / 6.0
