@@ -14,6 +14,7 @@ part of a frame is called again and again on that state, best of ``--repeats``:
 * ``commands_kernel``   -- its interface-computing part (geometry, sky-Earth, drive law, target);
 * ``ses_frame``         -- its sky-Earth gimbal hardware part (``ses_frame_nb``, the RK4 substeps);
 * ``optics_kernel``     -- its optics part (V0, B, Delta);
+* ``buffet_eye``        -- ``BuffetEyeMotion.step``: the eye on the buffet mechanism's arm;
 * ``cockpit``           -- ``CockpitDrives.step_array``;
 * ``record_frame``      -- both vehicles' values and ``Recorder.append`` of one frame, flushes
   included (one flush per simulated second), into a temporary file.
@@ -73,11 +74,13 @@ def main() -> None:
     vehicle_args = (own.position_ned, own.velocity_ned, own.quat_body_from_ned, own.omega_body,
                     own.omega_dot_body, own.eye_body, other.position_ned, other.velocity_ned,
                     other.quat_body_from_ned, st.frame_dt)
-    t("station_kernel", lambda: S.station_frame_nb(*vehicle_args, *fixed, prev, out))
+    eye = st._eye.copy()
+    t("station_kernel", lambda: S.station_frame_nb(*vehicle_args, *fixed, prev, eye, out))
     t("commands_kernel", lambda: S.commands_frame_nb(*vehicle_args, *fixed[:9], out))
     commands = prev[0:8].copy()
     t("ses_frame", lambda: ses_frame_nb(ses, commands, st._params, st.hw_dt, st.substeps))
-    t("optics_kernel", lambda: S.optics_frame_nb(ses, ideal, *fixed[1:7], out))
+    t("optics_kernel", lambda: S.optics_frame_nb(ses, ideal, *fixed[1:7], eye, out))
+    t("buffet_eye", lambda: st.buffet_eye.step(0.0))
     t("cockpit", lambda: st.cockpit.step_array(own))
     # Recorder: one frame's values, flushes included.
     values: dict = {}

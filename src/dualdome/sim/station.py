@@ -21,7 +21,10 @@ Per frame, from the own and the other aircraft's states at the end of the frame:
 4. **Cockpit drives** (:class:`dualdome.interface.cockpit.CockpitDrives`): instruments,
    attitude-indicator gimbals, buffet and g-suit commands.
 5. **Optics** (:func:`dualdome.hardware.optics.projection_errors_nb`): from the *actual*
-   hardware state, the horizon ray V0 and the target image ray B seen from the eye, and
+   hardware state, the horizon ray V0 and the target image ray B seen from the eye (where
+   the buffet mechanism put it, :mod:`dualdome.hardware.buffet_motion`, under the buffet
+   command sent at the frame's start; the interface computing aims from the design eye
+   point, as the facility's did: docs/projection.md), and
    Delta = the rotation vector taking V0 into B, sphere axes, rad (Fig. 10's Delta X, Y, Z).
 """
 
@@ -39,6 +42,7 @@ from ..gimbal.drive_laws import alpha_rate_for_attitude_nb, make_law
 from ..gimbal.dynamics import inverse_dynamics_nb
 from ..gimbal.kinematics import dcm_transparency_from_mount_nb, gimbal_accelerations_nb, inner_angles_nb
 from ..interface.sky_earth import sky_earth_commands_nb
+from ..hardware.buffet_motion import BuffetEyeMotion
 from ..hardware.optics import SkyEarthGeometry, TargetProjectorGeometry, projection_errors_nb
 from ..hardware.servo import REFERENCE_WN, REFERENCE_ZETA, ideal_discretization, ideal_servo_step_nb
 from ..hardware.ses_gimbals import ses_frame_nb
@@ -199,16 +203,17 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
 
 @njit(cache=True)
 def optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, out) -> None:
+                    mirror_centre, dcm_sphere_from_q, eye, out) -> None:
     """The hardware part of ``out`` (``F_HW`` on) from the hardware state and this frame's commands.
 
     The optics (:func:`dualdome.hardware.optics.projection_errors_nb`) trace the actual
-    gimbal angles, lamp position and mirror angles toward this frame's line of sight.
+    gimbal angles, lamp position and mirror angles toward this frame's line of sight, and
+    see V0 and B from ``eye`` (m, sphere axes: where the buffet mechanism put the pilot's eye).
     """
     angles = ses[0:4].copy()
     lamp = ideal_state[0:3, 0].copy()
     mirror = ideal_state[3:5, 0].copy()
-    optics = projection_errors_nb(angles, lamp, mirror, out[F_GEO + 3:F_GEO + 6], np.zeros(3), gimbal_centre,
+    optics = projection_errors_nb(angles, lamp, mirror, out[F_GEO + 3:F_GEO + 6], eye, gimbal_centre,
                                   dcm_body_from_mount, dcm_t_from_ned, par[P_BETA],
                                   par[P_TRANSPARENCY_RADIUS], par[P_SEPARATION], mirror_centre,
                                   dcm_sphere_from_q, par[P_LENS_TO_MIRROR], par[P_SCREEN_RADIUS])
@@ -229,12 +234,13 @@ def optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, d
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                      other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, ses, ses_params,
-                     ideal_state, ideal_ad, ideal_b0, ideal_b1, start, out) -> bool:
+                     ideal_state, ideal_ad, ideal_b0, ideal_b1, start, eye, out) -> bool:
     """One whole frame with the hardware servo models: commands, hardware, optics, into ``out``.
 
     ``start`` is the previous frame's array (its commands were sent at the start of this
     frame and ramp at their rates within it); ``ses`` (SES state) and ``ideal_state``
-    (lamp and mirror servos, (5, 2)) are advanced in place. False: no line of sight
+    (lamp and mirror servos, (5, 2)) are advanced in place; ``eye`` (m, sphere axes) is the
+    pilot's eye at the frame's end, seen from by the optics. False: no line of sight
     (nothing but the geometry and alpha moved).
     """
     if not commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
@@ -247,7 +253,7 @@ def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye,
     new_ideal = ideal_servo_step_nb(ideal_state, start[13:18], start[18:23], ideal_ad, ideal_b0, ideal_b1)
     ideal_state[:, :] = new_ideal
     optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, out)
+                    mirror_centre, dcm_sphere_from_q, eye, out)
     return True
 
 
@@ -315,6 +321,8 @@ class DomeStation:
         from ..interface.cockpit import CockpitDrives
 
         self.cockpit = CockpitDrives(self.frame_dt)
+        # The buffet mechanism moves the pilot's eye (sphere axes) on its arm about the screen.
+        self.buffet_eye = BuffetEyeMotion(self.frame_dt, self.ses_geometry.screen_radius)
         g, tg = self.ses_geometry, self.target_geometry
         self._par = np.array([self.law.code, self.law.gain, self.law.cone, self.beta, g.screen_radius,
                               g.transparency_radius, g.separation, tg.lens_to_mirror, self.hw_dt,
@@ -378,6 +386,9 @@ class DomeStation:
             Channel(p[COCKPIT_BUFFET], (2,), "1", "", "buffet severity (0..1) and buffet servo "
                     "acceleration command (m/s^2, within +-1 g)", ("severity", "accel_m_s2")),
             Channel(p[COCKPIT_GSUIT], (), "Pa", "", "g-suit pressure command (gauge)"),
+            Channel(p[COCKPIT_EYE], (3,), "m", "sphere", "pilot's eye moved by the buffet mechanism (on its arm "
+                    "about the screen point ahead), from the sphere centre; V0 and B are seen from it",
+                    ("x", "y", "z")),
         ]
 
     # ------------------------------------------------------------------ stepping
@@ -389,6 +400,8 @@ class DomeStation:
         self.target_interface.reset()
         self.cockpit.attitude_indicator.reset()
         self.cockpit.g_meter.reset()
+        self._eye = self.buffet_eye.reset()
+        self._buffet_accel = 0.0
         out = self._commands(own, other, 0.0)
         self._ses = np.zeros(self._state_size)
         self._ideal_state = np.empty((5, 2))
@@ -407,6 +420,8 @@ class DomeStation:
         if abs(dt - self.frame_dt) > 1e-12 * self.frame_dt:
             raise DualdomeInputError(f"dt: station {self.name} was built for frames of "
                                      f"{self.frame_dt:g} s, got {dt:g} s")
+        # The cockpit moves under the buffet command sent at the frame's start.
+        self._eye = self.buffet_eye.step(self._buffet_accel)
         if self.perfect:
             out = self._commands(own, other, dt)
             self._ses[20:24] = 0.0
@@ -415,7 +430,8 @@ class DomeStation:
             out = np.empty(N_FRAME)
             if not station_frame_nb(own.position_ned, own.velocity_ned, own.quat_body_from_ned, own.omega_body,
                                     own.omega_dot_body, own.eye_body, other.position_ned, other.velocity_ned,
-                                    other.quat_body_from_ned, dt, *self._frame_args, self._out, out):
+                                    other.quat_body_from_ned, dt, *self._frame_args, self._out, self._eye,
+                                    out):
                 self._no_line_of_sight(own, other, out)
         return self._finish(out, own)
 
@@ -448,12 +464,13 @@ class DomeStation:
                                           self.beta)
         g, tg = self.ses_geometry, self.target_geometry
         optics_frame_nb(s, self._ideal_state, self._par, g.gimbal_centre, g.dcm_body_from_mount,
-                        g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, out)
+                        g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, self._eye, out)
 
     def _finish(self, out: np.ndarray, own: VehicleState) -> dict:
         """Keep ``out`` for the next frame's hardware; step the cockpit; the values by channel path."""
         self._out = out
         ck = self.cockpit.step_array(own)
+        self._buffet_accel = float(ck[CK_BUFFET][1])     # sent to the buffet mechanism next frame
         p = self._paths
         return {
             p[SES_COMMANDED_ANGLES]: out[F_SES_ANGLES], p[SES_COMMANDED_RATES]: out[F_SES_RATES],
@@ -467,6 +484,7 @@ class DomeStation:
             p[ASPECT]: out[F_ASPECT],
             p[COCKPIT_AI]: ck[CK_AI], p[COCKPIT_AIRSPEED]: ck[CK_AIRSPEED], p[COCKPIT_HEADING]: ck[CK_HEADING],
             p[COCKPIT_G]: ck[CK_G], p[COCKPIT_BUFFET]: ck[CK_BUFFET], p[COCKPIT_GSUIT]: ck[CK_GSUIT],
+            p[COCKPIT_EYE]: self._eye,
         }
 
 
@@ -491,8 +509,9 @@ COCKPIT_HEADING = "cockpit/heading"
 COCKPIT_G = "cockpit/g_meter"
 COCKPIT_BUFFET = "cockpit/buffet"
 COCKPIT_GSUIT = "cockpit/gsuit_pressure"
+COCKPIT_EYE = "cockpit/eye"
 _CHANNEL_NAMES = (SES_COMMANDED_ANGLES, SES_COMMANDED_RATES, SES_ANGLES, SES_RATES, SES_ACCELS,
                   SES_TORQUES, SES_ERRORS, SES_FLAGS, SES_COS_THETA, LAMP_COMMANDED, LAMP,
                   MIRROR_COMMANDED, MIRROR, MODEL_ANGLES, ZOOM, FOCUS, THROW, RANGE_FLAGS,
                   DELTA_XYZ, V0, B, LOS_BODY, RANGE, RANGE_RATE, ASPECT, COCKPIT_AI, COCKPIT_AIRSPEED,
-                  COCKPIT_HEADING, COCKPIT_G, COCKPIT_BUFFET, COCKPIT_GSUIT)
+                  COCKPIT_HEADING, COCKPIT_G, COCKPIT_BUFFET, COCKPIT_GSUIT, COCKPIT_EYE)
