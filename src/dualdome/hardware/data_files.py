@@ -178,14 +178,6 @@ class InertiaFile(_Table):
         """(4, 3) principal moments, kg m^2, rows alpha, phi, theta, psi."""
         return np.array([getattr(self.inertias, f"{g}_slug_ft2") for g in GIMBALS]) * SLUG_FT2
 
-    def geometry(self) -> dict:
-        """The geometry tables as a plain dict (for :func:`~dualdome.hardware.ses_gimbals.inertias_from_geometry`)."""
-        names = ("materials", "yaw_gimbal", "pitch_gimbal", "roll_gimbal", "alpha_gimbal")
-        missing = [n for n in names if getattr(self, n) is None]
-        if missing:
-            raise DualdomeInputError(f"inertia file: has no geometry tables {missing}")
-        return {n: getattr(self, n).model_dump() for n in names}
-
 
 def triangle_problem(moments) -> str | None:
     """None, or what is wrong when principal moments break ``I_a <= I_b + I_c``.
