@@ -4,9 +4,10 @@ A tag must cite at least one section (``Sec. 2.3``, ``Sec. 8.1/8.4``, ``Sec. 1 a
 table (``Table 1``) that exists in the paper, and must carry something checkable there:
 every quotation on the tag ("...", split at an ellipsis) must appear in the cited sections'
 text; on a line ``key = number`` the number must be the quotation's (when it holds numbers)
-or, without a quotation, appear in the cited text. A tag with neither fails. The comparison normalizes the paper's OCR/LaTeX
-(``$\\pm 1~g$`` -> ``+-1 g``, en dashes, ``\\frac{1}{2}`` -> ``1/2``, thousands commas) and
-case; nothing else.
+or, without a quotation, appear in the cited text. A tag with neither fails. The comparison
+normalizes the paper's OCR/LaTeX (``$\\pm 1~g$`` -> ``+-1 g``, dashes and hyphens,
+``\\frac{1}{2}`` -> ``1/2``, thousands commas, footnote marks, spaces before punctuation)
+and case; nothing else.
 
 The paper is the project's specification (``shared/paper``, beside the repository); the
 test looks for it upward from here or at ``$DUALDOME_PAPER``.

@@ -15,7 +15,7 @@ import pytest
 from dualdome.errors import DualdomeInputError
 from dualdome.hardware import data_files as df
 from dualdome.hardware import ses_gimbals as ses
-from dualdome.units import FOOT_POUND, INCH, POUND_MASS, SLUG_FT2
+from dualdome.units import FOOT_POUND, INCH, POUND_MASS
 
 
 def raw(name):

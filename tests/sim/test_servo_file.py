@@ -106,7 +106,8 @@ def test_closed_loop_response_in_the_station_has_the_servo_files_design(tmp_path
 
 
 def test_a_bad_servo_file_is_refused_naming_the_station_file_and_field(tmp_path):
-    text = packaged_path("ses_servos.toml").read_text().replace("stall_torque_ft_lb = 25.0 ", "stall_torque_ft_lb = -25.0 ")
+    text = packaged_path("ses_servos.toml").read_text()
+    text = text.replace("stall_torque_ft_lb = 25.0 ", "stall_torque_ft_lb = -25.0 ")
     (tmp_path / "bad.toml").write_text(text)
     with pytest.raises(DualdomeInputError) as err:
         run_yaw_step(tmp_path, "bad.toml")
