@@ -124,3 +124,12 @@ def test_an_unphysical_inertia_file_is_refused_naming_the_body(tmp_path):
     msg = str(err.value)
     assert msg.startswith(f"stations.A: inertia_file {tmp_path / 'inertias.toml'}: inertias: theta_slug_ft2: ")
     assert "triangle inequality" in msg
+
+
+def test_a_bad_projection_file_is_refused_naming_the_station_file_and_field(tmp_path):
+    text = packaged_path("projection.toml").read_text().replace("diameter_ft = 40.0 ", "diameter_ft = 0.0 ")
+    (tmp_path / "proj.toml").write_text(text)
+    with pytest.raises(DualdomeInputError) as err:
+        run_yaw_step(tmp_path, str(packaged_path("ses_servos.toml")), 'projection_file = "proj.toml"\n')
+    assert str(err.value).startswith(f"stations.A: projection_file {tmp_path / 'proj.toml'}: sphere.diameter_ft: "
+                                     "must be > 0")
