@@ -4,6 +4,11 @@ Truths: an independent computation of range, line of sight, aspect and antenna-t
 scipy's rotations (not dualdome.frames); finite differences of range, LOS direction, azimuth and
 elevation along two prescribed-motion trajectories; hand-placed configurations (dead ahead,
 head-on, abeam); the paper's Table 1 for the envelope limits.
+
+The hand-made states are placed in an Earth-fixed Cartesian tangent plane T (the local NED axes
+at Langley, :mod:`wgs84_oracle`, independent WGS-84 formulas): their ECEF positions, velocities
+and attitudes relative to their own local NED are exact, so the flat-frame truths computed in T
+hold for the round-Earth geometry (directions given in the own local NED are turned from T).
 """
 
 import math
@@ -13,24 +18,35 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from dualdome.errors import DualdomeInputError
-from dualdome.frames import dcm_from_quat, quat_from_euler321
+from dualdome.frames import quat_from_dcm
 from dualdome.geometry import TABLE1_LIMITS, EnvelopeMonitor, geometry_pair, relative_geometry
 from dualdome.units import FOOT
 from dualdome.vehicle.prescribed import LaggedConstantRates, PrescribedVehicle
 from dualdome.vehicle.state import VehicleState
+from wgs84_oracle import TangentPlane, ned_axes, transport_rate
+
+PLANE = TangentPlane()
 
 
 def state(name, pos, vel, euler=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0), eye=(0.0, 0.0, 0.0), t=0.0,
           omega_dot=(0.0, 0.0, 0.0), nz=1.0, ny=0.0, roc=None):
-    q = quat_from_euler321(*euler)
+    """A state at ``pos``, ``vel``, ``euler``, ``omega`` given relative to the tangent plane T."""
     vel = np.asarray(vel, float)
+    p = PLANE.place(pos, vel, euler, omega)
+    c = p["dcm_body_from_ned"]
     return VehicleState(
-        t=t, position_ned=np.asarray(pos, float), latitude=0.0, longitude=0.0, altitude=-pos[2],
-        velocity_ned=vel, velocity_body=dcm_from_quat(q) @ vel, quat_body_from_ned=q,
-        omega_body=np.asarray(omega, float), omega_dot_body=np.asarray(omega_dot, float),
-        load_factor_normal=nz, load_factor_lateral=ny, mach=0.9, true_airspeed=float(np.linalg.norm(vel)),
-        angle_of_attack=0.0, sideslip=0.0, rate_of_climb=-vel[2] if roc is None else roc,
-        eye_body=np.asarray(eye, float), name=name)
+        t=t, position_ned=np.asarray(pos, float), latitude=p["latitude"], longitude=p["longitude"],
+        altitude=p["altitude"], velocity_ned=p["velocity_ned"], velocity_body=c @ p["velocity_ned"],
+        quat_body_from_ned=quat_from_dcm(c), omega_body=p["omega_body"],
+        omega_dot_body=np.asarray(omega_dot, float), load_factor_normal=nz, load_factor_lateral=ny, mach=0.9,
+        true_airspeed=float(np.linalg.norm(vel)), angle_of_attack=0.0, sideslip=0.0,
+        rate_of_climb=-vel[2] if roc is None else roc, eye_body=np.asarray(eye, float), name=name,
+        position_ecef=p["position_ecef"], velocity_ecef=p["velocity_ecef"])
+
+
+def own_ned_from_t(s):
+    """DCM T -> the own local NED of state ``s``."""
+    return ned_axes(s.latitude, s.longitude) @ PLANE.t_from_ecef.T
 
 
 def scipy_dcm_ned_from_body(euler):
@@ -44,22 +60,23 @@ def test_against_an_independent_computation():
         e_own = rng.uniform([-math.pi, -1.5, -math.pi], [math.pi, 1.5, math.pi])
         e_tgt = rng.uniform([-math.pi, -1.5, -math.pi], [math.pi, 1.5, math.pi])
         eye = rng.normal(size=3)
-        own = state("A", rng.normal(size=3) * 3000, rng.normal(size=3) * 200, e_own,
-                    omega=rng.normal(size=3), eye=eye)
-        tgt = state("B", rng.normal(size=3) * 3000, rng.normal(size=3) * 200, e_tgt)
+        own_pos, own_vel, omega = rng.normal(size=3) * 3000, rng.normal(size=3) * 200, rng.normal(size=3)
+        tgt_pos, tgt_vel = rng.normal(size=3) * 3000, rng.normal(size=3) * 200
+        own = state("A", own_pos, own_vel, e_own, omega=omega, eye=eye)
+        tgt = state("B", tgt_pos, tgt_vel, e_tgt)
         g = relative_geometry(own, tgt)
         r_own = scipy_dcm_ned_from_body(e_own)
         r_tgt = scipy_dcm_ned_from_body(e_tgt)
-        r = tgt.position_ned - (own.position_ned + r_own @ eye)
+        r = tgt_pos - (own_pos + r_own @ eye)                  # all in the Earth-fixed T
         los_ned = r / np.linalg.norm(r)
         los_body = r_own.T @ los_ned
         assert g.range == pytest.approx(np.linalg.norm(r), rel=1e-12)
-        np.testing.assert_allclose(g.los_ned, los_ned, atol=1e-12)
+        np.testing.assert_allclose(g.los_ned, own_ned_from_t(own) @ los_ned, atol=1e-12)
         np.testing.assert_allclose(g.los_body, los_body, atol=1e-12)
         assert g.antenna_train == pytest.approx(math.acos(np.clip(los_body[0], -1, 1)), abs=1e-7)
         assert g.aspect == pytest.approx(math.acos(np.clip(r_tgt[:, 0] @ los_ned, -1, 1)), abs=1e-7)
-        v_eye = own.velocity_ned + r_own @ np.cross(own.omega_body, eye)
-        assert g.range_rate == pytest.approx(los_ned @ (tgt.velocity_ned - v_eye), abs=1e-9)
+        v_eye = own_vel + r_own @ np.cross(omega, eye)
+        assert g.range_rate == pytest.approx(los_ned @ (tgt_vel - v_eye), abs=1e-9)
         # The LOS frame's x axis is the LOS; the target attitude composes back.
         np.testing.assert_allclose(g.dcm_los_from_body @ g.los_body, [1.0, 0.0, 0.0], atol=1e-12)
         np.testing.assert_allclose(g.dcm_target_from_los @ g.dcm_los_from_body @ r_own.T, r_tgt.T, atol=1e-12)
@@ -119,8 +136,8 @@ def test_pair_is_symmetric_in_range():
     assert gab.own == "A" and gab.target == "B" and gba.own == "B"
     # Only A has an eye offset: the ranges differ by at most its length, the CG-CG range agrees.
     assert abs(gab.range - gba.range) <= np.linalg.norm(sa.eye_body) + 1e-9
-    cg_range = np.linalg.norm(sb.position_ned - sa.position_ned)
-    assert gba.range == pytest.approx(np.linalg.norm(sa.position_ned - sb.position_ned), rel=1e-12)
+    cg_range = np.linalg.norm(sb.position_ecef - sa.position_ecef)
+    assert gba.range == pytest.approx(np.linalg.norm(sa.position_ecef - sb.position_ecef), rel=1e-12)
     assert cg_range == pytest.approx(gba.range, rel=1e-12)
 
 
@@ -201,6 +218,11 @@ def test_straight_line_fly_by_matches_the_closed_form():
         rng = math.hypot(d, v * t)
         assert g.range == pytest.approx(rng, rel=1e-12)
         assert g.range_rate == pytest.approx(v * v * t / rng, abs=1e-9)
-        np.testing.assert_allclose(g.los_rate_ned, [0.0, 0.0, -v * d / rng**2], atol=1e-12)
+        # The closed form is relative to the Earth-fixed T; los_rate_ned is relative to the own
+        # local NED, which turns at the transport rate w_ne: less w_ne's part normal to the LOS.
+        w_ne = transport_rate(own.latitude, own.altitude, own.velocity_ned)
+        u = g.los_ned
+        expected = own_ned_from_t(own) @ np.array([0.0, 0.0, -v * d / rng**2]) - (w_ne - (w_ne @ u) * u)
+        np.testing.assert_allclose(g.los_rate_ned, expected, atol=1e-12)
         assert g.azimuth == pytest.approx(math.atan2(d, v * t), abs=1e-12)
         assert g.azimuth_rate == pytest.approx(-v * d / rng**2, rel=1e-9)

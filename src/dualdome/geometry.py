@@ -8,21 +8,32 @@ model in front of the TV camera must show.
 
 Frames and definitions
 ----------------------
-All positions and velocities are in the shared scenario NED frame
-(:mod:`dualdome.vehicle.earth`); ``C = dcm_body_from_ned`` of each aircraft.
+Positions and velocities are the aircraft's ECEF states (WGS-84, :mod:`dualdome.vehicle.earth`):
+``p`` the CG's ECEF position, ``v`` its velocity relative to the Earth in ECEF components.
+"NED" below is the *own* aircraft's local NED at its geodetic position (the paper's flat-Earth
+"inertial" frame is this local-level frame; it turns relative to the Earth at the transport
+rate). ``C = dcm_body_from_ned`` of each aircraft relative to its own local NED, and
+``L = dcm_ned_from_ecef`` at each aircraft's geodetic latitude and longitude (recovered from its
+ECEF position). Nothing here uses the flat scenario mapping ``position_ned``.
 
-* ``r = target CG - own eye`` (NED, m); ``range = |r|``; ``los_ned = r / range``,
-  ``los_body = C_own los_ned``.
-* Eye velocity ``v_eye = v_own + C_own^T (omega_own x eye_body)``; relative velocity
-  ``v_rel = v_target - v_eye``; ``range_rate = los . v_rel`` (m/s, negative when closing).
-* ``los_rate_ned = r x v_rel / range^2``: angular velocity of the LOS direction relative to
-  NED (inertial), NED components, rad/s. ``los_rate_body``: angular velocity of the LOS
-  direction relative to the own body, body components (what a body-mounted target mirror
-  must follow); ``u x du/dt`` with ``u = los_body``.
+* ``r = L_own (p_target - p_own - L_own^T C_own^T eye_body)``: target CG minus own eye, own NED
+  components, m; ``range = |r|``; ``los_ned = r / range``, ``los_body = C_own los_ned``.
+* Eye velocity ``v_eye = v_own + L_own^T (C_own^T (omega_own x eye_body) + omega_ne x eye_ned)``
+  (``omega_own`` is relative to the own NED, which turns at the transport rate ``omega_ne``
+  relative to the Earth, :func:`dualdome.vehicle.earth.transport_rate_ned_nb`); relative velocity
+  ``v_rel = L_own (v_target - v_eye)`` (own NED components of the velocity relative to the
+  Earth); ``range_rate = los . v_rel`` (m/s, negative when closing): exactly d(range)/dt (the
+  Earth's rotation does not change distances).
+* ``los_rate_ned``: angular velocity of the LOS direction relative to the own local NED, NED
+  components, rad/s: ``r x v_rel / range^2`` (the rate relative to the Earth) less the part of
+  ``omega_ne`` normal to the LOS. ``los_rate_body``: angular velocity of the LOS direction relative to the own
+  body, body components (what a body-mounted target mirror must follow); ``u x du/dt`` with
+  ``u = los_body``, the own body rates taken relative to the local NED.
 * ``azimuth = atan2(l_y, l_x)``, ``elevation = atan2(-l_z, hypot(l_x, l_y))`` of ``los_body``
   (elevation positive above the body x-y plane), and their time derivatives.
 * Antenna train angle ATA: angle between the own body x axis and the LOS, [0, pi].
-  Aspect angle AA: angle between the target's body x axis and the LOS from own to target,
+  Aspect angle AA: angle between the target's body x axis and the LOS from own to target
+  (both in own NED components),
   [0, pi]: 0 when own is dead astern of the target (looking at its tail), pi head-on.
   (Body axes, not velocity vectors: the display shows the airframe.)
 * LOS frame: from the own body axes, rotate by ``azimuth`` about z, then by ``elevation``
@@ -30,7 +41,9 @@ All positions and velocities are in the shared scenario NED frame
   the LOS, its y axis lies in the own body x-y plane (to the right of the LOS), its z axis
   completes the triad (towards the own "floor"). A camera looking along the LOS with its
   "down" in the own body's plane of symmetry sees the target with attitude
-  ``dcm_target_from_los = C_target C_own^T dcm_los_from_body^T`` (``quat_target_from_los``).
+  ``dcm_target_from_los = C_target L_target L_own^T C_own^T dcm_los_from_body^T``
+  (``quat_target_from_los``): the target's local NED is turned from the own one by the angle
+  the separation subtends at the Earth's centre.
   Straight above or below (``hypot(l_x, l_y) < 1e-12 range``) the azimuth is set to 0.
 
 Table 1 envelope
@@ -48,8 +61,10 @@ import numpy as np
 from numba import njit
 
 from .errors import DualdomeInputError
-from .frames import cross3, dcm_from_quat, dcm_y, dcm_z, mat_mul_t3, mat_t_vec3, mat_vec3, quat_from_dcm
+from .frames import (cross3, dcm_from_quat, dcm_y, dcm_z, mat_mul3, mat_mul_t3, mat_t_vec3, mat_vec3,
+                     quat_from_dcm)
 from .paper_tables import TABLE1_LIMITS
+from .vehicle.earth import dcm_ned_from_ecef_nb, geodetic_from_ecef_nb, transport_rate_ned_nb
 
 # Layout of the vector made by relative_geometry_nb.
 _N_GEO = 31
@@ -78,23 +93,33 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
                          tgt_vel: np.ndarray, tgt_q: np.ndarray) -> np.ndarray:
     """Relative geometry of a target seen from the own pilot's eye, as one vector.
 
-    Inputs are SI, NED positions/velocities, quaternions NED -> body, own body rates and eye
-    point in own body axes. Layout of the result: [0:3] los_body, [3:6] los_ned, [6] range,
-    [7] range_rate, [8:11] los_rate_ned, [11:14] los_rate_body, [14] azimuth, [15] elevation,
+    Inputs are SI: ECEF positions (m) and Earth-relative velocities in ECEF components (m/s) of
+    both CGs, quaternions own local NED -> body, own body rates and eye point in own body axes.
+    Layout of the result: [0:3] los_body, [3:6] los_ned (own NED), [6] range, [7] range_rate,
+    [8:11] los_rate_ned, [11:14] los_rate_body, [14] azimuth, [15] elevation,
     [16] azimuth_rate, [17] elevation_rate, [18] aspect, [19] antenna_train,
-    [20:24] quat_target_from_los, [24:27] relative position r (NED), [27:30] v_rel (NED),
+    [20:24] quat_target_from_los, [24:27] relative position r (own NED), [27:30] v_rel (own NED),
     [30] 1.0 if every value is finite and the range is not 0, else 0.0.
     """
     out = np.empty(_N_GEO)
     c_own = dcm_from_quat(own_q)
-    c_tgt = dcm_from_quat(tgt_q)
+    lat_o, lon_o, h_o = geodetic_from_ecef_nb(own_pos)
+    lat_t, lon_t, _ = geodetic_from_ecef_nb(tgt_pos)
+    l_own = dcm_ned_from_ecef_nb(lat_o, lon_o)
+    # Target attitude relative to the own NED: C_target L_target L_own^T.
+    c_tgt = mat_mul_t3(mat_mul3(dcm_from_quat(tgt_q), dcm_ned_from_ecef_nb(lat_t, lon_t)), l_own)
+    w_ne = transport_rate_ned_nb(lat_o, h_o, mat_vec3(l_own, own_vel))
     eye_ned = mat_t_vec3(c_own, own_eye)
-    eye_vel = mat_t_vec3(c_own, cross3(own_omega, own_eye))
-    r = np.empty(3)
-    v_rel = np.empty(3)
+    # Eye velocity relative to the Earth: the body turns at omega (relative to NED) plus w_ne.
+    eye_vel = mat_t_vec3(c_own, cross3(own_omega, own_eye)) + cross3(w_ne, eye_ned)
+    # Differences in ECEF (the large coordinates cancel there), then into the own NED.
+    r_e = np.empty(3)
+    v_e = np.empty(3)
     for i in range(3):
-        r[i] = tgt_pos[i] - own_pos[i] - eye_ned[i]
-        v_rel[i] = tgt_vel[i] - own_vel[i] - eye_vel[i]
+        r_e[i] = tgt_pos[i] - own_pos[i]
+        v_e[i] = tgt_vel[i] - own_vel[i]
+    r = mat_vec3(l_own, r_e) - eye_ned
+    v_rel = mat_vec3(l_own, v_e) - eye_vel
     rng = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
     u_n = r / rng
     u_b = mat_vec3(c_own, u_n)
@@ -103,8 +128,9 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
     out[6] = rng
     rdot = u_n[0] * v_rel[0] + u_n[1] * v_rel[1] + u_n[2] * v_rel[2]
     out[7] = rdot
-    out[8:11] = cross3(r, v_rel) / (rng * rng)
-    du_n = (v_rel - rdot * u_n) / rng
+    # d(los_ned)/dt relative to the own NED: relative to the Earth less omega_ne x u.
+    du_n = (v_rel - rdot * u_n) / rng - cross3(w_ne, u_n)
+    out[8:11] = cross3(u_n, du_n)
     du_b = mat_vec3(c_own, du_n) - cross3(own_omega, u_b)
     out[11:14] = cross3(u_b, du_b)
     # Azimuth / elevation of the LOS in own body axes, and their rates.
@@ -126,7 +152,8 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
     sin_aa = np.linalg.norm(cross3(x_tgt, u_n))
     out[18] = math.atan2(sin_aa, cos_aa)
     out[19] = math.atan2(math.hypot(u_b[1], u_b[2]), u_b[0])
-    # dcm_target_from_los = C_tgt C_own^T C_los_from_body^T = C_tgt (C_los_from_body C_own)^T
+    # dcm_target_from_los = C_tgt C_own^T C_los_from_body^T = C_tgt (C_los_from_body C_own)^T,
+    # C_tgt the target attitude relative to the own NED (above).
     c_los_from_ned = np.empty((3, 3))
     c_lb = _los_dcm(az, el)
     for i in range(3):
@@ -143,6 +170,16 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
     return out
 
 
+@njit(cache=True)
+def dcm_target_from_own_body_nb(geo: np.ndarray) -> np.ndarray:
+    """Passive DCM own body -> target body from a :func:`relative_geometry_nb` vector.
+
+    ``dcm_target_from_los @ dcm_los_from_body``: the target's attitude relative to the own body,
+    each relative to its own local NED (what the target model must show).
+    """
+    return mat_mul3(dcm_from_quat(geo[20:24]), _los_dcm(geo[14], geo[15]))
+
+
 @dataclass
 class RelativeGeometry:
     """What one station sees of the other aircraft at time ``t`` (SI, rad; see the module docstring).
@@ -154,13 +191,13 @@ class RelativeGeometry:
     own, target : str
         Names of the viewing and the viewed aircraft.
     los_body, los_ned : ndarray (3,)
-        Unit LOS from the own eye to the target CG, own body / NED components.
+        Unit LOS from the own eye to the target CG, own body / own local NED components.
     range : float
         Distance eye -> target CG, m.
     range_rate : float
         d(range)/dt, m/s (negative closing).
     los_rate_ned : ndarray (3,)
-        LOS angular velocity relative to NED, NED components, rad/s.
+        LOS angular velocity relative to the own local NED, NED components, rad/s.
     los_rate_body : ndarray (3,)
         LOS angular velocity relative to the own body, own body components, rad/s.
     azimuth, elevation : float
@@ -174,7 +211,7 @@ class RelativeGeometry:
     quat_target_from_los : ndarray (4,)
         Target attitude relative to the LOS frame (passive, LOS -> target body).
     relative_position_ned, relative_velocity_ned : ndarray (3,)
-        ``r`` and ``v_rel`` (NED, m and m/s).
+        ``r`` and ``v_rel`` (own local NED components, m and m/s; from the ECEF states).
     """
 
     t: float
@@ -216,8 +253,8 @@ def relative_geometry(own, target) -> RelativeGeometry:
     if own.t != target.t and abs(own.t - target.t) > 1e-9 * max(1.0, abs(own.t)):
         raise DualdomeInputError(f"target: state at t = {target.t!r} s, own at t = {own.t!r} s; "
                                  "step both vehicles together")
-    g = relative_geometry_nb(own.position_ned, own.velocity_ned, own.quat_body_from_ned, own.omega_body,
-                             own.eye_body, target.position_ned, target.velocity_ned,
+    g = relative_geometry_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
+                             own.eye_body, target.position_ecef, target.velocity_ecef,
                              target.quat_body_from_ned)
     s = g.tolist()
     if s[30] != 1.0:

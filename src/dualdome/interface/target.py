@@ -425,7 +425,8 @@ class TargetInterface:
         ----------
         los : (3,) line of sight eye -> target, sphere (own body) axes, any length > 0.
         range_m : target range, m; clamped to [range_min, range_max] and flagged.
-        dcm_target_from_ned, dcm_own_from_ned : (3, 3) the two attitudes.
+        dcm_target_from_ned, dcm_own_from_ned : (3, 3) the two attitudes, relative to one common frame
+            (only the target's attitude relative to the own body, their product, is used).
         los_dot : (3,) rate of the unit line of sight, sphere axes, 1/s (default zero).
         model_alpha : fourth-axis angle of the model gimbal, rad; default: the one giving
             the smallest |theta| (the model gimbal's response does not matter to synchronization).
@@ -442,15 +443,19 @@ class TargetInterface:
     def compute_from_states(self, own, other, model_alpha: float | None = None) -> TargetCommands:
         """Commands from two :class:`~dualdome.vehicle.state.VehicleState` records (own = this sphere).
 
-        The line of sight runs from the own pilot's eye point to the other aircraft's CG;
-        its rate in sphere (own body) axes is the NED rate turned into body axes less the
-        own body rate's turning: ``C_bn u_ned_dot - omega x u_body``.
+        The line of sight, its rate and the target's attitude come from
+        :func:`dualdome.geometry.relative_geometry` (the ECEF states, each aircraft's attitude
+        relative to its own local NED): the line of sight runs from the own pilot's eye point to
+        the other aircraft's CG, its rate in sphere (own body) axes is ``los_rate_body x los_body``,
+        and the two attitudes go to :meth:`compute` relative to the own body axes.
         """
-        los_ned, range_m, los_ned_dot = line_of_sight_ned(own, other)
-        c_bn = own.dcm_body_from_ned
-        los = c_bn @ los_ned
-        los_dot = c_bn @ los_ned_dot - np.cross(np.asarray(own.omega_body, float), los)
-        return self.compute(los, range_m, other.dcm_body_from_ned, c_bn, los_dot=los_dot, model_alpha=model_alpha)
+        from ..geometry import relative_geometry
+
+        g = relative_geometry(own, other)
+        los_dot = np.cross(g.los_rate_body, g.los_body)
+        dcm_target_from_own = g.dcm_target_from_los @ g.dcm_los_from_body
+        return self.compute(g.los_body, g.range, dcm_target_from_own, np.eye(3), los_dot=los_dot,
+                            model_alpha=model_alpha)
 
     def compute_unchecked(self, los, range_m, dcm_target_from_ned, dcm_own_from_ned, los_dot,
                           model_alpha=None) -> TargetCommands:
@@ -492,22 +497,3 @@ class TargetInterface:
         """(2, 3) unit directions from the design eye of the mirror system's two singular screen points."""
         pts = self.geometry.discontinuity_points()
         return pts / np.linalg.norm(pts, axis=1)[:, None]
-
-
-def line_of_sight_ned(own, other) -> tuple[np.ndarray, float, np.ndarray]:
-    """``(u, range, u_dot)``: unit LOS from the own eye point to the other CG (NED), m, 1/s.
-
-    ``own`` and ``other`` are :class:`~dualdome.vehicle.state.VehicleState`. The eye moves
-    with the own CG plus ``omega x eye`` (the eye is offset from the CG in body axes).
-    """
-    rel = np.asarray(other.position_ned, float) - own.eye_position_ned
-    rng = float(np.linalg.norm(rel))
-    if not np.isfinite(rng) or rng <= 0.0:
-        raise DualdomeInputError(f"other.position_ned: must differ from the own eye point (range {rng!r} m)")
-    u = rel / rng
-    c_nb = own.dcm_body_from_ned.T
-    eye_velocity = np.asarray(own.velocity_ned, float) + c_nb @ np.cross(np.asarray(own.omega_body, float),
-                                                                          np.asarray(own.eye_body, float))
-    v_rel = np.asarray(other.velocity_ned, float) - eye_velocity
-    return u, rng, (v_rel - (v_rel @ u) * u) / rng
-

@@ -62,13 +62,17 @@ def vehicle_channels(name: str) -> list[Channel]:
     """The channels recorded for vehicle ``name`` from its :class:`VehicleState`."""
     g = f"{name}/vehicle"
     ch = [
-        Channel(f"{g}/position_ned", (3,), "m", "NED", "CG relative to the scenario origin",
-                ("north", "east", "down")),
+        Channel(f"{g}/position_ned", (3,), "m", "NED",
+                "CG in the flat scenario mapping about the origin (display only)", ("north", "east", "down")),
+        Channel(f"{g}/position_ecef", (3,), "m", "ECEF", "CG position, WGS-84 ECEF (the geometry's)",
+                ("x", "y", "z")),
         Channel(f"{g}/latitude", (), "rad", "WGS84", "geodetic latitude"),
         Channel(f"{g}/longitude", (), "rad", "WGS84", "geodetic longitude"),
         Channel(f"{g}/altitude", (), "m", "MSL", "height above mean sea level"),
-        Channel(f"{g}/velocity_ned", (3,), "m/s", "NED", "CG velocity relative to the Earth",
+        Channel(f"{g}/velocity_ned", (3,), "m/s", "NED", "CG velocity relative to the Earth, own local NED",
                 ("north", "east", "down")),
+        Channel(f"{g}/velocity_ecef", (3,), "m/s", "ECEF", "CG velocity relative to the Earth, ECEF axes",
+                ("x", "y", "z")),
         Channel(f"{g}/velocity_body", (3,), "m/s", "body", "CG velocity, body axes", ("u", "v", "w")),
         Channel(f"{g}/quat_body_from_ned", (4,), "1", "NED->body",
                 "attitude quaternion, scalar first, passive NED -> body", ("w", "x", "y", "z")),
@@ -93,8 +97,8 @@ def vehicle_channels(name: str) -> list[Channel]:
 
 
 # The VehicleState fields recorded, in the order of vehicle_channels (phase excluded).
-_STATE_FIELDS = ("position_ned", "latitude", "longitude", "altitude", "velocity_ned",
-                 "velocity_body", "quat_body_from_ned", "omega_body", "omega_dot_body",
+_STATE_FIELDS = ("position_ned", "position_ecef", "latitude", "longitude", "altitude", "velocity_ned",
+                 "velocity_ecef", "velocity_body", "quat_body_from_ned", "omega_body", "omega_dot_body",
                  "load_factor_normal", "load_factor_lateral", "mach", "true_airspeed",
                  "angle_of_attack", "sideslip", "rate_of_climb")
 

@@ -33,8 +33,8 @@ import numpy as np
 from numba import njit
 
 from ..errors import DualdomeInputError, require_in_range, require_positive
-from ..frames import dcm_from_quat, mat_mul_t3, mat_t_vec3, mat_vec3
-from ..geometry import relative_geometry_nb
+from ..frames import dcm_from_quat, mat_t_vec3, mat_vec3
+from ..geometry import dcm_target_from_own_body_nb, relative_geometry_nb
 from ..gimbal.drive_laws import alpha_rate_for_attitude_nb, make_law
 from ..gimbal.dynamics import inverse_dynamics_nb
 from ..gimbal.kinematics import dcm_transparency_from_mount_nb, gimbal_accelerations_nb, inner_angles_nb
@@ -61,6 +61,9 @@ def interface_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_ey
                        law, gain, cone, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, beta,
                        screen_radius, transparency_radius, separation):
     """One frame of the station's interface computing.
+
+    ``own_pos``, ``own_vel``, ``other_pos``, ``other_vel``: ECEF positions (m) and Earth-relative
+    ECEF velocities (m/s) of the CGs (:func:`dualdome.geometry.relative_geometry_nb`).
 
     Returns ``(geometry, ses, accels, alpha_dot, los_dot)``: the vector of
     :func:`dualdome.geometry.relative_geometry_nb`, the vector of
@@ -163,9 +166,7 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
     mem[M_PHI] = ses[1]
     mem[M_PSI] = ses[3]
     mem[M_HAS_INNER] = 1.0
-    dcm_target_from_ned = dcm_from_quat(other_q)
-    dcm_own_from_ned = dcm_from_quat(own_q)
-    tgt = target_commands_nb(geo[0:3], los_dot, geo[6], mat_mul_t3(dcm_target_from_ned, dcm_own_from_ned),
+    tgt = target_commands_nb(geo[0:3], los_dot, geo[6], dcm_target_from_own_body_nb(geo),
                              mem[M_AZIMUTH], mem[M_HAS_AZIMUTH] != 0.0, 0.0, False, mem[M_MODEL_PHI],
                              mem[M_MODEL_PSI], mem[M_HAS_MODEL] != 0.0, mirror_centre, dcm_sphere_from_q,
                              par[P_LENS_TO_MIRROR], par[P_SCREEN_RADIUS], chain, dcm_k_from_model_mount)
@@ -413,8 +414,8 @@ class DomeStation:
             self._hardware_on_commands(out)
         else:
             out = np.empty(N_FRAME)
-            if not station_frame_nb(own.position_ned, own.velocity_ned, own.quat_body_from_ned, own.omega_body,
-                                    own.omega_dot_body, own.eye_body, other.position_ned, other.velocity_ned,
+            if not station_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
+                                    own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
                                     other.quat_body_from_ned, dt, *self._frame_args, self._out, out):
                 self._no_line_of_sight(own, other, out)
         return self._finish(out, own)
@@ -423,8 +424,8 @@ class DomeStation:
         """Interface computing for the state ``own`` (seeing ``other``): a fresh frame array."""
         g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
         out = np.empty(N_FRAME)
-        if not commands_frame_nb(own.position_ned, own.velocity_ned, own.quat_body_from_ned, own.omega_body,
-                                 own.omega_dot_body, own.eye_body, other.position_ned, other.velocity_ned,
+        if not commands_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
+                                 own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
                                  other.quat_body_from_ned, dt, self._mem, self._par, g.gimbal_centre,
                                  g.dcm_body_from_mount, g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
                                  ti._chain_array, ti.chain.dcm_k_from_model_mount, out):

@@ -1,7 +1,23 @@
-"""Earth models shared by every vehicle: WGS-84 scenario NED mapping and the standard atmosphere.
+"""Earth models shared by every vehicle: the WGS-84 ellipsoid, the scenario NED mapping, the standard atmosphere.
 
-Scenario NED
-------------
+WGS-84 ellipsoid (ECEF and each vehicle's own local NED)
+--------------------------------------------------------
+The true position of a vehicle is its Earth-centred, Earth-fixed (ECEF) position, the
+geodetic (latitude, longitude, height above the ellipsoid) coordinates of which are the standard
+formulas on the WGS-84 ellipsoid (NIMA TR8350.2: a = 6378137 m, e^2 = 6.69437999014e-3):
+
+* :func:`ecef_from_geodetic_nb`: ``x = (N + h) cos(lat) cos(lon)``, ``y = (N + h) cos(lat) sin(lon)``,
+  ``z = (N (1 - e^2) + h) sin(lat)``, ``N = a / sqrt(1 - e^2 sin^2 lat)``;
+* :func:`geodetic_from_ecef_nb`: its inverse (Bowring's iteration, to rounding);
+* :func:`dcm_ned_from_ecef_nb`: the passive DCM ECEF -> the local NED at (lat, lon): rows the
+  north, east and down unit vectors in ECEF components.
+
+Each vehicle's attitude and NED velocity are relative to its *own* local NED (what JSBSim's
+Euler angles and ``v-north`` etc. are). The relative geometry (:mod:`dualdome.geometry`) differences
+the ECEF positions and velocities and turns them into the own pilot's local NED and body axes.
+
+Scenario NED (display only)
+---------------------------
 ``position_ned`` of a :class:`~dualdome.vehicle.state.VehicleState` is a curvilinear flat-Earth
 mapping of the geodetic position about the scenario origin (``lat0``, ``lon0``, mean sea level):
 
@@ -12,8 +28,10 @@ mapping of the geodetic position about the scenario origin (``lat0``, ``lon0``, 
 with R_M and R_N the WGS-84 meridian and prime-vertical radii of curvature. The altitude stays
 exact, and the time derivative of the mapped position equals the local NED velocity to a
 relative error of the order of (distance from the origin) / (Earth radius): 0.2 % at the
-paper's 45,000 ft maximum range. Both vehicles use the same mapping, so relative geometry is
-computed in one flat frame, as the paper's central computer did.
+paper's 45,000 ft maximum range. It places the start positions of a scenario, and serves the
+pilots' guidance, plots and reports; it is not a Cartesian frame (differencing two mapped
+positions is off by the Earth's curvature, d / 2R in direction at range d), so nothing that
+feeds the target projector or the logged geometry uses it.
 
 Standard atmosphere
 -------------------
@@ -83,6 +101,85 @@ def geodetic_from_ned(position_ned, lat0: float, lon0: float) -> tuple[float, fl
     lat = lat0 + north / (r_m0 + alt)
     lon = lon0 + east / ((r_n0 + alt) * math.cos(lat))
     return lat, lon, alt
+
+
+@njit(cache=True)
+def ecef_from_geodetic_nb(lat: float, lon: float, h: float) -> np.ndarray:
+    """ECEF position (m) of the geodetic point (lat, lon rad; h m above the WGS-84 ellipsoid)."""
+    s, c = math.sin(lat), math.cos(lat)
+    n = WGS84_A / math.sqrt(1.0 - WGS84_E2 * s * s)
+    out = np.empty(3)
+    out[0] = (n + h) * c * math.cos(lon)
+    out[1] = (n + h) * c * math.sin(lon)
+    out[2] = (n * (1.0 - WGS84_E2) + h) * s
+    return out
+
+
+@njit(cache=True)
+def geodetic_from_ecef_nb(r: np.ndarray) -> tuple:
+    """(lat rad, lon rad, h m above the WGS-84 ellipsoid) of the ECEF position ``r`` (m).
+
+    Bowring's method (B. R. Bowring, Survey Review 23 (1976) 323-327) iterated twice from the
+    reduced latitude: one iteration leaves 2e-12 rad between -1 and 40 km, the second reaches
+    rounding (2e-16 rad, 3e-9 m). The height uses the formula that loses no digits near the poles.
+    """
+    x, y, z = r[0], r[1], r[2]
+    p = math.hypot(x, y)
+    lon = math.atan2(y, x)
+    b = WGS84_A * math.sqrt(1.0 - WGS84_E2)
+    ep2 = WGS84_E2 / (1.0 - WGS84_E2)          # second eccentricity squared
+    beta = math.atan2(WGS84_A * z, b * p)     # reduced latitude, first guess
+    lat = 0.0
+    for _ in range(2):
+        sb, cb = math.sin(beta), math.cos(beta)
+        lat = math.atan2(z + ep2 * b * sb * sb * sb, p - WGS84_E2 * WGS84_A * cb * cb * cb)
+        beta = math.atan2(math.sqrt(1.0 - WGS84_E2) * math.sin(lat), math.cos(lat))
+    s, c = math.sin(lat), math.cos(lat)
+    n = WGS84_A / math.sqrt(1.0 - WGS84_E2 * s * s)
+    h = p * c + z * s - WGS84_A * WGS84_A / n
+    return lat, lon, h
+
+
+@njit(cache=True)
+def dcm_ned_from_ecef_nb(lat: float, lon: float) -> np.ndarray:
+    """Passive DCM ECEF -> local NED at geodetic (lat, lon) (rad): rows north, east, down in ECEF."""
+    sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
+    out = np.empty((3, 3))
+    out[0, 0] = -sl * co
+    out[0, 1] = -sl * so
+    out[0, 2] = cl
+    out[1, 0] = -so
+    out[1, 1] = co
+    out[1, 2] = 0.0
+    out[2, 0] = -cl * co
+    out[2, 1] = -cl * so
+    out[2, 2] = -sl
+    return out
+
+
+@njit(cache=True)
+def geodetic_rates_nb(lat: float, h: float, v_ned: np.ndarray) -> tuple:
+    """(lat_dot, lon_dot, h_dot) in rad/s, rad/s, m/s of a point moving at ``v_ned`` (m/s, local NED).
+
+    lat_dot = v_N / (R_M + h), lon_dot = v_E / ((R_N + h) cos lat), h_dot = -v_D.
+    """
+    r_m, r_n = meridian_radii_nb(lat)
+    return v_ned[0] / (r_m + h), v_ned[1] / ((r_n + h) * math.cos(lat)), -v_ned[2]
+
+
+@njit(cache=True)
+def transport_rate_ned_nb(lat: float, h: float, v_ned: np.ndarray) -> np.ndarray:
+    """Angular velocity of the local NED frame relative to the Earth (rad/s, NED components).
+
+    For a point moving at ``v_ned`` (m/s) at geodetic latitude ``lat`` and height ``h``:
+    ``(v_E / (R_N + h), -v_N / (R_M + h), -v_E tan(lat) / (R_N + h))`` (about 5e-5 rad/s at Mach 1).
+    """
+    r_m, r_n = meridian_radii_nb(lat)
+    out = np.empty(3)
+    out[0] = v_ned[1] / (r_n + h)
+    out[1] = -v_ned[0] / (r_m + h)
+    out[2] = -v_ned[1] * math.tan(lat) / (r_n + h)
+    return out
 
 
 @njit(cache=True)

@@ -28,11 +28,23 @@ Control signs (JSBSim's, passed through unchanged)
 
 Position
 --------
+``position_ecef`` and ``velocity_ecef`` are JSBSim's own ECEF position (``position/ecef-*-ft``,
+the location JSBSim integrates) and Earth-relative velocity in ECEF components
+(``velocities/ecef-*-fps``), read as they are: no conversion, so no mismatch of ellipsoid
+constants (JSBSim's semi-minor axis differs from WGS-84's by 6e-5 m) or of altitude definitions
+(JSBSim's ``h-sl-ft`` differs from its geodetic height ``geod-alt-ft`` by up to 4 cm). JSBSim's
+Euler angles and ``v-north/east/down`` are relative to the local NED at its geodetic latitude
+(``lat-geod-rad``), which is what :func:`dualdome.vehicle.earth.geodetic_from_ecef_nb` recovers
+from the ECEF position (to 1e-11 rad). ``altitude`` is JSBSim's ``h-sl-ft``.
 ``position_ned`` is the curvilinear flat-Earth mapping of JSBSim's geodetic position about the
 scenario origin (``origin_lat``, ``origin_lon``, mean sea level) defined in
-:mod:`dualdome.vehicle.earth` (WGS-84, JSBSim's ellipsoid). Body rates are JSBSim's rates relative to the Earth (ECEF); the local
-NED frame turns relative to the Earth at the transport rate (about 5e-5 rad/s at Mach 1),
-which is neglected.
+:mod:`dualdome.vehicle.earth`, for display and guidance only.
+
+Body rates: JSBSim's ``p, q, r`` are relative to the Earth (ECEF: in trimmed level flight north
+they hold ``q - theta_dot = -v_N / (R + h)``); ``omega_body`` is relative to the local NED, as the
+attitude is, so the adapter subtracts the transport rate (about 5e-5 rad/s at Mach 1,
+:func:`dualdome.vehicle.earth.transport_rate_ned_nb`) turned into body axes. The angular
+accelerations are JSBSim's (the transport rate's own change, under 1e-5 rad/s^2, is neglected).
 """
 
 from __future__ import annotations
@@ -48,9 +60,9 @@ import numpy as np
 from numba import njit
 
 from ..errors import DualdomeInputError, require_finite, require_number, require_positive
-from ..frames import quat_from_euler321
+from ..frames import dcm_from_quat, mat_vec3, quat_from_euler321
 from ..units import FOOT, INCH
-from .earth import geodetic_from_ned, ned_from_geodetic_nb
+from .earth import geodetic_from_ned, ned_from_geodetic_nb, transport_rate_ned_nb
 from .state import VehicleState
 
 # ----------------------------------------------------------------------------
@@ -88,6 +100,12 @@ _STATE_PROPERTIES = (
     "inertia/cg-x-in",                  # 28
     "inertia/cg-y-in",                  # 29
     "inertia/cg-z-in",                  # 30
+    "position/ecef-x-ft",               # 31  JSBSim's own ECEF position (its integrated state)
+    "position/ecef-y-ft",               # 32
+    "position/ecef-z-ft",               # 33
+    "velocities/ecef-x-fps",            # 34  velocity relative to the Earth, ECEF components
+    "velocities/ecef-y-fps",            # 35
+    "velocities/ecef-z-fps",            # 36
 )
 _N_RAW = len(_STATE_PROPERTIES)
 
@@ -121,10 +139,10 @@ _IC_PROPERTIES = {
 _TRIM_FULL = 1
 _TRIM_TURN = 5
 
-# Layout of the SI state vector made by _si_state_nb: 33 state values, then a flag that is
+# Layout of the SI state vector made by _si_state_nb: 39 state values, then a flag that is
 # 1.0 when every raw value was finite.
-_N_SI = 34
-_FINITE_FLAG = 33
+_N_SI = 40
+_FINITE_FLAG = 39
 
 
 def available_aircraft(root_dir: str | None = None) -> list[str]:
@@ -174,9 +192,14 @@ def _si_state_nb(raw: np.ndarray, params: np.ndarray) -> np.ndarray:
     for i in range(3):
         out[7 + i] = raw[4 + i] * FOOT       # velocity NED
         out[10 + i] = raw[7 + i] * FOOT      # velocity body
-        out[17 + i] = raw[13 + i]            # body rates
         out[20 + i] = raw[16 + i]            # body angular accelerations
-    out[13:17] = quat_from_euler321(raw[10], raw[11], raw[12])
+    q = quat_from_euler321(raw[10], raw[11], raw[12])
+    out[13:17] = q
+    # JSBSim's p, q, r are relative to the Earth; relative to the local NED they are less the
+    # transport rate (the NED frame turning as the aircraft moves over the ellipsoid).
+    w_body = mat_vec3(dcm_from_quat(q), transport_rate_ned_nb(lat, alt, out[7:10]))
+    for i in range(3):
+        out[17 + i] = raw[13 + i] - w_body[i]
     out[23] = raw[19]
     out[24] = raw[20]
     out[25] = raw[21]
@@ -191,6 +214,8 @@ def _si_state_nb(raw: np.ndarray, params: np.ndarray) -> np.ndarray:
         out[30] = -(raw[25] - raw[28]) * INCH
         out[31] = (raw[26] - raw[29]) * INCH
         out[32] = -(raw[27] - raw[30]) * INCH
+    for i in range(6):
+        out[33 + i] = raw[31 + i] * FOOT     # ECEF position, ECEF velocity
     return out
 
 
@@ -199,7 +224,8 @@ def _si_state_nb(raw: np.ndarray, params: np.ndarray) -> np.ndarray:
 _FIELD_ORDER = ("t", "position_ned", "latitude", "longitude", "altitude", "velocity_ned",
                 "velocity_body", "quat_body_from_ned", "omega_body", "omega_dot_body",
                 "load_factor_normal", "load_factor_lateral", "mach", "true_airspeed",
-                "angle_of_attack", "sideslip", "rate_of_climb", "eye_body", "name")
+                "angle_of_attack", "sideslip", "rate_of_climb", "eye_body", "name",
+                "position_ecef", "velocity_ecef")
 if tuple(f.name for f in dataclasses.fields(VehicleState))[:len(_FIELD_ORDER)] != _FIELD_ORDER:
     raise ImportError("VehicleState's field order changed: update jsbsim_vehicle._state_from_si")
 
@@ -210,7 +236,8 @@ def _state_from_si(v: np.ndarray, name: str) -> VehicleState:
     if s[_FINITE_FLAG] != 1.0:
         raise FloatingPointError(f"{name}: JSBSim returned a non-finite state at t = {s[0]!r} s")
     return VehicleState(s[0], v[1:4], s[4], s[5], s[6], v[7:10], v[10:13], v[13:17], v[17:20],
-                        v[20:23], s[23], s[24], s[25], s[26], s[27], s[28], s[29], v[30:33], name)
+                        v[20:23], s[23], s[24], s[25], s[26], s[27], s[28], s[29], v[30:33], name,
+                        v[33:36], v[36:39])
 
 
 class JSBSimVehicle:

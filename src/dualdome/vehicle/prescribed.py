@@ -25,8 +25,14 @@ two-point Gauss quadrature of the rotation angle: fourth order, 1e-12 rad over 6
 Translation
 -----------
 The aircraft flies at constant true airspeed with fixed angle of attack and sideslip, so its
-velocity is fixed in body axes: ``v_body = V (cos a cos b, sin b, sin a cos b)``. The position
-integrates the NED velocity (trapezoidal rule); the specific force is
+velocity is fixed in body axes: ``v_body = V (cos a cos b, sin b, sin a cos b)``. The attitude
+and the body rates are relative to the vehicle's own local NED, which moves with it over the
+WGS-84 ellipsoid. The position is integrated on the ellipsoid: the geodetic latitude, longitude
+and height follow the NED velocity through the meridian and prime-vertical radii
+(:func:`dualdome.vehicle.earth.geodetic_rates_nb`), by the trapezoidal rule (the rates at the end
+of the step from Heun's predictor: second order, like the flat rule it replaces); the ECEF
+position and velocity follow from them exactly (:mod:`dualdome.vehicle.earth`), and
+``position_ned`` is the flat scenario mapping of the geodetic position. The specific force is
 ``f_body = omega x v_body - C_body_from_ned g_ned``, which gives the load factors (+1 g in level
 flight).
 """
@@ -44,7 +50,8 @@ from ..errors import DualdomeInputError, require_finite, require_number, require
 from ..frames import dcm_from_quat, quat_from_euler321, quat_multiply
 from ..paper_tables import TABLE2_RATES as PAPER_TABLE2
 from ..units import G0
-from .earth import atmosphere_nb, geodetic_from_ned
+from .earth import (atmosphere_nb, dcm_ned_from_ecef_nb, ecef_from_geodetic_nb, geodetic_from_ned,
+                    geodetic_rates_nb, ned_from_geodetic_nb)
 from .state import VehicleState
 
 # Table 2 of the paper by case number 1-4 (the paper's row order), rad/s.
@@ -324,7 +331,7 @@ class PrescribedVehicle:
         self.sideslip = require_number("sideslip", sideslip)
         self._state: VehicleState | None = None
         self._q = None
-        self._position = None
+        self._geodetic = None      # (lat rad, lon rad, height m above the ellipsoid)
         self._step_index = 0
         self._speed = 0.0
 
@@ -356,7 +363,7 @@ class PrescribedVehicle:
             raise DualdomeInputError(
                 f"position_ned: down component {pos[2]:g} m contradicts altitude={alt:g} m (give 0 or -altitude)")
         self._q = quat_from_euler321(phi, theta, psi)
-        self._position = np.array([pos[0], pos[1], -alt])
+        self._geodetic = np.array(geodetic_from_ned((pos[0], pos[1], -alt), self.origin_lat, self.origin_lon))
         a, b = self.angle_of_attack, self.sideslip
         self._velocity_body = self._speed * np.array(
             [math.cos(a) * math.cos(b), math.sin(b), math.sin(a) * math.cos(b)])
@@ -376,9 +383,14 @@ class PrescribedVehicle:
         v_ned_old = self._state.velocity_ned
         self._q = cf4_step_nb(self._q, omega_1, omega_2, h)
         self._step_index += 1
-        # Trapezoidal position update needs the new attitude's NED velocity.
+        # Trapezoidal update of (lat, lon, height) with the new attitude's NED velocity; the
+        # rates at the end of the step are taken at Heun's predicted position.
         v_ned_new = dcm_from_quat(self._q).T @ self._velocity_body
-        self._position = self._position + 0.5 * h * (v_ned_old + v_ned_new)
+        g0 = self._geodetic
+        rate_old = np.array(geodetic_rates_nb(g0[0], g0[2], v_ned_old))
+        predicted = g0 + h * rate_old
+        rate_new = np.array(geodetic_rates_nb(predicted[0], predicted[2], v_ned_new))
+        self._geodetic = g0 + 0.5 * h * (rate_old + rate_new)
         self._state = self._make_state(self._step_index * h)
         return self._state
 
@@ -394,20 +406,21 @@ class PrescribedVehicle:
         c = dcm_from_quat(self._q)
         v_body = self._velocity_body
         v_ned = c.T @ v_body
-        altitude = -float(self._position[2])
+        lat, lon, altitude = (float(x) for x in self._geodetic)
         # Specific force (what an accelerometer feels): the acceleration of a body-fixed
         # velocity, omega x v, minus gravity.
         f_body = np.cross(omega, v_body) - c @ np.array([0.0, 0.0, G0])
-        lat, lon, _ = geodetic_from_ned(self._position, self.origin_lat, self.origin_lon)
+        position_ned = ned_from_geodetic_nb(lat, lon, altitude, self.origin_lat, self.origin_lon)
         sound = atmosphere_nb(min(max(altitude, -1000.0), 32000.0))[3]
         return VehicleState(
-            t=t, position_ned=self._position.copy(), latitude=lat, longitude=lon, altitude=altitude,
+            t=t, position_ned=position_ned, latitude=lat, longitude=lon, altitude=altitude,
             velocity_ned=v_ned, velocity_body=v_body.copy(), quat_body_from_ned=self._q.copy(),
             omega_body=omega.copy(), omega_dot_body=np.asarray(omega_dot, dtype=float).copy(),
             load_factor_normal=float(-f_body[2] / G0), load_factor_lateral=float(f_body[1] / G0),
             mach=self._speed / sound, true_airspeed=self._speed, angle_of_attack=self.angle_of_attack,
             sideslip=self.sideslip, rate_of_climb=float(-v_ned[2]), eye_body=self.eye_body.copy(),
-            name=self.name)
+            name=self.name, position_ecef=ecef_from_geodetic_nb(lat, lon, altitude),
+            velocity_ecef=dcm_ned_from_ecef_nb(lat, lon).T @ v_ned)
 
     def __repr__(self) -> str:
         return f"PrescribedVehicle(rates={self.rates!r}, name={self.name!r}, dt={self._dt:g})"

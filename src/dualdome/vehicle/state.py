@@ -1,8 +1,9 @@
 """``VehicleState``: one record of a vehicle at one instant, whatever flies it (JSBSim or prescribed).
 
-SI units and radians; every vector names its frame. NED is the local-level frame at
-the scenario origin (flat Earth for relative geometry over the paper's 45,000 ft range;
-the geodetic position is kept beside it).
+SI units and radians; every vector names its frame. The true position is ECEF (WGS-84,
+:mod:`dualdome.vehicle.earth`); "NED" for the attitude and the velocity is the vehicle's own
+local NED at its geodetic position; ``position_ned`` is the flat scenario mapping about the
+scenario origin, for display and guidance only.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..frames import dcm_from_quat
+from .earth import dcm_ned_from_ecef_nb, ecef_from_geodetic_nb
 
 
 @dataclass
@@ -23,19 +25,22 @@ class VehicleState:
     t : float
         Simulation time, s.
     position_ned : ndarray (3,)
-        Centre of gravity relative to the scenario origin, NED components, m.
+        Centre of gravity in the flat scenario mapping about the scenario origin
+        (:mod:`dualdome.vehicle.earth`), m: for display, plots and the pilots' guidance, not a
+        Cartesian frame (never differenced for the relative geometry).
     latitude, longitude : float
-        Geodetic latitude and longitude, rad.
+        Geodetic latitude and longitude (WGS-84), rad.
     altitude : float
-        Height above mean sea level, m.
+        Height above mean sea level, m (JSBSim's; a prescribed vehicle's sea level is the ellipsoid).
     velocity_ned : ndarray (3,)
-        Velocity of the CG relative to the Earth, NED components, m/s.
+        Velocity of the CG relative to the Earth, own local NED components, m/s.
     velocity_body : ndarray (3,)
         The same velocity in body components (u, v, w), m/s.
     quat_body_from_ned : ndarray (4,)
-        Attitude, scalar-first unit quaternion, passive NED -> body.
+        Attitude, scalar-first unit quaternion, passive own local NED -> body.
     omega_body : ndarray (3,)
-        Body rates (p, q, r) relative to NED, body components, rad/s.
+        Body rates (p, q, r) relative to the own local NED, body components, rad/s (relative to
+        the Earth they are larger by the transport rate, about 5e-5 rad/s at Mach 1).
     omega_dot_body : ndarray (3,)
         Body angular accelerations (p_dot, q_dot, r_dot), rad/s^2.
     load_factor_normal : float
@@ -54,6 +59,13 @@ class VehicleState:
         Pilot's design eye point relative to the CG, body components, m.
     name : str
         Vehicle label (e.g. "A", "B").
+    position_ecef : ndarray (3,)
+        Centre of gravity, ECEF (WGS-84), m: what the relative geometry uses. When left out it is
+        computed from ``latitude``, ``longitude`` and ``altitude`` (taken as the height above the
+        ellipsoid).
+    velocity_ecef : ndarray (3,)
+        Velocity of the CG relative to the Earth, ECEF components, m/s
+        (``C_ecef_from_ned(lat, lon) velocity_ned``; computed so when left out).
     """
 
     t: float
@@ -75,6 +87,16 @@ class VehicleState:
     rate_of_climb: float
     eye_body: np.ndarray = field(default_factory=lambda: np.zeros(3))
     name: str = ""
+    position_ecef: np.ndarray | None = None
+    velocity_ecef: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.position_ecef is None:
+            self.position_ecef = ecef_from_geodetic_nb(float(self.latitude), float(self.longitude),
+                                                       float(self.altitude))
+        if self.velocity_ecef is None:
+            c = dcm_ned_from_ecef_nb(float(self.latitude), float(self.longitude))
+            self.velocity_ecef = c.T @ np.asarray(self.velocity_ned, dtype=float)
 
     @property
     def dcm_body_from_ned(self) -> np.ndarray:
@@ -83,5 +105,5 @@ class VehicleState:
 
     @property
     def eye_position_ned(self) -> np.ndarray:
-        """Pilot's eye point relative to the scenario origin, NED components, m."""
+        """Pilot's eye point in the flat scenario mapping (display only), m."""
         return self.position_ned + self.dcm_body_from_ned.T @ self.eye_body
