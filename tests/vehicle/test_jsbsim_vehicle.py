@@ -42,7 +42,15 @@ def test_trimmed_state_is_level_flight_at_the_requested_condition(trimmed):
     np.testing.assert_allclose(s.position_ned, [0.0, 0.0, -ALT], atol=1e-3)
     assert s.load_factor_normal == pytest.approx(1.0, abs=0.01)
     assert abs(s.rate_of_climb) < 0.01
-    assert np.linalg.norm(s.omega_body) < 1e-6
+    # JSBSim trims with zero rates relative to the Earth; relative to the local NED (omega_body)
+    # the body then turns at minus the transport rate: v_E / R, -v_N / R, -v_E tan(lat) / R
+    # (a sphere of radius R + h is good to 1 % here).
+    v = trimmed[0]
+    assert np.linalg.norm([v._fdm[f"velocities/{c}-rad_sec"] for c in "pqr"]) < 1e-6
+    r = 6.371e6 + ALT
+    vn, ve, _ = s.velocity_ned
+    w_ne = np.array([ve / r, -vn / r, -ve * math.tan(s.latitude) / r])
+    np.testing.assert_allclose(s.omega_body, -dcm_from_quat(s.quat_body_from_ned) @ w_ne, rtol=0.01, atol=5e-7)
     # Heading 30 deg: the NED velocity points 30 deg east of north.
     assert math.atan2(s.velocity_ned[1], s.velocity_ned[0]) == pytest.approx(math.radians(30), abs=1e-3)
     assert np.linalg.norm(s.velocity_ned) == pytest.approx(s.true_airspeed, rel=1e-6)  # still air
@@ -136,7 +144,7 @@ def test_two_aircraft_in_one_process_are_independent():
     manoeuvre(a, 120)
     # Stepping A leaves B's state untouched ...
     assert b.state() is b_before
-    np.testing.assert_array_equal(b._fdm["velocities/p-rad_sec"], b_before.omega_body[0])
+    np.testing.assert_array_equal(b._fdm["velocities/u-fps"] * FOOT, b_before.velocity_body[0])
     # ... and B then evolves exactly as an aircraft (C) that was never near A.
     for _ in range(120):
         sb, sc = b.step(), c.step()

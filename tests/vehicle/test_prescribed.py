@@ -94,7 +94,19 @@ def test_level_flight_and_steady_pull_load_factors():
     assert s.load_factor_normal == pytest.approx(1.0, abs=1e-12)
     for _ in range(120):
         s = level.step()
-    np.testing.assert_allclose(s.position_ned, [300.0, 0.0, -ALT], atol=1e-9)
+    # 300 m flown due north along the meridian: the meridian arc from the start latitude,
+    # integral of (R_M + h) dlat with WGS-84's R_M = a (1 - e^2) / (1 - e^2 sin^2)^1.5 (NIMA TR8350.2).
+    # (8-point Gauss-Legendre: exact to rounding over so short an interval.)
+    a, e2 = 6378137.0, 6.69437999014e-3
+    x, w = np.polynomial.legendre.leggauss(8)
+    lat0, lat1 = level.origin_lat, s.latitude
+    p = 0.5 * (lat1 - lat0) * x + 0.5 * (lat1 + lat0)
+    arc = 0.5 * (lat1 - lat0) * np.sum(w * (a * (1 - e2) / (1 - e2 * np.sin(p) ** 2) ** 1.5 + ALT))
+    # (One unit in the last place of the latitude is 0.7 nm on the ground; 120 steps add them up.)
+    assert arc == pytest.approx(300.0, abs=1e-8)
+    assert s.longitude == level.origin_lon and s.altitude == ALT
+    # The flat scenario mapping keeps it to the mapping's accuracy (distance / Earth radius).
+    np.testing.assert_allclose(s.position_ned, [300.0, 0.0, -ALT], atol=300.0 * 300.0 / 6.4e6)
     assert s.rate_of_climb == pytest.approx(0.0, abs=1e-12)
     # Pull-up at the bottom of a loop: n = 1 + V q / g (classical).
     q = 0.1
@@ -109,7 +121,9 @@ def test_steady_coordinated_turn_load_factor_and_radius():
     phi, speed, g = math.radians(60.0), 250.0, 9.80665
     big_omega = g * math.tan(phi) / speed
     rates = LaggedConstantRates((0.0, big_omega * math.sin(phi), big_omega * math.cos(phi)), lag=0.0)
-    v = PrescribedVehicle(rates, dt=1 / 100)
+    # At the equator the local north does not turn along the path (no vertical transport rate),
+    # so the turn relative to the local NED is the flat-Earth circle to (radius / R)^2.
+    v = PrescribedVehicle(rates, dt=1 / 100, origin_lat=0.0)
     s = v.initialize(altitude=ALT, speed=speed, roll=phi, trim=False)
     assert s.load_factor_normal == pytest.approx(1.0 / math.cos(phi), rel=1e-12)
     assert abs(s.load_factor_lateral) < 1e-12

@@ -42,9 +42,10 @@ scenario origin (``origin_lat``, ``origin_lon``, mean sea level) defined in
 
 Body rates: JSBSim's ``p, q, r`` are relative to the Earth (ECEF: in trimmed level flight north
 they hold ``q - theta_dot = -v_N / (R + h)``); ``omega_body`` is relative to the local NED, as the
-attitude is, so the adapter subtracts the transport rate (about 5e-5 rad/s at Mach 1,
-:func:`dualdome.vehicle.earth.transport_rate_ned_nb`) turned into body axes. The angular
-accelerations are JSBSim's (the transport rate's own change, under 1e-5 rad/s^2, is neglected).
+attitude is, so the adapter subtracts the transport rate ``w`` (about 5e-5 rad/s at Mach 1,
+:func:`dualdome.vehicle.earth.transport_rate_ned_nb`) turned into body axes, and adds
+``omega x w`` to JSBSim's angular accelerations (the change of ``w`` itself, ``a / R`` under
+2e-5 rad/s^2 at 10 g, is neglected).
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import DualdomeInputError, require_finite, require_number, require_positive
-from ..frames import dcm_from_quat, mat_vec3, quat_from_euler321
+from ..frames import cross3, dcm_from_quat, mat_vec3, quat_from_euler321
 from ..units import FOOT, INCH
 from .earth import geodetic_from_ned, ned_from_geodetic_nb, transport_rate_ned_nb
 from .state import VehicleState
@@ -192,14 +193,17 @@ def _si_state_nb(raw: np.ndarray, params: np.ndarray) -> np.ndarray:
     for i in range(3):
         out[7 + i] = raw[4 + i] * FOOT       # velocity NED
         out[10 + i] = raw[7 + i] * FOOT      # velocity body
-        out[20 + i] = raw[16 + i]            # body angular accelerations
     q = quat_from_euler321(raw[10], raw[11], raw[12])
     out[13:17] = q
     # JSBSim's p, q, r are relative to the Earth; relative to the local NED they are less the
-    # transport rate (the NED frame turning as the aircraft moves over the ellipsoid).
+    # transport rate w (the NED frame turning as the aircraft moves over the ellipsoid), and
+    # their derivative gains omega x w (w fixed in NED, seen from the turning body).
     w_body = mat_vec3(dcm_from_quat(q), transport_rate_ned_nb(lat, alt, out[7:10]))
     for i in range(3):
         out[17 + i] = raw[13 + i] - w_body[i]
+    w_turn = cross3(out[17:20], w_body)
+    for i in range(3):
+        out[20 + i] = raw[16 + i] + w_turn[i]
     out[23] = raw[19]
     out[24] = raw[20]
     out[25] = raw[21]
