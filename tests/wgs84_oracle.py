@@ -87,9 +87,9 @@ class TangentPlane:
         self.origin = ecef(lat0, lon0, h0)
         self.t_from_ecef = ned_axes(lat0, lon0)
 
-    def place(self, pos, vel, euler=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0)):
-        """True state of a CG at ``pos`` (m) moving at ``vel`` (m/s), body axes at 3-2-1 ``euler`` and
-        turning at ``omega`` (body axes, rad/s), all relative to T.
+    def place(self, pos, vel, euler=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0), dcm_body_from_t=None):
+        """True state of a CG at ``pos`` (m) moving at ``vel`` (m/s), body axes at 3-2-1 ``euler`` (or
+        the passive DCM ``dcm_body_from_t``) and turning at ``omega`` (body axes, rad/s), all relative to T.
 
         Returns a dict: position_ecef, velocity_ecef, latitude, longitude, altitude (above the
         ellipsoid), velocity_ned (own local NED), dcm_body_from_ned (own local NED), omega_body
@@ -99,7 +99,7 @@ class TangentPlane:
         v = self.t_from_ecef.T @ np.asarray(vel, float)
         lat, lon, h = geodetic(r)
         local = ned_axes(lat, lon)
-        c_body_from_t = ned_from_body(euler).T
+        c_body_from_t = ned_from_body(euler).T if dcm_body_from_t is None else np.asarray(dcm_body_from_t, float)
         c_body_from_ned = c_body_from_t @ self.t_from_ecef @ local.T
         v_ned = local @ v
         w_ne = transport_rate(lat, h, v_ned)

@@ -221,13 +221,23 @@ def test_bad_input_names_the_field(ti):
 
 
 def state(t, pos, vel, q, omega, eye=(0.0, 0.0, 0.0)):
+    """A state at ``pos``, ``vel``, attitude ``q`` and rates ``omega`` relative to an Earth-fixed
+    tangent plane (tests/wgs84_oracle.py: exact ECEF states, attitude relative to the own local NED)."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from wgs84_oracle import TangentPlane
+
+    from dualdome.frames import dcm_from_quat, quat_from_dcm
     from dualdome.vehicle.state import VehicleState
-    return VehicleState(t=t, position_ned=np.asarray(pos, float), latitude=0.0, longitude=0.0, altitude=3000.0,
-                        velocity_ned=np.asarray(vel, float), velocity_body=np.zeros(3),
-                        quat_body_from_ned=np.asarray(q, float), omega_body=np.asarray(omega, float),
+    p = TangentPlane().place(pos, vel, omega=omega, dcm_body_from_t=dcm_from_quat(np.asarray(q, float)))
+    return VehicleState(t=t, position_ned=np.asarray(pos, float), latitude=p["latitude"], longitude=p["longitude"],
+                        altitude=p["altitude"], velocity_ned=p["velocity_ned"], velocity_body=np.zeros(3),
+                        quat_body_from_ned=quat_from_dcm(p["dcm_body_from_ned"]), omega_body=p["omega_body"],
                         omega_dot_body=np.zeros(3), load_factor_normal=1.0, load_factor_lateral=0.0, mach=0.8,
                         true_airspeed=250.0, angle_of_attack=0.0, sideslip=0.0, rate_of_climb=0.0,
-                        eye_body=np.asarray(eye, float))
+                        eye_body=np.asarray(eye, float), position_ecef=p["position_ecef"],
+                        velocity_ecef=p["velocity_ecef"])
 
 
 def test_commands_from_vehicle_states_match_finite_differences(ti):

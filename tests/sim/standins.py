@@ -2,20 +2,34 @@
 
 A :class:`ConstantRateVehicle` turns at constant body rates (reached through a first-order
 lag) and flies at constant speed along its body x axis: a closed-form motion the tests
-can check against, with no flight model.
+can check against, with no flight model. The motion is in an Earth-fixed tangent plane T
+(tests/wgs84_oracle.py); its states carry the exact ECEF position and velocity and the
+attitude relative to their own local NED, and ``position_ned`` is the position in T. The
+body rates reported are the closed-form ones (relative to T: they differ from the rates
+relative to the local NED by the transport rate, 5e-5 rad/s, below what these tests resolve).
 """
 
 from __future__ import annotations
 
 import math
 
+import sys
+from pathlib import Path
+
 import numpy as np
 
-from dualdome.frames import dcm_from_quat, quat_exp_step, quat_from_euler321
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from wgs84_oracle import TangentPlane  # noqa: E402
+
+from dualdome.frames import dcm_from_quat, quat_exp_step, quat_from_dcm, quat_from_euler321
 from dualdome.sim.recorder import Recorder
 from dualdome.sim.simulator import Simulator
 from dualdome.sim.station import DomeStation
 from dualdome.vehicle.state import VehicleState
+
+
+PLANE = TangentPlane(0.65, -1.33)
 
 
 class ConstantRateVehicle:
@@ -43,14 +57,17 @@ class ConstantRateVehicle:
     def _state(self):
         w, wd = self._rates(self.t)
         c = dcm_from_quat(self.q)
-        v_ned = c.T @ np.array([self.speed, 0.0, 0.0])
-        return VehicleState(t=self.t, position_ned=self.p.copy(), latitude=0.65 + self.p[0] / 6.371e6,
-                            longitude=-1.33 + self.p[1] / 6.371e6, altitude=-self.p[2],
+        self.v_t = c.T @ np.array([self.speed, 0.0, 0.0])          # velocity in T
+        p = PLANE.place(self.p, self.v_t, omega=w, dcm_body_from_t=c)
+        v_ned = p["velocity_ned"]
+        return VehicleState(t=self.t, position_ned=self.p.copy(), latitude=p["latitude"],
+                            longitude=p["longitude"], altitude=p["altitude"],
                             velocity_ned=v_ned, velocity_body=np.array([self.speed, 0.0, 0.0]),
-                            quat_body_from_ned=self.q.copy(), omega_body=w, omega_dot_body=wd,
-                            load_factor_normal=1.0, load_factor_lateral=0.0, mach=0.9,
+                            quat_body_from_ned=quat_from_dcm(p["dcm_body_from_ned"]), omega_body=w,
+                            omega_dot_body=wd, load_factor_normal=1.0, load_factor_lateral=0.0, mach=0.9,
                             true_airspeed=self.speed, angle_of_attack=0.02, sideslip=0.0,
-                            rate_of_climb=-v_ned[2], name=self.name)
+                            rate_of_climb=-v_ned[2], name=self.name, position_ecef=p["position_ecef"],
+                            velocity_ecef=p["velocity_ecef"])
 
     def initialize(self):
         self.t = 0.0
@@ -61,9 +78,9 @@ class ConstantRateVehicle:
 
     def step(self, dt, other):
         w_mid, _ = self._rates(self.t + 0.5 * dt)
-        v_ned = self.state.velocity_ned
+        v_t = self.v_t
         self.q = quat_exp_step(self.q, w_mid, dt)
-        self.p = self.p + v_ned * dt
+        self.p = self.p + v_t * dt
         self.t += dt
         self.steps += 1
         self.state = self._state()

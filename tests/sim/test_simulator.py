@@ -109,9 +109,19 @@ def test_geometry_against_the_states(standin_log):
         los = log["A/geometry/los_body"][:]
         t = log["time"][:]
         rr = log["A/geometry/range_rate"][:]
+        ea = log["A/vehicle/position_ecef"][:]
+        eb = log["B/vehicle/position_ecef"][:]
+        lat_a, lon_a = log["A/vehicle/latitude"][:], log["A/vehicle/longitude"][:]
+    # The stand-ins fly in an Earth-fixed tangent plane (their position_ned): the CG-to-CG distance
+    # there, and between the logged ECEF positions, is the range (no eye offset).
     np.testing.assert_allclose(rng, np.linalg.norm(pb - pa, axis=1), rtol=1e-12)
+    np.testing.assert_allclose(rng, np.linalg.norm(eb - ea, axis=1), rtol=1e-12)
     k = 100
-    np.testing.assert_allclose(los[k], dcm_from_quat(qa[k]) @ (pb[k] - pa[k]) / rng[k], atol=1e-12)
+    # The LOS in A's body axes: the ECEF difference turned into A's local NED (its north, east,
+    # down unit vectors, written out here), then into A's body by the logged attitude.
+    sl, cl, so, co = np.sin(lat_a[k]), np.cos(lat_a[k]), np.sin(lon_a[k]), np.cos(lon_a[k])
+    ned_from_ecef = np.array([[-sl * co, -sl * so, cl], [-so, co, 0.0], [-cl * co, -cl * so, -sl]])
+    np.testing.assert_allclose(los[k], dcm_from_quat(qa[k]) @ ned_from_ecef @ (eb[k] - ea[k]) / rng[k], atol=1e-12)
     np.testing.assert_allclose(rr[10:-10], np.gradient(rng, t)[10:-10], rtol=0.02, atol=0.5)
 
 
