@@ -64,7 +64,7 @@ from .errors import DualdomeInputError
 from .frames import (cross3, dcm_from_quat, dcm_y, dcm_z, mat_mul3, mat_mul_t3, mat_t_vec3, mat_vec3,
                      quat_from_dcm)
 from .paper_tables import TABLE1_LIMITS
-from .vehicle.earth import dcm_ned_from_ecef_nb, geodetic_from_ecef_nb, transport_rate_ned_nb
+from .vehicle.earth import dcm_ned_from_sincos_nb, geodetic_sincos_from_ecef_nb, transport_rate_ned_nb
 
 # Layout of the vector made by relative_geometry_nb.
 _N_GEO = 31
@@ -103,12 +103,12 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
     """
     out = np.empty(_N_GEO)
     c_own = dcm_from_quat(own_q)
-    lat_o, lon_o, h_o = geodetic_from_ecef_nb(own_pos)
-    lat_t, lon_t, _ = geodetic_from_ecef_nb(tgt_pos)
-    l_own = dcm_ned_from_ecef_nb(lat_o, lon_o)
+    sl, cl, so, co, h_o = geodetic_sincos_from_ecef_nb(own_pos)
+    l_own = dcm_ned_from_sincos_nb(sl, cl, so, co)
+    st, ct, sot, cot, _ = geodetic_sincos_from_ecef_nb(tgt_pos)
     # Target attitude relative to the own NED: C_target L_target L_own^T.
-    c_tgt = mat_mul_t3(mat_mul3(dcm_from_quat(tgt_q), dcm_ned_from_ecef_nb(lat_t, lon_t)), l_own)
-    w_ne = transport_rate_ned_nb(lat_o, h_o, mat_vec3(l_own, own_vel))
+    c_tgt = mat_mul_t3(mat_mul3(dcm_from_quat(tgt_q), dcm_ned_from_sincos_nb(st, ct, sot, cot)), l_own)
+    w_ne = transport_rate_ned_nb(math.atan2(sl, cl), h_o, mat_vec3(l_own, own_vel))
     eye_ned = mat_t_vec3(c_own, own_eye)
     # Eye velocity relative to the Earth: the body turns at omega (relative to NED) plus w_ne.
     eye_vel = mat_t_vec3(c_own, cross3(own_omega, own_eye)) + cross3(w_ne, eye_ned)

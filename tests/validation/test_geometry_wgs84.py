@@ -23,7 +23,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from wgs84_oracle import (A, E2, ecef, euler_from_body_from_ned, geodetic, ned_axes,  # noqa: E402
+from wgs84_oracle import (A, E2, INV_F, ecef, euler_from_body_from_ned, geodetic, ned_axes,  # noqa: E402
                           ned_from_body, radii, transport_rate)
 
 from dualdome.frames import dcm_from_quat  # noqa: E402
@@ -101,6 +101,11 @@ def test_earth_functions_match_the_oracle():
         assert back[0] == pytest.approx(ref[0], abs=1e-15) and back[1] == pytest.approx(ref[1], abs=1e-15)
         assert back[2] == pytest.approx(h, abs=1e-8)
         np.testing.assert_allclose(dcm_ned_from_ecef_nb(lat, lon), ned_axes(lat, lon), atol=1e-15)
+    # On the polar axis: latitude +-90 deg, height above the semi-minor axis b = a (1 - f).
+    for sign in (1.0, -1.0):
+        lat, lon, h = geodetic_from_ecef_nb(np.array([0.0, 0.0, sign * (A * (1.0 - 1.0 / INV_F) + 5000.0)]))
+        assert lat == pytest.approx(sign * math.pi / 2, abs=1e-15) and lon == 0.0
+        assert h == pytest.approx(5000.0, abs=1e-8)
 
 
 # ----------------------------------------------------------------------------

@@ -8,7 +8,8 @@ formulas on the WGS-84 ellipsoid (NIMA TR8350.2: a = 6378137 m, e^2 = 6.69437999
 
 * :func:`ecef_from_geodetic_nb`: ``x = (N + h) cos(lat) cos(lon)``, ``y = (N + h) cos(lat) sin(lon)``,
   ``z = (N (1 - e^2) + h) sin(lat)``, ``N = a / sqrt(1 - e^2 sin^2 lat)``;
-* :func:`geodetic_from_ecef_nb`: its inverse (Bowring's iteration, to rounding);
+* :func:`geodetic_from_ecef_nb`: its inverse (Bowring's iteration, to rounding;
+  :func:`geodetic_sincos_from_ecef_nb` gives the sines and cosines without trigonometric calls);
 * :func:`dcm_ned_from_ecef_nb`: the passive DCM ECEF -> the local NED at (lat, lon): rows the
   north, east and down unit vectors in ECEF components.
 
@@ -116,34 +117,53 @@ def ecef_from_geodetic_nb(lat: float, lon: float, h: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def geodetic_from_ecef_nb(r: np.ndarray) -> tuple:
-    """(lat rad, lon rad, h m above the WGS-84 ellipsoid) of the ECEF position ``r`` (m).
+def geodetic_sincos_from_ecef_nb(r: np.ndarray) -> tuple:
+    """(sin lat, cos lat, sin lon, cos lon, h) of the ECEF position ``r`` (m), geodetic on WGS-84.
 
     Bowring's method (B. R. Bowring, Survey Review 23 (1976) 323-327) iterated twice from the
-    reduced latitude: one iteration leaves 2e-12 rad between -1 and 40 km, the second reaches
-    rounding (2e-16 rad, 3e-9 m). The height uses the formula that loses no digits near the poles.
+    reduced latitude beta (tan beta = (b / a) tan lat): one iteration leaves 2e-12 rad between
+    -1 and 40 km, the second reaches rounding (2e-16 rad, 3e-9 m). Written with square roots only
+    (no trigonometric calls: the per-frame geometry needs it twice). The height uses the formula
+    that loses no digits near the poles. On the polar axis the longitude is taken as 0.
     """
     x, y, z = r[0], r[1], r[2]
-    p = math.hypot(x, y)
-    lon = math.atan2(y, x)
-    b = WGS84_A * math.sqrt(1.0 - WGS84_E2)
+    p = math.sqrt(x * x + y * y)
+    if p > 0.0:
+        so, co = y / p, x / p
+    else:
+        so, co = 0.0, 1.0
+    k = math.sqrt(1.0 - WGS84_E2)             # b / a
+    b = WGS84_A * k
     ep2 = WGS84_E2 / (1.0 - WGS84_E2)          # second eccentricity squared
-    beta = math.atan2(WGS84_A * z, b * p)     # reduced latitude, first guess
-    lat = 0.0
+    # Reduced latitude, first guess: tan beta = a z / (b p).
+    m = math.hypot(b * p, WGS84_A * z)
+    cb, sb = b * p / m, WGS84_A * z / m
+    sl, cl = sb, cb
     for _ in range(2):
-        sb, cb = math.sin(beta), math.cos(beta)
-        lat = math.atan2(z + ep2 * b * sb * sb * sb, p - WGS84_E2 * WGS84_A * cb * cb * cb)
-        beta = math.atan2(math.sqrt(1.0 - WGS84_E2) * math.sin(lat), math.cos(lat))
-    s, c = math.sin(lat), math.cos(lat)
-    n = WGS84_A / math.sqrt(1.0 - WGS84_E2 * s * s)
-    h = p * c + z * s - WGS84_A * WGS84_A / n
-    return lat, lon, h
+        num = z + ep2 * b * sb * sb * sb
+        den = p - WGS84_E2 * WGS84_A * cb * cb * cb
+        m = math.hypot(num, den)
+        sl, cl = num / m, den / m
+        m = math.hypot(k * sl, cl)
+        sb, cb = k * sl / m, cl / m
+    n = WGS84_A / math.sqrt(1.0 - WGS84_E2 * sl * sl)
+    h = p * cl + z * sl - WGS84_A * WGS84_A / n
+    return sl, cl, so, co, h
 
 
 @njit(cache=True)
-def dcm_ned_from_ecef_nb(lat: float, lon: float) -> np.ndarray:
-    """Passive DCM ECEF -> local NED at geodetic (lat, lon) (rad): rows north, east, down in ECEF."""
-    sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
+def geodetic_from_ecef_nb(r: np.ndarray) -> tuple:
+    """(lat rad, lon rad, h m above the WGS-84 ellipsoid) of the ECEF position ``r`` (m).
+
+    See :func:`geodetic_sincos_from_ecef_nb` (exact to rounding).
+    """
+    sl, cl, so, co, h = geodetic_sincos_from_ecef_nb(r)
+    return math.atan2(sl, cl), math.atan2(so, co), h
+
+
+@njit(cache=True)
+def dcm_ned_from_sincos_nb(sl: float, cl: float, so: float, co: float) -> np.ndarray:
+    """Passive DCM ECEF -> local NED from sin/cos of the geodetic latitude and the longitude."""
     out = np.empty((3, 3))
     out[0, 0] = -sl * co
     out[0, 1] = -sl * so
@@ -155,6 +175,12 @@ def dcm_ned_from_ecef_nb(lat: float, lon: float) -> np.ndarray:
     out[2, 1] = -cl * so
     out[2, 2] = -sl
     return out
+
+
+@njit(cache=True)
+def dcm_ned_from_ecef_nb(lat: float, lon: float) -> np.ndarray:
+    """Passive DCM ECEF -> local NED at geodetic (lat, lon) (rad): rows north, east, down in ECEF."""
+    return dcm_ned_from_sincos_nb(math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon))
 
 
 @njit(cache=True)
