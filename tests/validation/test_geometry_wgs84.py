@@ -10,8 +10,9 @@ dualdome's side takes the ECEF states the vehicles carry (JSBSim's own ``positio
 
 Required (issue 9): pairs 300 to 45,000 ft apart, in trail, abeam and above, at 1,000 to
 50,000 ft and latitudes up to 70 deg in both hemispheres: range relative error <= 1e-9, line
-of sight in the own body axes <= 1e-8 rad, range rate <= 1e-4 m/s. And the old flat mapping's
-errors have the size the issue states, so these tests can fail.
+of sight in the own body axes <= 1e-8 rad, range rate <= 1e-4 m/s; the target's attitude relative
+to the own body (what the model gimbals show) to 1e-12. And the old flat mapping's errors have
+the size the issue states, so these tests can fail.
 """
 
 import math
@@ -27,7 +28,7 @@ from wgs84_oracle import (A, E2, INV_F, ecef, euler_from_body_from_ned, geodetic
                           ned_from_body, radii, transport_rate)
 
 from dualdome.frames import dcm_from_quat  # noqa: E402
-from dualdome.geometry import relative_geometry  # noqa: E402
+from dualdome.geometry import dcm_target_from_own_body_nb, relative_geometry, relative_geometry_nb  # noqa: E402
 from dualdome.units import FOOT  # noqa: E402
 from dualdome.vehicle.earth import (WGS84_A, WGS84_E2, dcm_ned_from_ecef_nb, ecef_from_geodetic_nb,  # noqa: E402
                                     geodetic_from_ecef_nb)
@@ -67,12 +68,26 @@ def oracle(own, tgt):
     return rng, los_body, range_rate
 
 
+def target_from_own_body(own, tgt):
+    """Passive DCM own body -> target body, each attitude relative to its own local NED."""
+    c_own = ned_from_body(own["euler"]).T @ ned_axes(own["lat"], own["lon"])      # body from ECEF
+    c_tgt = ned_from_body(tgt["euler"]).T @ ned_axes(tgt["lat"], tgt["lon"])
+    return c_tgt @ c_own.T
+
+
 def check(own_state, tgt_state, own, tgt, worst):
     g = relative_geometry(own_state, tgt_state)
     rng, los_body, range_rate = oracle(own, tgt)
     e = (abs(g.range - rng) / rng, angle(g.los_body, los_body), abs(g.range_rate - range_rate))
     for k in range(3):
         worst[k] = max(worst[k], e[k])
+    # The target attitude the model gimbals show (the station's dcm_target_from_own_body_nb).
+    geo = relative_geometry_nb(own_state.position_ecef, own_state.velocity_ecef, own_state.quat_body_from_ned,
+                               own_state.omega_body, own_state.eye_body, tgt_state.position_ecef,
+                               tgt_state.velocity_ecef, tgt_state.quat_body_from_ned)
+    d = dcm_target_from_own_body_nb(geo) @ target_from_own_body(own, tgt).T
+    assert math.acos(min(1.0, 0.5 * (np.trace(d) - 1.0))) < 1e-7      # (acos near 1: 1e-8 resolution)
+    np.testing.assert_allclose(d, np.eye(3), atol=1e-12)
     return g, rng
 
 
@@ -270,6 +285,16 @@ def test_flat_mapping_line_of_sight_error_is_the_earths_curvature():
     assert los_true[2] > 0.0                     # truly below the horizon
     g = relative_geometry(sa, sb)
     assert angle(g.los_body, los_true) <= LOS_TOL
+    # Both level, heading north: flat, B's attitude equals A's; truly B's local NED is pitched
+    # down from A's by the angle the separation subtends at the centre, d / (R_M + h) (2.1e-3 rad).
+    flat_relative = dcm_from_quat(sb.quat_body_from_ned) @ dcm_from_quat(sa.quat_body_from_ned).T
+    np.testing.assert_allclose(flat_relative, np.eye(3), atol=1e-15)
+    true_relative = target_from_own_body(ta, tb)
+    tilt = math.acos(min(1.0, 0.5 * (np.trace(true_relative) - 1.0)))
+    assert tilt == pytest.approx(d / (r_m + h), rel=0.01)
+    geo = relative_geometry_nb(sa.position_ecef, sa.velocity_ecef, sa.quat_body_from_ned, sa.omega_body,
+                               sa.eye_body, sb.position_ecef, sb.velocity_ecef, sb.quat_body_from_ned)
+    np.testing.assert_allclose(dcm_target_from_own_body_nb(geo), true_relative, atol=1e-12)
 
 
 def test_flat_mapping_misses_the_meridian_convergence_in_the_range_rate():
