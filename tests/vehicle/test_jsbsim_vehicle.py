@@ -179,10 +179,15 @@ def test_controls_are_set_and_read_back():
     assert v.controls()["elevator"] == pytest.approx(-0.25)
 
 
-def test_unknown_aircraft_lists_the_available_ones():
-    with pytest.raises(DualdomeInputError, match=r"^aircraft: unknown 'f17'.*c172p.*f16"):
+def test_unknown_aircraft_names_the_closest_ones_in_one_short_line():
+    # Listing all ~60 bundled aircraft made a line of about 1,000 characters: the closest
+    # names and the count say what a user needs.
+    known = available_aircraft()
+    with pytest.raises(DualdomeInputError, match=rf"^aircraft: unknown 'f17'; JSBSim bundles {len(known)} "
+                                                 r"aircraft \(closest: f16") as info:
         JSBSimVehicle("f17")
-    assert {"f16", "c172p", "f15"} <= set(available_aircraft())
+    assert len(str(info.value)) < 120 and "\n" not in str(info.value)
+    assert {"f16", "c172p", "f15"} <= set(known)
 
 
 @pytest.mark.parametrize("kwargs, field", [
