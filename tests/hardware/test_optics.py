@@ -117,6 +117,12 @@ def test_delta_from_a_servo_delay_during_a_turn_matches_omega_tau(station):
         b = err.b
         estimate = -tau * (omega - (omega @ b) * b) / DEG
         assert np.linalg.norm(err.delta_deg - estimate) < 0.01 * np.linalg.norm(estimate)
+        # The paper's Delta X, Y, Z: the component differences B - V0 of the unit rays (numpy here),
+        # read as angles; to first order the rotation estimate turned 90 deg about the ray.
+        np.testing.assert_allclose(err.components_deg, (err.b - err.v0) / DEG, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(err.components_in, (err.b - err.v0) * 240.0, rtol=1e-12, atol=1e-12)
+        comp_estimate = np.cross(estimate, err.v0)
+        assert np.linalg.norm(err.components_deg - comp_estimate) < 0.01 * np.linalg.norm(comp_estimate)
 
 
 def test_displaced_eye_sees_both_images_from_its_own_position(station):

@@ -44,7 +44,7 @@ def test_run_writes_log_report_and_replay(short_run, capsys):
     with open_log(out / "log.h5") as log:
         assert is_complete(log) and n_frames(log) == 151
         assert log.attrs["scenario_toml"] == SHORT
-        assert np.all(np.isfinite(log["A/display/delta_xyz"][:]))
+        assert np.all(np.isfinite(log["A/display/delta_rotation"][:]))
         phases = {p.decode() for p in log["A/vehicle/phase"][:]}
         assert any(p.startswith("loop") for p in phases)
 
@@ -128,7 +128,7 @@ def test_prescribed_run_uses_the_default_drive_law_and_gain(tmp_path):
     with open_log(tmp_path / "run" / "log.h5") as log:
         cmd = log["A/ses/commanded_angles"][:]
         alpha_rate = log["A/ses/commanded_rates"][:, 0]
-        assert np.abs(log["A/display/delta_xyz"][:]).max() < 1e-12
+        assert np.abs(log["A/display/delta_rotation"][:]).max() < 1e-12
     theta = np.abs(cmd[:, 2])
     outside = theta > cone
     assert outside.sum() > 10                  # (6, 3, 0) rad/s drives theta past the cone

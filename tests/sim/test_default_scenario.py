@@ -28,7 +28,7 @@ def test_perfect_servos_keep_the_errors_at_numerical_zero(default_runs):
     with open_log(out / "log.h5") as log:
         assert log["time"].shape[0] == load_scenario().n_frames + 1
         for s in ("A", "B"):
-            assert np.abs(log[f"{s}/display/delta_xyz"][:]).max() < 1e-12
+            assert np.abs(log[f"{s}/display/delta_rotation"][:]).max() < 1e-12
             # The run exercised the fourth gimbal (alpha moved) and the manoeuvres pulled g.
         alpha = log["A/ses/angles"][:, 0]
         assert np.ptp(alpha) > math.radians(1.0)
@@ -42,10 +42,14 @@ def test_servo_model_errors_are_nonzero_and_reported(default_runs):
     reported = {p["label"]: p["peak"] for p in read_report_peaks(out / "report.html")}
     with open_log(out / "log.h5") as log:
         for s in ("A", "B"):
-            delta = np.abs(log[f"{s}/display/delta_xyz"][:]).max(axis=0)
+            delta = np.abs(log[f"{s}/display/delta_rotation"][:]).max(axis=0)
+            diff = np.abs(log[f"{s}/display/b"][:] - log[f"{s}/display/v0"][:]).max(axis=0)
             assert np.all(delta > 1e-6)
             for i, c in enumerate("XYZ"):
-                assert reported[f"station {s} error d{c}"] == delta[i]
+                assert reported[f"station {s} error (rotation V0 -> B) d{c}"] == delta[i]
+                # the paper's Delta X, Y, Z: B - V0, recomputed here from the logged rays
+                assert reported[f"station {s} error (component difference B - V0) d{c}"] == \
+                    pytest.approx(diff[i], rel=1e-12, abs=1e-15)
     assert (out / "replay.txt.acmi").stat().st_size > 10_000
 
 
@@ -63,7 +67,7 @@ def test_steady_turn_error_is_the_line_of_sight_turn_over_the_common_lag(default
         phase = np.array([p.decode() for p in log["A/vehicle/phase"][: t.size]])
         los_body = log["A/geometry/los_body"][: t.size]
         q = log["A/vehicle/quat_body_from_ned"][: t.size]
-        delta = log["A/display/delta_xyz"][: t.size]
+        delta = log["A/display/delta_rotation"][: t.size]
     los_ned = np.array([dcm_from_quat(q[k]).T @ los_body[k] for k in range(t.size)])
     los_rate = np.linalg.norm(np.gradient(los_ned, t, axis=0), axis=1)
     steady = phase == "spiral: spiral"

@@ -25,8 +25,8 @@ def test_csv_holds_every_channel(standin_log, tmp_path):
         np.testing.assert_array_equal(body[:, col["time [s]"]], log["time"][:])
         np.testing.assert_array_equal(body[:, col["vehicle/omega_body.q [rad/s]"]],
                                       log["A/vehicle/omega_body"][:, 1])
-        np.testing.assert_array_equal(body[:, col["display/delta_xyz.dZ [rad]"]],
-                                      log["A/display/delta_xyz"][:, 2])
+        np.testing.assert_array_equal(body[:, col["display/delta_rotation.dZ [rad]"]],
+                                      log["A/display/delta_rotation"][:, 2])
         np.testing.assert_array_equal(body[:, col["geometry/range [m]"]], log["A/geometry/range"][:])
         assert phase == [p.decode() for p in log["A/vehicle/phase"][:]]
         n_columns = 1 + sum(int(np.prod(log["A"][p].shape[1:], dtype=int)) for p in _datasets(log["A"]))

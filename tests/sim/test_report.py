@@ -31,7 +31,9 @@ def test_report_peaks_equal_the_log_peaks(standin_log, tmp_path):
     # Every station's Delta X, Y, Z and every gimbal rate are in the table.
     labels = {p["label"] for p in reported}
     for s in ("A", "B"):
-        assert {f"station {s} error d{c}" for c in "XYZ"} <= labels
+        # both measures: the paper's component differences and the rotation vector
+        assert {f"station {s} error (component difference B - V0) d{c}" for c in "XYZ"} <= labels
+        assert {f"station {s} error (rotation V0 -> B) d{c}" for c in "XYZ"} <= labels
         assert {f"station {s} gimbal rate {g}" for g in ("alpha", "phi", "theta", "psi")} <= labels
 
 

@@ -59,7 +59,7 @@ def test_perfect_servos_give_zero_errors_and_the_model_does_not(tmp_path):
     record(standin_simulator("perfect"), tmp_path / "p.h5")
     with open_log(tmp_path / "p.h5") as log:
         for s in ("A", "B"):
-            assert np.abs(log[f"{s}/display/delta_xyz"][:]).max() < 1e-12
+            assert np.abs(log[f"{s}/display/delta_rotation"][:]).max() < 1e-12
             np.testing.assert_array_equal(log[f"{s}/ses/angles"][:], log[f"{s}/ses/commanded_angles"][:])
             np.testing.assert_array_equal(log[f"{s}/ses/lamp"][:], log[f"{s}/ses/commanded_lamp"][:])
             # Both images land on the true line of sight from the eye.
@@ -68,9 +68,10 @@ def test_perfect_servos_give_zero_errors_and_the_model_does_not(tmp_path):
             np.testing.assert_allclose(log[f"{s}/display/b"][:], los, atol=1e-12)
     record(standin_simulator("model"), tmp_path / "m.h5")
     with open_log(tmp_path / "m.h5") as log:
-        model = np.abs(log["A/display/delta_xyz"][:]).max(axis=0)
+        model = np.abs(log["A/display/delta_rotation"][:]).max(axis=0)
         lag = np.abs(log["A/ses/tracking_errors"][:]).max()
-        v0, b, delta = log["A/display/v0"][:], log["A/display/b"][:], log["A/display/delta_xyz"][:]
+        v0, b, delta = log["A/display/v0"][:], log["A/display/b"][:], log["A/display/delta_rotation"][:]
+        diff = log["A/display/delta_components"][:]
     assert np.all(model > 1e-6)
     # 25 rad/s servos following ~1.5 rad/s stay within a few degrees of their commands.
     assert model.max() < math.radians(5.0) and lag < math.radians(10.0)
@@ -78,6 +79,11 @@ def test_perfect_servos_give_zero_errors_and_the_model_does_not(tmp_path):
     angle = np.arccos(np.clip(np.sum(v0 * b, axis=1), -1.0, 1.0))
     np.testing.assert_allclose(np.linalg.norm(delta, axis=1), angle, atol=1e-7)
     np.testing.assert_allclose(np.cross(delta, np.cross(v0, b)), 0.0, atol=1e-12)
+    # The paper's Delta X, Y, Z are the component differences of the unit rays (recomputed here
+    # with numpy from the logged V0 and B), to first order the rotation vector crossed with V0.
+    np.testing.assert_allclose(diff, b - v0, rtol=0, atol=1e-15)
+    second_order = 0.5 * np.linalg.norm(delta, axis=1).max() ** 2
+    np.testing.assert_allclose(diff, np.cross(delta, v0), atol=second_order + 1e-15)
 
 
 def test_perfect_servo_torques_are_the_inverse_dynamics(tmp_path):
@@ -96,7 +102,7 @@ def test_vehicle_order_does_not_matter(tmp_path):
     record(standin_simulator(order=("A", "B")), tmp_path / "ab.h5")
     record(standin_simulator(order=("B", "A")), tmp_path / "ba.h5")
     with open_log(tmp_path / "ab.h5") as ab, open_log(tmp_path / "ba.h5") as ba:
-        for path in ("A/geometry/range", "B/display/delta_xyz", "A/vehicle/position_ned"):
+        for path in ("A/geometry/range", "B/display/delta_rotation", "A/vehicle/position_ned"):
             np.testing.assert_array_equal(ab[path][:], ba[path][:])
 
 

@@ -39,6 +39,19 @@ LAW_EQ4 = 4
 # theta_min below this counts as "theta can be driven to zero" for the constrained Eq. (2).
 REACHABLE_ZERO = 1e-9
 
+# |sin phi| at or below this is taken as sin phi = 0 by the direction (the tie-break): phi
+# comes out of an Euler resolution of C whose rounding is ~1e-15 rad, so below this the
+# sign of sin phi says nothing.
+TIEBREAK_SIN_PHI = 1e-12
+
+
+@njit(cache=True)
+def direction_tiebreak_nb(theta: float, phi: float) -> bool:
+    """True where :func:`drive_direction_nb` takes its sign from the tie-break, not from sin phi:
+    sin theta != 0 and ``|sin phi| <= TIEBREAK_SIN_PHI``. (The law "decides" by the tie-break
+    on a frame where this holds and the commanded alpha rate is nonzero.)"""
+    return math.sin(theta) != 0.0 and abs(math.sin(phi)) <= TIEBREAK_SIN_PHI
+
 
 @njit(cache=True)
 def drive_direction_nb(theta: float, phi: float) -> float:
@@ -52,8 +65,7 @@ def drive_direction_nb(theta: float, phi: float) -> float:
     st = math.sin(theta)
     if st == 0.0:
         return 0.0
-    sp = math.sin(phi)
-    x = st * sp if abs(sp) > 1e-12 else st
+    x = st if direction_tiebreak_nb(theta, phi) else st * math.sin(phi)
     return 1.0 if x > 0.0 else -1.0
 
 

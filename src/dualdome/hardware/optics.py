@@ -9,11 +9,21 @@ computed:
   transparency point that stands for the target's true direction;
 * ``B``: direction from the eye of the target image centre (the ray leaving the mirror).
 
-``Delta = (dX, dY, dZ)`` is defined here as the rotation vector of the small rotation that
-takes V0 into B, ``angle(V0, B) * unit(V0 x B)``, resolved on sphere axes (x forward,
-y right, z down), in degrees; and the same in inches of screen arc (x R). A pure
-rotation about the sphere's x axis (a roll-like slip of the horizon under the target)
-shows in dX alone. See docs/projection.md.
+Two measures of the separation are computed, both on sphere axes (x forward, y right,
+z down), in the one kernel :func:`projection_errors_nb`:
+
+* the **component differences** ``B - V0`` of the unit vectors: the paper's "differences of
+  the X, Y, and Z components of B and V0" (Sec. 8.3), its Delta X, Delta Y, Delta Z.
+  Dimensionless; to first order in the separation they are angles in rad (each is the
+  arc the ray's tip moves along that axis on a unit sphere), so the plots show them in
+  degrees and, at the paper's 1 deg = 4 in, in inches on the screen;
+* the **rotation vector** of the smallest rotation taking V0 into B,
+  ``angle(V0, B) * unit(V0 x B)``, rad: an exact angle whose norm is the total separation.
+  A pure rotation about the sphere's x axis (a roll-like slip of the horizon under the
+  target) shows in its x component alone.
+
+The two agree to first order through ``B - V0 = rotation x V0`` (a 90 deg turn about the
+ray). See docs/projection.md.
 
 The geometry classes of both projectors live here too (the interface computing imports
 them: it has to know the hardware it drives).
@@ -325,15 +335,22 @@ def projection_errors_nb(ses_angles: np.ndarray, lamp_carriage: np.ndarray, mirr
                          beta: float, transparency_radius: float, separation: float,
                          mirror_centre: np.ndarray, dcm_sphere_from_q: np.ndarray, lens_to_mirror: float,
                          screen_radius: float) -> np.ndarray:
-    """``(V0, B, Delta)`` stacked as a (3, 3) array: unit V0, unit B (sphere axes), Delta (rad)."""
+    """``(V0, B, rotation, differences)`` stacked as a (4, 3) array, sphere axes.
+
+    Row 0: unit V0 (horizon ray from the eye); row 1: unit B (target-image ray); row 2: the
+    rotation vector taking V0 into B, rad; row 3: the component differences ``B - V0``
+    (the paper's Delta X, Y, Z; dimensionless, rad to first order).
+    """
     h = horizon_ray_nb(ses_angles, lamp_carriage, target_direction_ned, eye, gimbal_centre,
                        dcm_body_from_mount, dcm_t_from_ned, beta, screen_radius, transparency_radius, separation)
     t = trace_target_ray_nb(mirror_angles[0], mirror_angles[1], 0.0, 0.0, eye, mirror_centre,
                             dcm_sphere_from_q, lens_to_mirror, screen_radius)
-    out = np.empty((3, 3))
+    out = np.empty((4, 3))
     out[0] = h[1]
     out[1] = t[1]
     out[2] = rotation_vector_between_nb(h[1], t[1])
+    for i in range(3):
+        out[3, i] = t[1][i] - h[1][i]
     return out
 
 
@@ -353,12 +370,19 @@ class ProjectionHardwareState:
 
 @dataclass(frozen=True)
 class ProjectionErrors:
-    """V0, B and the separation Delta = rotation V0 -> B on sphere axes (deg and screen inches)."""
+    """V0, B and their separation on sphere axes.
+
+    ``delta_deg`` / ``delta_in``: the rotation vector V0 -> B in deg and in inches of screen
+    arc; ``components_deg`` / ``components_in``: the paper's component differences B - V0
+    read as angles (first order), deg and inches of screen arc.
+    """
 
     v0: np.ndarray
     b: np.ndarray
     delta_deg: np.ndarray
     delta_in: np.ndarray
+    components_deg: np.ndarray
+    components_in: np.ndarray
 
     @property
     def separation_deg(self) -> float:
@@ -394,8 +418,8 @@ class Optics:
         out = projection_errors_nb(ang, lamp, mir, u, e, se.gimbal_centre, se.dcm_body_from_mount,
                                    se.dcm_t_from_ned, se.beta, se.transparency_radius, se.separation,
                                    tp.mirror_centre, tp.dcm_sphere_from_q, tp.lens_to_mirror, se.screen_radius)
-        delta_deg = out[2] / DEG
-        return ProjectionErrors(out[0].copy(), out[1].copy(), delta_deg, out[2] * self.inches_per_radian)
+        k = self.inches_per_radian
+        return ProjectionErrors(out[0].copy(), out[1].copy(), out[2] / DEG, out[2] * k, out[3] / DEG, out[3] * k)
 
 
 def _vec(name: str, v, n: int) -> np.ndarray:

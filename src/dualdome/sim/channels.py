@@ -9,8 +9,13 @@ Per station ``s`` (the sphere of vehicle ``s``):
 * ``<s>/ses/angles``, ``rates``, ``accels``, ``torques``: actual sky-Earth gimbal angles
   (rad), rates (rad/s), accelerations (rad/s^2) and drive torques (N m), ordered
   (alpha, phi, theta, psi); ``commanded_angles`` and ``commanded_rates`` beside them.
-* ``<s>/display/delta_xyz``: Delta X, Delta Y, Delta Z of Fig. 10 (rad), target image
-  direction minus horizon-scene direction, sphere axes.
+* ``<s>/display/delta_components``: the paper's Delta X, Delta Y, Delta Z (Sec. 8.3, Fig. 10),
+  "the differences of the X, Y, and Z components" of the unit target-image ray B and the
+  unit horizon ray V0, ``B - V0``, sphere axes; dimensionless, an angle in rad to first
+  order (a component difference of unit vectors is the arc its tip moves along that axis).
+* ``<s>/display/delta_rotation``: the rotation vector of the smallest rotation taking V0
+  into B (rad, sphere axes): exact, its norm the total separation. To first order
+  ``delta_components = delta_rotation x V0``. (Before issue 9 this was ``display/delta_xyz``.)
 * ``<s>/geometry/los_body`` (unit vector to the other aircraft, body axes), ``range``
   (m), ``range_rate`` (m/s).
 """
@@ -33,7 +38,9 @@ SES_ACCELS = "ses/accels"
 SES_TORQUES = "ses/torques"
 SES_COMMANDED_ANGLES = "ses/commanded_angles"
 SES_COMMANDED_RATES = "ses/commanded_rates"
-DELTA_XYZ = "display/delta_xyz"
+DELTA_DIFFERENCES = "display/delta_components"   # B - V0, the paper's Delta X, Y, Z
+DELTA_ROTATION = "display/delta_rotation"        # rotation vector V0 -> B, rad
+DRIVE_TIEBREAK = "ses/drive_tiebreak"            # 1 on a frame where the alpha law's phi = 0 tie-break decided
 LOS_BODY = "geometry/los_body"
 RANGE = "geometry/range"
 RANGE_RATE = "geometry/range_rate"

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from ..errors import DualdomeInputError
-from .channels import DELTA_XYZ
+from .channels import DELTA_DIFFERENCES
 from .recorder import Recorder
 from .scenario import load_scenario, source_toml
 
@@ -148,14 +148,14 @@ def format_summary(summary: dict) -> str:
              f"{summary['post_s']:.1f} s"]
     by_station: dict[str, list] = {}
     for p in peaks:
-        if p.channel.endswith(DELTA_XYZ):
+        if p.channel.endswith(DELTA_DIFFERENCES):
             by_station.setdefault(p.channel.split("/")[0], []).append(p)
     from .report import INCH_PER_DEG
 
     for s, ps in by_station.items():
         parts = ", ".join(f"|Δ{p.component[1]}| {math.degrees(p.peak):.3g} deg "
                           f"({math.degrees(p.peak) * INCH_PER_DEG:.3g} in.)" for p in ps)
-        lines.append(f"station {s}: peak {parts}")
+        lines.append(f"station {s}: peak component difference B - V0 {parts}")
     over = [p for p in peaks if p.exceeded]
     lines.append(f"limit exceedances: {len(over)}")
     for p in over:

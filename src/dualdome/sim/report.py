@@ -3,13 +3,16 @@
 Everything in the report is read back from the log file (never from the simulator's
 memory), so the report says what the log holds. The page has:
 
-* a table of maxima: per station the peak |Delta X|, |Delta Y|, |Delta Z| (deg and inches
-  on the screen), the peak |rate|, |acceleration| and |drive torque| of every sky-Earth
+* a table of maxima: per station the peak |Delta X|, |Delta Y|, |Delta Z| (the paper's
+  component differences B - V0, deg and inches on the screen), the peak of each component
+  of the rotation vector V0 -> B, the frames on which the drive law's phi = 0 tie-break
+  decided its direction, the peak |rate|, |acceleration| and |drive torque| of every sky-Earth
   gimbal against its design limit (where the log carries one), and per vehicle the Table 1
   quantities (body rates and accelerations, load factors, rate of climb, range and range
   rate) against Table 1;
 * per station, the gimbal angles, rates, accelerations and torques against their limits,
-  and Delta X, Y, Z in degrees with an inch scale, manoeuvre phases labelled on the time
+  and Delta X, Y, Z (component differences, with the rotation vector beside them) in
+  degrees with an inch scale, manoeuvre phases labelled on the time
   axis and the periods of fourth-gimbal motion shaded (as in Figs. 11-12);
 * the trajectories of both aircraft.
 
@@ -31,7 +34,7 @@ import numpy as np
 
 from ..hardware.sphere import Sphere
 from ..units import FOOT
-from .channels import (DELTA_COMPONENTS, DELTA_XYZ, GIMBALS, PHASE, RANGE, RANGE_RATE,
+from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, PHASE, RANGE, RANGE_RATE,
                        SES_ACCELS, SES_ANGLES, SES_RATES, SES_TORQUES, TABLE1_RANGE_RATE,
                        TABLE1_RANGE, TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE, station_path)
 from .recorder import is_complete, n_frames, open_log
@@ -83,7 +86,7 @@ def _peaks_of(log, path: str, label: str, t: np.ndarray, n: int) -> list[Peak]:
 
 def stations_in(log) -> list[str]:
     """Names of the stations recorded in ``log`` (those with a Delta X, Y, Z channel)."""
-    return [k for k in log if k not in ("time", "status") and station_path(k, DELTA_XYZ) in log]
+    return [k for k in log if k not in ("time", "status") and station_path(k, DELTA_DIFFERENCES) in log]
 
 
 def vehicles_in(log) -> list[str]:
@@ -98,7 +101,9 @@ def peaks_from_log(log_path) -> list[Peak]:
         t = log["time"][:n]
         peaks: list[Peak] = []
         for s in stations_in(log):
-            peaks += _peaks_of(log, station_path(s, DELTA_XYZ), f"station {s} error", t, n)
+            peaks += _peaks_of(log, station_path(s, DELTA_DIFFERENCES),
+                               f"station {s} error (component difference B - V0)", t, n)
+            peaks += _peaks_of(log, station_path(s, DELTA_ROTATION), f"station {s} error (rotation V0 -> B)", t, n)
             for name, label in ((SES_RATES, "rate"), (SES_ACCELS, "acceleration"),
                                 (SES_TORQUES, "drive torque")):
                 if station_path(s, name) in log:
@@ -270,10 +275,12 @@ def _gimbal_figure(log, s: str, n: int, t, phases, motion) -> str:
 def _delta_figure(log, s: str, n: int, t, phases, motion) -> str:
     import matplotlib.pyplot as plt
 
-    data = np.degrees(log[station_path(s, DELTA_XYZ)][:n])
+    data = np.degrees(log[station_path(s, DELTA_DIFFERENCES)][:n])
+    rot = np.degrees(log[station_path(s, DELTA_ROTATION)][:n])
     fig, axes = plt.subplots(3, 1, figsize=(10, 6.5), sharex=True)
     for i, (ax, comp) in enumerate(zip(axes, DELTA_COMPONENTS)):
-        ax.plot(t, data[:, i], lw=1.0, color="k")
+        ax.plot(t, rot[:, i], lw=0.8, color="tab:blue", alpha=0.6, label="rotation vector V0 -> B, component")
+        ax.plot(t, data[:, i], lw=1.0, color="k", label="component difference B - V0 (the paper's)")
         ax.set_ylabel(f"Δ{comp[1]}, deg")
         ax.grid(True, alpha=0.3)
         inch = ax.secondary_yaxis("right", functions=(lambda d: d * INCH_PER_DEG,
@@ -281,6 +288,7 @@ def _delta_figure(log, s: str, n: int, t, phases, motion) -> str:
         inch.set_ylabel("in. on screen")
         _shade(ax, motion)
         _label_phases(ax, phases, top=i == 0)
+    axes[0].legend(loc="upper right", fontsize=7)
     axes[-1].set_xlabel("time, s")
     fig.suptitle(f"Station {s}: projection errors ΔX, ΔY, ΔZ (1 deg = {INCH_PER_DEG:.2f} in. "
                  "on the 40-ft sphere)")
@@ -330,7 +338,7 @@ def _table(peaks: list[Peak]) -> str:
     rows = []
     for p in peaks:
         shown, factor = _DISPLAY.get(p.unit, (p.unit, 1.0))
-        if DELTA_XYZ in p.channel:
+        if DELTA_DIFFERENCES in p.channel or DELTA_ROTATION in p.channel:
             shown = f"deg ({p.peak * math.degrees(1.0) * INCH_PER_DEG:.3g} in.)"
         flag = "<b class='over'>exceeded</b>" if p.exceeded else ""
         rows.append(f"<tr><td>{html.escape(p.label)}</td><td>{_fmt(p.peak, factor)}</td>"
@@ -385,6 +393,10 @@ def write_report(log_path, html_path) -> Path:
             phases = phases_of.get(s) or next((p for p in phases_of.values() if p), [])
             motion = fourth_gimbal_motion(log, s, n)
             parts.append(f"<h2>Station {s}</h2>")
+            tb = station_path(s, DRIVE_TIEBREAK)
+            if tb in log:
+                parts.append(f"<p>Fourth-axis drive: the sin(phi) = 0 tie-break decided the direction on "
+                             f"<b>{int(np.sum(log[tb][:n]))}</b> of {n} frames.</p>")
             parts.append(f"<img alt='station {s} errors' src='data:image/png;base64,"
                          f"{_delta_figure(log, s, n, t, phases, motion)}'>")
             parts.append(f"<img alt='station {s} gimbals' src='data:image/png;base64,"

@@ -21,8 +21,9 @@ Per frame, from the own and the other aircraft's states at the end of the frame:
 4. **Cockpit drives** (:class:`dualdome.interface.cockpit.CockpitDrives`): instruments,
    attitude-indicator gimbals, buffet and g-suit commands.
 5. **Optics** (:func:`dualdome.hardware.optics.projection_errors_nb`): from the *actual*
-   hardware state, the horizon ray V0 and the target image ray B seen from the eye, and
-   Delta = the rotation vector taking V0 into B, sphere axes, rad (Fig. 10's Delta X, Y, Z).
+   hardware state, the horizon ray V0 and the target image ray B seen from the eye; their
+   component differences B - V0 (the paper's Delta X, Y, Z of Fig. 10, rad to first order)
+   and the rotation vector taking V0 into B (rad), both on sphere axes.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from numba import njit
 from ..errors import DualdomeInputError, require_in_range, require_positive
 from ..frames import dcm_from_quat, mat_mul_t3, mat_t_vec3, mat_vec3
 from ..geometry import relative_geometry_nb
-from ..gimbal.drive_laws import alpha_rate_for_attitude_nb, make_law
+from ..gimbal.drive_laws import alpha_rate_for_attitude_nb, direction_tiebreak_nb, make_law
 from ..gimbal.dynamics import inverse_dynamics_nb
 from ..gimbal.kinematics import dcm_transparency_from_mount_nb, gimbal_accelerations_nb, inner_angles_nb
 from ..interface.sky_earth import sky_earth_commands_nb
@@ -46,8 +47,8 @@ from ..interface.cockpit import CK_AI, CK_AIRSPEED, CK_BUFFET, CK_G, CK_GSUIT, C
 from ..interface.target import (P_CAMERA_FOCAL_MAX, P_CAMERA_RATIO, P_MAG_MAX, TargetImageChain,
                                 TargetInterface, target_commands_nb)
 from ..vehicle.state import VehicleState
-from .channels import (DELTA_COMPONENTS, DELTA_XYZ, GIMBALS, LOS_BODY, RANGE, RANGE_RATE,
-                       SES_ACCELS, SES_ANGLES, SES_COMMANDED_ANGLES, SES_COMMANDED_RATES,
+from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, LOS_BODY,
+                       RANGE, RANGE_RATE, SES_ACCELS, SES_ANGLES, SES_COMMANDED_ANGLES, SES_COMMANDED_RATES,
                        SES_RATES, SES_TORQUES, station_path)
 from .recorder import Channel
 
@@ -131,8 +132,10 @@ F_LAMP = slice(88, 91)            # actual lamp-drive position, m
 F_MIRROR = slice(91, 93)          # actual mirror angles, rad
 F_V0 = slice(93, 96)
 F_B = slice(96, 99)
-F_DELTA = slice(99, 102)
-N_FRAME = 102
+F_DELTA = slice(99, 102)           # rotation vector V0 -> B, rad
+F_TIEBREAK = 102                  # 1.0: the drive law's direction came from its phi = 0 tie-break
+F_DIFFERENCES = slice(103, 106)   # component differences B - V0 (the paper's Delta X, Y, Z)
+N_FRAME = 106
 
 
 @njit(cache=True)
@@ -160,6 +163,8 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
     if not (geo[6] > 0.0 and finite):
         return False
     mem[M_ALPHA_DOT] = alpha_dot
+    # ses[1], ses[2] are the phi, theta the law was evaluated at (same alpha, same resolution).
+    out[F_TIEBREAK] = 1.0 if alpha_dot != 0.0 and direction_tiebreak_nb(ses[2], ses[1]) else 0.0
     mem[M_PHI] = ses[1]
     mem[M_PSI] = ses[3]
     mem[M_HAS_INNER] = 1.0
@@ -221,6 +226,7 @@ def optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, d
         out[93 + i] = optics[0, i]
         out[96 + i] = optics[1, i]
         out[99 + i] = optics[2, i]
+        out[103 + i] = optics[3, i]
     for i in range(2):
         out[91 + i] = mirror[i]
 
@@ -359,9 +365,14 @@ class DomeStation:
             Channel(p[THROW], (), "m", "", "projector lens -> screen throw distance along the beam"),
             Channel(p[RANGE_FLAGS], (2,), "1", "", "range clamped to 300-45,000 ft; projector zoom at a stop",
                     ("range_clamped", "zoom_limited"), dtype="i1"),
-            Channel(p[DELTA_XYZ], (3,), "rad", "sphere",
-                    "Delta X, Y, Z (Fig. 10): rotation vector from the horizon ray V0 to the target image ray B",
-                    DELTA_COMPONENTS),
+            Channel(p[DELTA_DIFFERENCES], (3,), "rad", "sphere",
+                    "the paper's Delta X, Y, Z (Sec. 8.3): component differences B - V0 of the unit target-image "
+                    "and horizon rays (dimensionless; an angle in rad to first order)", DELTA_COMPONENTS),
+            Channel(p[DELTA_ROTATION], (3,), "rad", "sphere",
+                    "rotation vector of the smallest rotation taking the horizon ray V0 into the target-image "
+                    "ray B (its norm: the total separation)", DELTA_COMPONENTS),
+            Channel(p[DRIVE_TIEBREAK], (), "1", "", "1: the fourth-axis law commanded a nonzero rate whose sign "
+                    "came from its sin(phi) = 0 tie-break (|sin phi| <= 1e-12), not from sin(phi)", dtype="i1"),
             Channel(p[V0], (3,), "1", "sphere", "horizon-scene ray V0 from the eye (unit)", ("x", "y", "z")),
             Channel(p[B], (3,), "1", "sphere", "target-image ray B from the eye (unit)", ("x", "y", "z")),
             Channel(p[LOS_BODY], (3,), "1", "body", "unit line of sight from the eye to the other aircraft",
@@ -462,9 +473,9 @@ class DomeStation:
             p[SES_COS_THETA]: out[F_COS_THETA], p[LAMP_COMMANDED]: out[F_LAMP_COMMANDED], p[LAMP]: out[F_LAMP],
             p[MIRROR_COMMANDED]: out[F_MIRROR_COMMANDED], p[MIRROR]: out[F_MIRROR],
             p[MODEL_ANGLES]: out[F_MODEL], p[ZOOM]: out[F_ZOOM], p[FOCUS]: out[F_FOCUS], p[THROW]: out[F_THROW],
-            p[RANGE_FLAGS]: out[F_RANGE_FLAGS], p[DELTA_XYZ]: out[F_DELTA], p[V0]: out[F_V0], p[B]: out[F_B],
+            p[RANGE_FLAGS]: out[F_RANGE_FLAGS], p[DELTA_ROTATION]: out[F_DELTA], p[V0]: out[F_V0], p[B]: out[F_B],
             p[LOS_BODY]: out[F_LOS_BODY], p[RANGE]: out[F_RANGE], p[RANGE_RATE]: out[F_RANGE_RATE],
-            p[ASPECT]: out[F_ASPECT],
+            p[ASPECT]: out[F_ASPECT], p[DELTA_DIFFERENCES]: out[F_DIFFERENCES], p[DRIVE_TIEBREAK]: out[F_TIEBREAK],
             p[COCKPIT_AI]: ck[CK_AI], p[COCKPIT_AIRSPEED]: ck[CK_AIRSPEED], p[COCKPIT_HEADING]: ck[CK_HEADING],
             p[COCKPIT_G]: ck[CK_G], p[COCKPIT_BUFFET]: ck[CK_BUFFET], p[COCKPIT_GSUIT]: ck[CK_GSUIT],
         }
@@ -494,5 +505,5 @@ COCKPIT_GSUIT = "cockpit/gsuit_pressure"
 _CHANNEL_NAMES = (SES_COMMANDED_ANGLES, SES_COMMANDED_RATES, SES_ANGLES, SES_RATES, SES_ACCELS,
                   SES_TORQUES, SES_ERRORS, SES_FLAGS, SES_COS_THETA, LAMP_COMMANDED, LAMP,
                   MIRROR_COMMANDED, MIRROR, MODEL_ANGLES, ZOOM, FOCUS, THROW, RANGE_FLAGS,
-                  DELTA_XYZ, V0, B, LOS_BODY, RANGE, RANGE_RATE, ASPECT, COCKPIT_AI, COCKPIT_AIRSPEED,
-                  COCKPIT_HEADING, COCKPIT_G, COCKPIT_BUFFET, COCKPIT_GSUIT)
+                  DELTA_ROTATION, V0, B, LOS_BODY, RANGE, RANGE_RATE, ASPECT, COCKPIT_AI, COCKPIT_AIRSPEED,
+                  COCKPIT_HEADING, COCKPIT_G, COCKPIT_BUFFET, COCKPIT_GSUIT, DELTA_DIFFERENCES, DRIVE_TIEBREAK)
