@@ -40,7 +40,8 @@ def test_run_writes_log_report_and_replay(short_run, capsys):
     printed = capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir()) == ["log.h5", "replay.txt.acmi", "report.html"]
     assert "x real time" in printed and "limit exceedances:" in printed
-    assert "station A: peak |ΔX|" in printed and "station B: peak |ΔX|" in printed
+    assert "station A: peak component difference B - V0 |ΔX|" in printed
+    assert "station B: peak component difference B - V0 |ΔX|" in printed
     with open_log(out / "log.h5") as log:
         assert is_complete(log) and n_frames(log) == 151
         assert log.attrs["scenario_toml"] == SHORT
