@@ -40,8 +40,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..sim.channels import (DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, SES_ACCELS, SES_COMMANDED_RATES,
-                            SES_RATES, SES_TORQUES, station_path)
+from ..sim.channels import (DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, SES_ACCELS, SES_ANGLES,
+                            SES_COMMANDED_RATES, SES_RATES, SES_TORQUES, station_path)
 from ..sim.report import _motion_intervals
 from .maneuvers import PROFILE_DIR, load_profile
 
@@ -170,7 +170,8 @@ def error_statistics(log_path: Path, station: str = "A") -> dict:
     V0 -> B, deg; ``intervals``: periods of fourth-gimbal motion (s, :func:`motion_periods`);
     ``moving``: mask of their samples; ``motion_s``; ``peak_all_deg``, ``rms_all_deg``: per
     component over the run; ``tiebreak_frames``: frames on which the drive law's sin(phi) = 0
-    tie-break decided; ``peak_rate``, ``peak_accel``, ``peak_torque`` (per gimbal, SI) and
+    tie-break decided; ``peak_abs_theta_deg`` (actual pitch gimbal); ``peak_rate``, ``peak_accel``,
+    ``peak_torque`` (per gimbal, SI) and
     ``slew``, ``stall`` (the drives' limits recorded in the log).
     """
     with h5py.File(log_path, "r") as log:
@@ -182,7 +183,8 @@ def error_statistics(log_path: Path, station: str = "A") -> dict:
         tiebreak = int(np.sum(log[station_path(station, DRIVE_TIEBREAK)][:n]))
         rates = log[station_path(station, SES_RATES)]
         torques = log[station_path(station, SES_TORQUES)]
-        drives = {"peak_rate": np.max(np.abs(rates[:n]), axis=0).tolist(),
+        drives = {"peak_abs_theta_deg": float(np.degrees(np.max(np.abs(log[station_path(station, SES_ANGLES)][:n, 2])))),
+                  "peak_rate": np.max(np.abs(rates[:n]), axis=0).tolist(),
                   "peak_accel": np.max(np.abs(log[station_path(station, SES_ACCELS)][:n]), axis=0).tolist(),
                   "peak_torque": np.max(np.abs(torques[:n]), axis=0).tolist(),
                   "slew": np.asarray(rates.attrs["limit"], float).tolist(),
