@@ -54,6 +54,18 @@ def direction_tiebreak_nb(theta: float, phi: float) -> bool:
 
 
 @njit(cache=True)
+def count_tiebreaks_nb(angles, alpha_rate) -> int:
+    """Samples of a history on which the law's direction came from the tie-break: a nonzero
+    commanded ``alpha_rate`` (rad/s, (N,)) with :func:`direction_tiebreak_nb` true at the
+    angles ``(alpha, phi, theta, psi)`` (rad, (N, 4))."""
+    n = 0
+    for k in range(alpha_rate.shape[0]):
+        if alpha_rate[k] != 0.0 and direction_tiebreak_nb(angles[k, 2], angles[k, 1]):
+            n += 1
+    return n
+
+
+@njit(cache=True)
 def drive_direction_nb(theta: float, phi: float) -> float:
     """``sgn(sin theta sin phi)``: the alpha direction that lowers |theta|.
 

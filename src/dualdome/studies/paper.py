@@ -7,6 +7,9 @@ Eq. (4), and the design check of the worst runs.
 Part (b), :mod:`dualdome.studies.maneuver_errors`: the manoeuvre profiles through one
 station with Eq. (3) and with Eq. (4), the projection errors side by side (Figs. 11, 12).
 
+Part (c), :mod:`dualdome.studies.drive_sizing`: the default Eq. (4) gain from the manoeuvres,
+the drives' margins at it, and Table 2 at it.
+
 The study writes ``index.html`` (self-contained), ``summary.json`` and the PNG plots into
 its output folder, and returns the summary.
 """
@@ -107,6 +110,7 @@ def table2_part(grid: Table2Grid, progress=None) -> tuple[dict, list[tuple[str, 
             "psi_rate_peak_rad_s": float(psi_peak),
             "psi_rate_exceeds_table1": bool(psi_peak > TABLE1_MAX_RATE),
             "exceedances": {c.case: c.exceeded() for c in law_checks},
+            "tiebreak_frames": {r.case: r.tiebreak_frames for r in s.best},
             "peaks": {c.case: {"kinematic_rate_rad_s": c.kinematic_rate.tolist(),
                                "kinematic_accel_rad_s2": c.kinematic_accel.tolist(),
                                "inverse_torque_N_m": c.inverse_torque.tolist(),
@@ -126,6 +130,11 @@ def table2_part(grid: Table2Grid, progress=None) -> tuple[dict, list[tuple[str, 
             f"lock left out), {grid.duration:g} s at {grid.dt * 1e3:g} ms, onset lag {grid.lag:g} s.</p>"
             f"<p>Optimum K: the gain of the sweep that minimises {html.escape(summary['criterion'])}.</p>",
             img_tag(sweep_png), f"<p><b>{html.escape(finding)}</b></p>"]
+    for s in sweeps:
+        tb = summary[s.law]["tiebreak_frames"]
+        frag.append(f"<p>{s.law} at K = {s.best_gain:g} rad/s: the drive law's sin(phi) = 0 tie-break decided the "
+                    f"direction on {sum(tb.values())} samples over every start ("
+                    + ", ".join(f"{html.escape(k)} {v}" for k, v in tb.items()) + ").</p>")
     for s in sweeps:
         frag.append(_check_rows(s.law, s.best_gain, checks[s.law]))
     return summary, [("gain_sweep.png", sweep_png)], "".join(frag)
@@ -154,6 +163,12 @@ def run_paper_study(out: Path, *, quick: bool = False, progress=None) -> dict:
     summary["maneuvers"] = summary_b
     images += images_b
     body += frag_b
+    from .drive_sizing import sizing_part
+
+    summary_c, images_c, frag_c = sizing_part(grid, quick=quick, progress=progress)
+    summary["drive_sizing"] = summary_c
+    images += images_c
+    body += frag_c
     summary["seconds"] = time.perf_counter() - t0
     for name, data in images:
         (out / name).write_bytes(data)

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import DualdomeInputError
-from ..gimbal.drive_laws import make_law
+from ..gimbal.drive_laws import count_tiebreaks_nb, make_law
 from ..gimbal.dynamics import GIMBAL_NAMES, FourGimbalDynamics
 from ..gimbal.kinematics import OffsetFourGimbal
 from ..gimbal.tracker import DEFAULT_LAG, TABLE2_PRESETS, TrackResult, track_body_rates
@@ -73,6 +73,7 @@ class CaseResult:
     pitch0: float            # rad
     maxima: dict             # TrackResult.maxima() of the worst run, per quantity the max over the grid
     worst: TrackResult = field(repr=False)
+    tiebreak_frames: int = 0  # samples, over every start, on which the law's sin(phi) = 0 tie-break decided
 
 
 def run_case(case: str, law_name: str, gain: float, grid: Table2Grid) -> CaseResult:
@@ -81,16 +82,18 @@ def run_case(case: str, law_name: str, gain: float, grid: Table2Grid) -> CaseRes
     law = make_law(law_name, gain)
     maxima: dict[str, float] = {}
     worst, worst_j, worst_start = None, -1.0, (0.0, 0.0)
+    tiebreaks = 0
     for a0, p0 in grid.starts():
         res = track_body_rates(rates, grid.duration, law, dt=grid.dt, lag=grid.lag, alpha0=a0,
                                attitude0=(0.0, p0, 0.0))
+        tiebreaks += count_tiebreaks_nb(res.angles, np.ascontiguousarray(res.rates[:, 0]))
         m = res.maxima()
         for k, v in m.items():
             maxima[k] = max(maxima.get(k, 0.0), v)
         j = max(m["phi_rate"], m["psi_rate"])
         if j > worst_j:
             worst, worst_j, worst_start = res, j, (a0, p0)
-    return CaseResult(case, worst_start[0], worst_start[1], maxima, worst)
+    return CaseResult(case, worst_start[0], worst_start[1], maxima, worst, tiebreaks)
 
 
 def criterion(results: list[CaseResult]) -> float:
