@@ -132,7 +132,7 @@ F_LAMP = slice(88, 91)            # actual lamp-drive position, m
 F_MIRROR = slice(91, 93)          # actual mirror angles, rad
 F_V0 = slice(93, 96)
 F_B = slice(96, 99)
-F_DELTA = slice(99, 102)           # rotation vector V0 -> B, rad
+F_DELTA = slice(99, 102)          # rotation vector V0 -> B, rad
 F_TIEBREAK = 102                  # 1.0: the drive law's direction came from its phi = 0 tie-break
 F_DIFFERENCES = slice(103, 106)   # component differences B - V0 (the paper's Delta X, Y, Z)
 N_FRAME = 106

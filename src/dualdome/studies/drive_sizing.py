@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..gimbal.dynamics import GIMBAL_NAMES
-from .maneuver_errors import CASES, compare_laws, error_statistics, fly, scenario_for
+from .maneuver_errors import compare_laws, error_statistics, fly, scenario_for
 
 # Manoeuvre inputs in which the fourth gimbal moves (part (b); the shipped spirals never move it).
 MOVING = ("loop_4g", "split_s_4g", "loop_8g", "split_s_8g", "loop_4g_x2", "split_s_4g_x2", "spiral_4g_x2")
