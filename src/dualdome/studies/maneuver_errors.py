@@ -66,7 +66,8 @@ def _cases():
         out.append(ProfileCase(f"{m}_4g", f"{m}_4g", 1.0, "flown in JSBSim, 4 g"))
     for m in ("loop", "split_s", "spiral"):
         out.append(ProfileCase(f"{m}_4g_x2", f"{m}_4g", 2.0,
-                               "the 4 g profile's p, q, r x 2, replayed (prescribed motion)"))
+                               "the 4 g profile's p, q, r x 2, replayed (prescribed motion; its phases named "
+                               "as the 4 g profile's)"))
     for m in ("loop", "split_s", "spiral"):
         out.append(ProfileCase(f"{m}_8g", f"{m}_8g", 1.0, "flown in JSBSim, 8 g commanded"))
     return {c.name: c for c in out}
