@@ -93,7 +93,7 @@ def test_eye_travel_and_parallax_in_the_station(servos):
         np.testing.assert_array_equal(log[key], twin[key])
     # Delta: the parallax is common to both images, so it leaves Delta (zero with perfect servos);
     # a separation the servos leave changes as the distance to the screen, by <= |e|/R of itself.
-    d, d_twin = log["A/display/delta_xyz"], twin["A/display/delta_xyz"]
+    d, d_twin = log["A/display/delta_rotation"], twin["A/display/delta_rotation"]
     if servos == "perfect":
         assert np.abs(d).max() < 1e-9
     else:
