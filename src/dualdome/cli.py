@@ -41,7 +41,9 @@ def _add_gimbal(sub) -> None:
     p.add_argument("--law", default="eq4", choices=sorted(LAWS), help="fourth-axis drive law (default eq4)")
     p.add_argument("--gain", type=float, default=50.0, help="drive-law gain K, rad/s (default 50)")
     p.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
-    p.add_argument("--alpha0", type=float, default=0.0, help="initial fourth-axis angle, deg")
+    p.add_argument("--alpha0", type=float, default=None,
+                   help="initial fourth-axis angle, deg (default: the one minimising |theta| for the "
+                        "initial attitude)")
     p.add_argument("--pitch0", type=float, default=30.0, help="initial aircraft pitch attitude, deg (default 30)")
     p.add_argument("--lag", type=float, default=DEFAULT_LAG, help=f"onset lag, s (default {DEFAULT_LAG:g})")
     p.add_argument("--dt", type=float, default=DEFAULT_DT, help=f"step, s (default {DEFAULT_DT:g})")
@@ -51,6 +53,8 @@ def _add_gimbal(sub) -> None:
 
 
 def _run_gimbal(args) -> int:
+    import numpy as np
+
     from .gimbal.drive_laws import make_law
     from .gimbal.tracker import GIMBALS, TABLE2_PRESETS, track_body_rates
 
@@ -62,18 +66,32 @@ def _run_gimbal(args) -> int:
     if not (math.isfinite(args.beta) and 0.0 < args.beta <= 90.0):
         raise DualdomeInputError(f"--beta: must be in (0, 90] deg, got {args.beta:g}")
     law = make_law(args.law, args.gain, math.radians(90.0 - args.beta))
+    if args.alpha0 is not None and not math.isfinite(args.alpha0):
+        raise DualdomeInputError(f"--alpha0: must be finite, got {args.alpha0:g}")
     result = track_body_rates(rates, args.duration, law, dt=args.dt, lag=args.lag,
-                              alpha0=math.radians(args.alpha0), attitude0=(0.0, math.radians(args.pitch0), 0.0),
-                              beta=math.radians(args.beta))
+                              alpha0=None if args.alpha0 is None else math.radians(args.alpha0),
+                              attitude0=(0.0, math.radians(args.pitch0), 0.0), beta=math.radians(args.beta))
     out = _make_folder(args.out)
     csv_path = result.to_csv(out / "gimbal.csv")
     png_path = result.plot(out / "gimbal.png", title=f"{label}, {law.name} K = {law.gain:g} rad/s")
-    m = result.maxima()
-    print(f"{label}; law {law.name}, K = {law.gain:g} rad/s; {args.duration:g} s at dt = {args.dt:g} s")
-    print(f"  max |theta|            {math.degrees(m['abs_theta']):10.2f} deg")
+    from .gimbal.kinematics import LOCK_MARGIN_COS
+
+    m = result.maxima(skip_start=True)
+    s0 = result.start_transient()
+    alpha_start = math.degrees(result.angles[0, 0])
+    how = "given" if args.alpha0 is not None else "min |theta| for the initial attitude"
+    print(f"{label}; law {law.name}, K = {law.gain:g} rad/s; {args.duration:g} s at dt = {args.dt:g} s; "
+          f"alpha0 = {alpha_start:.2f} deg ({how})")
+    print(f"  run (t > 0):  max |theta| {math.degrees(m['abs_theta']):10.2f} deg")
     for g in GIMBALS:
         print(f"  max |{g + '_dot|':<10}      {math.degrees(m[g + '_rate']):10.1f} deg/s"
               f"   max |{g + '_ddot|':<11} {math.degrees(m[g + '_accel']):12.1f} deg/s^2")
+    print(f"  start (t = 0 and first step): |theta| {math.degrees(s0['abs_theta']):.2f} deg, "
+          + ", ".join(f"|{g}_dot| {math.degrees(s0[g + '_rate']):.1f}" for g in GIMBALS) + " deg/s")
+    n_lock = int(np.count_nonzero(np.abs(result.cos_theta) < LOCK_MARGIN_COS))
+    if n_lock:
+        print(f"  {n_lock} samples within the gimbal-lock margin (|cos theta| < {LOCK_MARGIN_COS:g}): "
+              "rates there from the bounded regularised inverse")
     print(f"  wrote {csv_path} and {png_path}")
     return 0
 

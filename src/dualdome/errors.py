@@ -16,6 +16,40 @@ class DualdomeInputError(ValueError):
     """Bad input from a user: the message names the argument and what is wrong."""
 
 
+class NonFiniteError(RuntimeError):
+    """A NaN or infinity appeared in a state during a run: the run stops at that frame.
+
+    ``channel``: the log path (or state name) that held it; ``frame``: the frame index
+    (0 = the initial frame), None until the simulator knows it; ``t``: simulated time, s;
+    ``readable_to_t``: time of the last frame the log holds (None: no frame), set by the
+    simulator. Not a :class:`DualdomeInputError`: the CLI exits 1, not 2.
+    """
+
+    def __init__(self, channel: str, t: float, frame: int | None = None,
+                 readable_to_t: float | None = None):
+        self.channel = channel
+        self.t = float(t)
+        self.frame = frame
+        self.readable_to_t = readable_to_t
+        super().__init__(self.message())
+
+    def message(self) -> str:
+        """The one line the CLI prints."""
+        frame = "?" if self.frame is None else str(self.frame)
+        if self.readable_to_t is None:
+            tail = "no frame logged"
+        else:
+            tail = f"log readable up to t = {self.readable_to_t:g} s"
+        return f"non-finite value in {self.channel} at frame {frame}, t = {self.t:g} s; {tail}"
+
+    def locate(self, frame: int, readable_to_t: float | None) -> "NonFiniteError":
+        """Fill in the frame and the last logged time (the simulator knows them); returns self."""
+        self.frame = frame
+        self.readable_to_t = readable_to_t
+        self.args = (self.message(),)
+        return self
+
+
 def require_finite(name: str, value) -> np.ndarray:
     """Return ``value`` as a float array, or raise if any element is NaN or infinite."""
     arr = np.asarray(value, dtype=float)

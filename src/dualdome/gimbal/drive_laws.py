@@ -50,6 +50,8 @@ def drive_direction_nb(theta: float, phi: float) -> float:
     alpha = 0 does that), so sin(phi) = 0 is taken as +0 there: direction sgn(sin theta).
     """
     st = math.sin(theta)
+    if not (math.isfinite(st) and math.isfinite(phi)):
+        return math.nan          # a non-finite angle has no direction (never a finite +-1)
     if st == 0.0:
         return 0.0
     sp = math.sin(phi)
@@ -61,6 +63,8 @@ def drive_direction_nb(theta: float, phi: float) -> float:
 def drive_magnitude_nb(law: int, gain: float, cone: float, theta: float, theta_min: float) -> float:
     """``f(theta)`` of law ``law`` (rad/s); ``theta_min``: the attitude's reachable min |theta| (rad)."""
     a = abs(theta)
+    if not math.isfinite(a):
+        return math.nan          # the comparisons below would return a finite 0 for NaN
     if law == LAW_EQ2:
         return gain * abs(math.sin(theta))
     if law == LAW_EQ2_CONSTRAINED:

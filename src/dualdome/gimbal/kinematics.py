@@ -34,6 +34,14 @@ from ..frames import dcm_x, dcm_y, dcm_z, mat_mul3, mat_mul_t3, mat_t_vec3
 # defined (only psi + sin(theta) * phi is), and the inner Jacobian is singular.
 LOCK_COS_THETA = 1e-12
 
+# The lock margin: |cos(theta)| below this (theta within 0.573 deg of +-90 deg) counts as
+# "at gimbal lock" for the rates. Inside it the inner inverse is regularised (see
+# _solve_inner): 1/cos(theta) is replaced by cos(theta)/LOCK_MARGIN_COS^2, so that
+# |phi_dot| <= |w_perp| / LOCK_MARGIN_COS and |psi_dot| <= |w_z| + |w_perp| / LOCK_MARGIN_COS
+# (w: the right-hand side in the pitch gimbal's axes turned back by psi); outside it the
+# inverse is exact. Frames inside the margin are flagged (station channel ses/lock_flag).
+LOCK_MARGIN_COS = 1e-2
+
 
 @njit(cache=True)
 def wrap_to_pi(angle: float) -> float:
@@ -136,16 +144,23 @@ def _solve_inner(angles: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """Solve ``[u_phi u_theta u_psi] x = rhs`` for the inner three; returns (x0, x1, x2, cos_theta).
 
     In the axes of the pitch gimbal turned back by psi, the inner Jacobian is
-    ``[[c_theta, 0, 0], [0, 1, 0], [s_theta, 0, 1]]`` with determinant cos(theta). At lock
-    the regularised inverse ``c/(c^2 + eps^2)`` returns 0 instead of dividing by zero.
+    ``[[c_theta, 0, 0], [0, 1, 0], [s_theta, 0, 1]]`` with determinant cos(theta), so
+    ``x0 = w0 / c_theta``. Within the lock margin (``|c_theta| < LOCK_MARGIN_COS = eps``) the
+    regularised inverse ``x0 = w0 c_theta / eps^2`` is used instead: continuous with the exact
+    one at ``|c_theta| = eps``, 0 at lock, and bounded everywhere by ``|x0| <= |w0| / eps``
+    (so ``|x2| <= |w2| + |w0| / eps``). Outside the margin the solution is exact.
     """
     theta, psi = angles[2], angles[3]
     w = mat_t_vec3(dcm_z(psi), rhs)
     c_theta = math.cos(theta)
     s_theta = math.sin(theta)
-    eps = LOCK_COS_THETA
+    eps = LOCK_MARGIN_COS
     out = np.empty(4)
-    out[0] = w[0] * c_theta / (c_theta * c_theta + eps * eps)
+    if abs(c_theta) >= eps:
+        out[0] = w[0] / c_theta
+    else:
+        # also the NaN branch: a NaN angle gives NaN rates, never a finite value
+        out[0] = w[0] * c_theta / (eps * eps)
     out[1] = w[1]
     out[2] = w[2] - s_theta * out[0]
     out[3] = c_theta
@@ -234,11 +249,18 @@ def sin_theta_terms_nb(c: np.ndarray, beta: float) -> np.ndarray:
 
 @njit(cache=True)
 def min_theta_nb(c: np.ndarray, beta: float) -> np.ndarray:
-    """Smallest |theta| (rad) any alpha reaches for attitude C, and one alpha (rad) that reaches it."""
+    """Smallest |theta| (rad) any alpha reaches for attitude C, and one alpha (rad) that reaches it.
+
+    The alpha is the closed-form arg-min of |theta| over alpha: the default initial
+    fourth-axis angle (``min_theta`` start) of the station and the tracker.
+    """
     t = sin_theta_terms_nb(c, beta)
     a, b, delta = t[0], t[1], t[2]
     out = np.empty(2)
-    if abs(a) <= b and b > 0.0:
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(delta)):
+        out[0] = math.nan            # a non-finite attitude has no minimum (min() would hide the NaN)
+        out[1] = math.nan
+    elif abs(a) <= b and b > 0.0:
         out[0] = 0.0
         out[1] = wrap_to_pi(delta + math.asin(-a / b))
     else:
@@ -260,7 +282,8 @@ class GimbalRates:
 
     rates: np.ndarray        # (alpha_dot, phi_dot, theta_dot, psi_dot), rad/s
     cos_theta: float         # determinant of the inner 3x3 Jacobian
-    singular: bool           # True at gimbal lock: phi_dot and psi_dot are then not unique
+    singular: bool           # True within the lock margin (|cos theta| < LOCK_MARGIN_COS): phi_dot
+                             # and psi_dot are then the regularised, bounded inverse (not exact)
 
 
 class OffsetFourGimbal:
@@ -300,11 +323,13 @@ class OffsetFourGimbal:
         """Gimbal rates from the transparency's angular velocity relative to the mount and alpha_dot.
 
         ``angles``: (alpha, phi, theta, psi), rad; ``omega``: rad/s, transparency axes.
+        Within the lock margin (``singular``) the rates are the regularised inverse of
+        :func:`_solve_inner`, bounded by ``|phi_dot| <= |omega - alpha_dot u_alpha| / LOCK_MARGIN_COS``.
         """
         angles = self._angles(angles)
         omega = self._vector("omega", omega)
         out = gimbal_rates_nb(angles, omega, float(require_finite("alpha_dot", alpha_dot)), self.beta)
-        return GimbalRates(out[:4].copy(), float(out[4]), bool(abs(out[4]) <= LOCK_COS_THETA))
+        return GimbalRates(out[:4].copy(), float(out[4]), bool(abs(out[4]) < LOCK_MARGIN_COS))
 
     def angular_velocity(self, angles, rates) -> np.ndarray:
         """Inverse of :meth:`rates`: transparency angular velocity (rad/s, transparency axes)."""
@@ -315,7 +340,7 @@ class OffsetFourGimbal:
         out = gimbal_accelerations_nb(self._angles(angles), self._rates("rates", rates),
                                       self._vector("omega_dot", omega_dot),
                                       float(require_finite("alpha_ddot", alpha_ddot)), self.beta)
-        return GimbalRates(out[:4].copy(), float(out[4]), bool(abs(out[4]) <= LOCK_COS_THETA))
+        return GimbalRates(out[:4].copy(), float(out[4]), bool(abs(out[4]) < LOCK_MARGIN_COS))
 
     def angular_acceleration(self, angles, rates, accels) -> np.ndarray:
         """Transparency angular acceleration (rad/s^2, transparency axes) from gimbal rates and accelerations."""

@@ -166,19 +166,38 @@ class TrackResult:
     law: DriveLaw = field(default=None)
     beta: float = math.radians(30.0)
 
-    def maxima(self) -> dict[str, float]:
+    def maxima(self, skip_start: bool = False) -> dict[str, float]:
         """Peak |theta| (rad) and peak |rate| and |acceleration| of each gimbal.
 
         A gimbal rate's peak is the larger of the sampled rate and the angle step between
         samples over dt: passing through lock on the principal theta branch flips phi and
         psi by 180 deg between two samples, a demand the sampled rates alone would not show.
+        ``skip_start``: leave out the start transient (the t = 0 sample and the first step,
+        see :meth:`start_transient`), so the peaks are those of the run proper.
         """
-        out = {"abs_theta": float(np.max(np.abs(self.angles[:, 2])))}
+        k0 = 1 if skip_start and len(self.t) > 2 else 0
+        out = {"abs_theta": float(np.max(np.abs(self.angles[k0:, 2])))}
         dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
-        step_rates = np.abs(np.diff(self.angles, axis=0)) / dt if len(self.t) > 1 else np.zeros((1, 4))
+        step_rates = (np.abs(np.diff(self.angles[k0:], axis=0)) / dt if len(self.t) - k0 > 1
+                      else np.zeros((1, 4)))
         for i, g in enumerate(GIMBALS):
-            out[f"{g}_rate"] = float(max(np.max(np.abs(self.rates[:, i])), np.max(step_rates[:, i])))
-            out[f"{g}_accel"] = float(np.max(np.abs(self.accels[:, i])))
+            out[f"{g}_rate"] = float(max(np.max(np.abs(self.rates[k0:, i])), np.max(step_rates[:, i])))
+            out[f"{g}_accel"] = float(np.max(np.abs(self.accels[k0:, i])))
+        return out
+
+    def start_transient(self) -> dict[str, float]:
+        """The start transient: |theta| (rad), |rate| and |acceleration| of each gimbal at t = 0,
+        the rate peak also counting the first step (angle change over dt, as in :meth:`maxima`).
+
+        A start at the cone edge (Eq. 3) or near gimbal lock asks for its peak rates here, in
+        one sample the servos never see; :meth:`maxima` with ``skip_start`` gives the rest.
+        """
+        out = {"abs_theta": float(abs(self.angles[0, 2]))}
+        dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
+        step = np.abs(self.angles[1] - self.angles[0]) / dt if len(self.t) > 1 else np.zeros(4)
+        for i, g in enumerate(GIMBALS):
+            out[f"{g}_rate"] = float(max(abs(self.rates[0, i]), step[i]))
+            out[f"{g}_accel"] = float(abs(self.accels[0, i]))
         return out
 
     def columns(self) -> dict[str, np.ndarray]:
@@ -248,7 +267,7 @@ def _wrapped_for_plot(deg: np.ndarray) -> np.ndarray:
 
 
 def track_body_rates(omega_body_final, duration: float, law: DriveLaw, *, dt: float = DEFAULT_DT,
-                     lag: float = DEFAULT_LAG, alpha0: float = 0.0, attitude0=(0.0, 0.0, 0.0),
+                     lag: float = DEFAULT_LAG, alpha0: float | None = None, attitude0=(0.0, 0.0, 0.0),
                      beta: float = math.radians(30.0), dcm_body_from_mount=None,
                      dcm_transparency_from_ned=None) -> TrackResult:
     """Track a constant body-rate vector reached through a first-order lag.
@@ -257,7 +276,9 @@ def track_body_rates(omega_body_final, duration: float, law: DriveLaw, *, dt: fl
     ----------
     omega_body_final : (3,) body rates (p, q, r) after the onset, rad/s, body axes.
     duration : s.  law : the fourth-axis drive law.  dt : fixed step, s.  lag : onset lag, s (0: a step).
-    alpha0 : initial fourth-axis angle, rad.  attitude0 : initial aircraft (roll, pitch, yaw), rad, 3-2-1.
+    alpha0 : initial fourth-axis angle, rad; None (default): the alpha minimising |theta| for
+    ``attitude0`` (``min_theta_nb``), as far from gimbal lock as that attitude allows.
+    attitude0 : initial aircraft (roll, pitch, yaw), rad, 3-2-1.
     beta : gimbal offset, rad.  dcm_body_from_mount, dcm_transparency_from_ned : fixed frames (identity).
     """
     from .kinematics import OffsetFourGimbal
@@ -270,7 +291,8 @@ def track_body_rates(omega_body_final, duration: float, law: DriveLaw, *, dt: fl
     lag = require_positive("lag", lag, allow_zero=True)
     if not isinstance(law, DriveLaw):
         raise DualdomeInputError(f"law: must be a DriveLaw, got {type(law).__name__}")
-    alpha0 = float(require_finite("alpha0", alpha0))
+    if alpha0 is not None:
+        alpha0 = float(require_finite("alpha0", alpha0))
     att = require_finite("attitude0", attitude0).reshape(-1)
     if att.size != 3:
         raise DualdomeInputError("attitude0: must be (roll, pitch, yaw)")
@@ -282,6 +304,9 @@ def track_body_rates(omega_body_final, duration: float, law: DriveLaw, *, dt: fl
     if n_steps < 1:
         raise DualdomeInputError(f"dt: must be shorter than duration ({duration:g} s), got {dt:g} s")
     q0 = quat_from_euler321(att[0], att[1], att[2])
+    if alpha0 is None:
+        c0 = dcm_transparency_from_mount_nb(dcm_from_quat(q0), dcm_bm, dcm_tn)
+        alpha0 = float(min_theta_nb(c0, beta)[1])
     out = track_nb(omega, lag, q0, alpha0, beta, law.code, law.gain, law.cone, dt, n_steps, dcm_bm, dcm_tn)
     return TrackResult(*out, law=law, beta=beta)
 

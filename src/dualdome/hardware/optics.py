@@ -303,7 +303,10 @@ class TargetProjectorGeometry:
 
 @njit(cache=True)
 def rotation_vector_between_nb(v_from: np.ndarray, v_to: np.ndarray) -> np.ndarray:
-    """Rotation vector (rad) of the smallest rotation taking unit ``v_from`` into unit ``v_to``."""
+    """Rotation vector (rad) of the smallest rotation taking unit ``v_from`` into unit ``v_to``.
+
+    Equal vectors give zeros; non-finite inputs give NaN (never a finite "no error").
+    """
     cx = v_from[1] * v_to[2] - v_from[2] * v_to[1]
     cy = v_from[2] * v_to[0] - v_from[0] * v_to[2]
     cz = v_from[0] * v_to[1] - v_from[1] * v_to[0]
@@ -311,7 +314,9 @@ def rotation_vector_between_nb(v_from: np.ndarray, v_to: np.ndarray) -> np.ndarr
     c = v_from[0] * v_to[0] + v_from[1] * v_to[1] + v_from[2] * v_to[2]
     angle = math.atan2(s, c)
     out = np.zeros(3)
-    if s > 0.0:
+    if not (math.isfinite(s) and math.isfinite(c)):
+        out[:] = math.nan
+    elif s > 0.0:
         out[0] = angle * cx / s
         out[1] = angle * cy / s
         out[2] = angle * cz / s

@@ -387,6 +387,22 @@ def ses_frame_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt
 
 
 @njit(cache=True)
+def slew_limited_rates_nb(rates: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """The four gimbal rates (rad/s) clipped to each drive's slew (no-load) rate.
+
+    What the servos are fed: a rate command beyond the slew rate cannot be followed (the
+    torque-speed curve gives no torque there), and near gimbal lock the regularised
+    inverse can ask for 100 times the body rate. A NaN stays NaN (min/max would hide it).
+    """
+    out = np.empty(4)
+    for i in range(4):
+        slew = params[I_SERVOS + SERVO_ROW * i + P_SLEW]
+        r = rates[i]
+        out[i] = slew if r > slew else (-slew if r < -slew else r)
+    return out
+
+
+@njit(cache=True)
 def _or_flags(a: float, b: float) -> float:
     ia = int(a)
     ib = int(b)

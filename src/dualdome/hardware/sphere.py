@@ -70,7 +70,9 @@ def azimuth_elevation_nb(direction: np.ndarray) -> np.ndarray:
     """``(azimuth, elevation)`` (rad) of a unit direction: atan2(y, x), asin(-z)."""
     out = np.empty(2)
     out[0] = math.atan2(direction[1], direction[0])
-    out[1] = math.asin(max(-1.0, min(1.0, -direction[2])))
+    z = -direction[2]
+    # clamped for rounding, written so that a NaN stays NaN (max/min would return the bound)
+    out[1] = math.asin(-1.0 if z < -1.0 else (1.0 if z > 1.0 else z))
     return out
 
 

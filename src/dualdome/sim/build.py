@@ -183,7 +183,11 @@ def make_station(name: str, config: StationConfig, scenario: Scenario):
     defaults = station_defaults()
     law = config.drive_law or defaults["drive_law"]
     gain = config.drive_gain_per_s if config.drive_gain_per_s is not None else defaults["drive_gain_per_s"]
-    alpha0 = config.alpha0_deg if config.alpha0_deg is not None else defaults["alpha0_deg"]
+    # No alpha0 in the scenario: the station starts alpha at the arg-min of |theta| for the
+    # own aircraft's initial attitude (data/station_defaults.toml says so; not a number).
+    alpha0 = config.alpha0_deg if config.alpha0_deg is not None else defaults.get("alpha0_deg")
+    if alpha0 == "min_theta":
+        alpha0 = None
     beta = math.radians(config.beta_deg)
     where = f"stations.{name}"
     inertias = drives = projection = None
@@ -199,7 +203,8 @@ def make_station(name: str, config: StationConfig, scenario: Scenario):
         params = SesGimbalParams.design(inertias=inertias, beta=beta, drives=drives)
         return DomeStation(name, frame_dt=scenario.frame_dt, beta=beta, law=law, gain=gain,
                            servos=config.servos, substeps=scenario.hardware_substeps,
-                           alpha0=math.radians(alpha0), ses_params=params, projection=projection)
+                           alpha0=None if alpha0 is None else math.radians(alpha0), ses_params=params,
+                           projection=projection)
     except KeyError as exc:
         raise DualdomeInputError(f"{where}: a data file lacks the key {exc.args[0]!r}") from None
     except DualdomeInputError as exc:

@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import DualdomeInputError
+from ..errors import DualdomeInputError, NonFiniteError
 from .channels import DELTA_XYZ
 from .recorder import Recorder
 from .scenario import load_scenario, source_toml
@@ -86,10 +86,12 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
     """Fly ``scenario`` and write its run folder ``out``; return the summary dict.
 
     Everything that can fail on the user's input (scenario, aircraft, trims, the folder)
-    is checked before the first file is written.
+    is checked before the first file is written. A run stopped by a non-finite value
+    still gets its report (of the frames logged, with a "run failed" banner) and replay;
+    then the :class:`NonFiniteError` is raised again, its ``outputs`` attribute listing them.
     """
     from .build import build_simulator
-    from .report import peaks_from_log, write_report
+    from .report import lock_frames_from_log, peaks_from_log, write_report
     from .tacview import write_acmi
 
     if out.is_dir() and any(out.iterdir()) and not force:
@@ -103,10 +105,13 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
              "hardware_substeps": scenario.hardware_substeps,
              "servos_override": servos or ""}
     bar = _progress_bar(sim.n_steps, sim.dt) if progress else None
+    failed = None
     try:
         with Recorder(log_path, sim.channels(), frame_dt=sim.dt,
                       flush_interval_s=scenario.outputs.flush_interval_s, attrs=attrs) as rec:
             stats = sim.run(rec, progress=bar.callback if bar else None)
+    except NonFiniteError as exc:
+        failed = exc
     finally:
         if bar:
             bar.close()
@@ -114,10 +119,13 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
     outputs = [log_path]
     if scenario.outputs.report:
         outputs.append(write_report(log_path, out / REPORT_NAME))
-    if scenario.outputs.tacview:
+    if scenario.outputs.tacview and (failed is None or failed.readable_to_t is not None):
         outputs.append(write_acmi(log_path, out / REPLAY_NAME, rate_hz=scenario.outputs.tacview_rate_hz))
+    if failed is not None:
+        failed.outputs = outputs
+        raise failed
     return {"stats": stats, "peaks": peaks_from_log(log_path), "outputs": outputs,
-            "post_s": time.perf_counter() - t0}
+            "post_s": time.perf_counter() - t0, "lock_frames": lock_frames_from_log(log_path)}
 
 
 class _progress_bar:
@@ -157,6 +165,12 @@ def format_summary(summary: dict) -> str:
                           f"({math.degrees(p.peak) * INCH_PER_DEG:.3g} in.)" for p in ps)
         lines.append(f"station {s}: peak {parts}")
     over = [p for p in peaks if p.exceeded]
+    for s, n in summary.get("lock_frames", {}).items():
+        if n:
+            from ..gimbal.kinematics import LOCK_MARGIN_COS
+
+            lines.append(f"station {s}: {n} frames within the gimbal-lock margin (|cos theta| < "
+                         f"{LOCK_MARGIN_COS:g}; rates from the bounded regularised inverse)")
     lines.append(f"limit exceedances: {len(over)}")
     for p in over:
         lines.append(f"  {p.label}: {p.peak:.4g} > {p.limit:.4g} {p.unit} at t = {p.t_peak:.2f} s "
@@ -173,8 +187,12 @@ def run_command(args) -> int:
         scenario = scenario.model_copy(update={"duration_s": args.duration})
         scenario._source_toml = source_toml(load_scenario(args.scenario)) + \
             f"\n# dualdome run --duration {args.duration:g}\n"
-    summary = run_scenario(scenario, args.out, force=args.force, servos=args.servos,
-                           progress=not args.no_progress)
+    try:
+        summary = run_scenario(scenario, args.out, force=args.force, servos=args.servos,
+                               progress=not args.no_progress)
+    except NonFiniteError as exc:
+        print(f"dualdome run: error: {exc}", file=sys.stderr)
+        return 1
     print(format_summary(summary))
     return 0
 

@@ -7,7 +7,10 @@ Layout of a log::
     /time                   (N,) simulation time, s
     /<group>/<channel>      (N, *shape) one dataset per channel, resizable and chunked;
                             attrs: unit, frame, description, components, limit (optional)
-    /status                 (1,) int8: 0 while running, 1 when the run finished cleanly
+    /status                 (1,) int8: 0 while running, 1 when the run finished cleanly,
+                            2 when it failed (stopped on a non-finite value); a failed
+                            log has the root attrs run_status = "failed" and failure
+                            (the one-line reason), and is readable up to its last frame
 
 Frames are appended to an in-memory buffer (no file access in the hot loop) and
 written out, then flushed to disk, whenever the buffer holds ``flush_interval_s`` of
@@ -33,6 +36,7 @@ from .. import __version__
 from ..errors import DualdomeInputError, require_positive
 
 LOG_FORMAT = "dualdome-run-log/1"
+STATUS_RUNNING, STATUS_COMPLETE, STATUS_FAILED = 0, 1, 2
 
 
 @dataclass(frozen=True)
@@ -201,21 +205,37 @@ class Recorder:
 
     # ------------------------------------------------------------------ end
 
-    def close(self, *, complete: bool = True) -> None:
-        """Flush what is left, mark the log complete (unless ``complete=False``), close."""
+    def close(self, *, complete: bool = True, failure: str | None = None) -> None:
+        """Flush what is left, mark the log complete (unless ``complete=False``), close.
+
+        ``failure`` (a one-line reason) marks the log failed instead: status 2, and the
+        root attributes ``run_status = "failed"`` and ``failure``, written after the SWMR
+        session is closed (SWMR forbids new attributes).
+        """
         if self._closed:
             return
         self.flush()
-        if complete:
-            self._status[0] = 1
+        if failure is not None:
+            self._status[0] = STATUS_FAILED
+        elif complete:
+            self._status[0] = STATUS_COMPLETE
         self._file.close()
         self._closed = True
+        if failure is not None:
+            with h5py.File(self.path, "r+") as f:
+                f.attrs["run_status"] = "failed"
+                f.attrs["failure"] = str(failure)
 
     def __enter__(self):
         return self
 
     def __exit__(self, exc_type, exc, tb):
-        self.close(complete=exc_type is None)
+        from ..errors import NonFiniteError
+
+        if isinstance(exc, NonFiniteError):
+            self.close(complete=False, failure=str(exc))
+        else:
+            self.close(complete=exc_type is None)
         return False
 
 
@@ -266,4 +286,11 @@ def n_frames(log: h5py.File) -> int:
 
 def is_complete(log: h5py.File) -> bool:
     """Whether the run that wrote ``log`` finished and closed it."""
-    return bool(log["status"][0] == 1)
+    return bool(log["status"][0] == STATUS_COMPLETE)
+
+
+def failure(log: h5py.File) -> str | None:
+    """The reason a failed run stopped (one line), or None if the run did not fail."""
+    if log["status"][0] != STATUS_FAILED:
+        return None
+    return str(log.attrs.get("failure", "run failed (no reason recorded)"))

@@ -13,6 +13,10 @@ memory), so the report says what the log holds. The page has:
   axis and the periods of fourth-gimbal motion shaded (as in Figs. 11-12);
 * the trajectories of both aircraft.
 
+A failed run (stopped on a non-finite value) is reported from the frames its log
+holds, under a "run failed: ..." banner; a figure that cannot be drawn is replaced by
+a note. Writing the report never raises on what a log contains.
+
 The peaks are also embedded as JSON (``<script id="dualdome-peaks">``, SI units) so
 a program can check them against the log.
 """
@@ -34,7 +38,7 @@ from ..units import FOOT
 from .channels import (DELTA_COMPONENTS, DELTA_XYZ, GIMBALS, PHASE, RANGE, RANGE_RATE,
                        SES_ACCELS, SES_ANGLES, SES_RATES, SES_TORQUES, TABLE1_RANGE_RATE,
                        TABLE1_RANGE, TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE, station_path)
-from .recorder import is_complete, n_frames, open_log
+from .recorder import failure, is_complete, n_frames, open_log
 
 INCH_PER_DEG = Sphere().inches_per_degree       # 4.19 in on the 40-ft sphere; the paper says "about 4"
 ALPHA_MOVING = 1e-9                              # |alpha_dot| above this, rad/s: fourth gimbal moving
@@ -66,6 +70,9 @@ class Peak:
 def _peaks_of(log, path: str, label: str, t: np.ndarray, n: int) -> list[Peak]:
     ds = log[path]
     data = np.asarray(ds[:n], dtype=float)
+    if n == 0:
+        data = np.zeros((1, *data.shape[1:]))
+        t = np.zeros(1)
     if data.ndim == 1:
         data = data.reshape(n, 1)
     comps = [c for c in str(ds.attrs.get("components", "")).split(",") if c] or [""]
@@ -74,6 +81,8 @@ def _peaks_of(log, path: str, label: str, t: np.ndarray, n: int) -> list[Peak]:
     out = []
     for i, comp in enumerate(comps):
         mag = np.abs(data[:, i])
+        # A NaN (a log written before runs stopped on non-finite values) is the peak: inf.
+        mag = np.where(np.isnan(mag), np.inf, mag)
         k = int(np.argmax(mag))
         out.append(Peak(path, comp, f"{label} {comp}".strip(), str(ds.attrs.get("unit", "")),
                         float(mag[k]), float(t[k]), None if limits is None else float(limits[i]),
@@ -123,10 +132,22 @@ def peaks_from_log(log_path) -> list[Peak]:
 def _relative_climb_peak(log, vehicles, t, n) -> Peak:
     # A derived quantity: its "channel" names both datasets, first minus second.
     a, b = (f"{v}/vehicle/rate_of_climb" for v in vehicles)
-    mag = np.abs(log[a][:n] - log[b][:n])
+    mag = np.abs(log[a][:n] - log[b][:n]) if n else np.zeros(1)
+    t = t if n else np.zeros(1)
+    mag = np.where(np.isnan(mag), np.inf, mag)
     k = int(np.argmax(mag))
     return Peak(f"{a}-{b}", "", "relative rate of climb", "m/s", float(mag[k]), float(t[k]),
                 TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE)
+
+
+def lock_frames_from_log(log_path) -> dict[str, int]:
+    """Per station, the number of logged frames whose commands were within the gimbal-lock margin."""
+    from .station import SES_LOCK_FLAG
+
+    with open_log(log_path) as log:
+        n = n_frames(log)
+        return {s: int(np.count_nonzero(log[station_path(s, SES_LOCK_FLAG)][:n]))
+                for s in stations_in(log) if station_path(s, SES_LOCK_FLAG) in log}
 
 
 def range_extent(log, station: str, n: int) -> tuple[float, float] | None:
@@ -240,7 +261,8 @@ def _gimbal_figure(log, s: str, n: int, t, phases, motion) -> str:
         limits = ds.attrs.get("limit")
         for i, g in enumerate(GIMBALS):
             ax.plot(t, data[:, i], lw=1.0, label=g, color=f"C{i}")
-        peak = float(np.max(np.abs(data))) if data.size else 0.0
+        finite = np.abs(data[np.isfinite(data)])
+        peak = float(np.max(finite)) if finite.size else 0.0
         if limits is not None:
             lims = np.broadcast_to(np.asarray(limits, float), (4,)) * factor
             top = max(peak * 1.15, 1e-12)
@@ -341,12 +363,27 @@ def _table(peaks: list[Peak]) -> str:
 
 CSS = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}
 table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #ccc;padding:3px 8px}
-th{background:#eee}.over{color:#b00}img{max-width:100%}pre{background:#f6f6f6;padding:1em;
+th{background:#eee}.over{color:#b00}.banner{background:#b00;color:#fff;padding:.6em;font-weight:bold}img{max-width:100%}pre{background:#f6f6f6;padding:1em;
 font-size:12px;overflow-x:auto}"""
 
 
+def _figure(draw, what: str, *args) -> str:
+    """``<img>`` of ``draw(*args)``, or a visible note if it cannot be drawn (the report never raises)."""
+    try:
+        return f"<img alt='{html.escape(what)}' src='data:image/png;base64,{draw(*args)}'>"
+    except Exception as exc:                       # noqa: BLE001 -- a report must render
+        import matplotlib.pyplot as plt
+
+        plt.close("all")
+        return (f"<p class='over'>figure '{html.escape(what)}' could not be drawn: "
+                f"{html.escape(type(exc).__name__)}: {html.escape(str(exc))}</p>")
+
+
 def write_report(log_path, html_path) -> Path:
-    """Write the HTML report of the run log ``log_path`` to ``html_path``; return the path."""
+    """Write the HTML report of the run log ``log_path`` to ``html_path``; return the path.
+
+    A failed run's log gets a "run failed: <reason>" banner above what it holds.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -360,9 +397,13 @@ def write_report(log_path, html_path) -> Path:
         vehicles = vehicles_in(log)
         stations = stations_in(log)
         complete = is_complete(log)
+        failed = failure(log)
         parts.append(f"<h1>{html.escape(title)}</h1>")
-        parts.append(f"<p>{n} frames, {t[-1] if n else 0.0:.2f} s simulated; log "
-                     f"{'complete' if complete else '<b>incomplete (run did not finish)</b>'}; "
+        if failed is not None:
+            parts.append(f"<p class='banner'>run failed: {html.escape(failed)}</p>")
+        state = ("complete" if complete else "<b>failed</b>" if failed is not None
+                 else "<b>incomplete (run did not finish)</b>")
+        parts.append(f"<p>{n} frames, {t[-1] if n else 0.0:.2f} s simulated; log {state}; "
                      f"dualdome {html.escape(str(log.attrs.get('package_version', '')))}.</p>")
         over = [p for p in peaks if p.exceeded]
         parts.append(f"<p>Limit exceedances: <b>{len(over)}</b>"
@@ -385,13 +426,17 @@ def write_report(log_path, html_path) -> Path:
             phases = phases_of.get(s) or next((p for p in phases_of.values() if p), [])
             motion = fourth_gimbal_motion(log, s, n)
             parts.append(f"<h2>Station {s}</h2>")
-            parts.append(f"<img alt='station {s} errors' src='data:image/png;base64,"
-                         f"{_delta_figure(log, s, n, t, phases, motion)}'>")
-            parts.append(f"<img alt='station {s} gimbals' src='data:image/png;base64,"
-                         f"{_gimbal_figure(log, s, n, t, phases, motion)}'>")
-        if vehicles:
-            parts.append("<h2>Trajectories</h2><img alt='trajectories' src='data:image/png;base64,"
-                         f"{_trajectory_figure(log, vehicles, n, t)}'>")
+            lock = station_path(s, "ses/lock_flag")
+            if lock in log and n and np.any(log[lock][:n]):
+                parts.append(f"<p>{int(np.count_nonzero(log[lock][:n]))} frames within the gimbal-lock "
+                             f"margin (|cos theta| < {float(log[lock].attrs.get('lock_margin_cos', 0.0)):g}).</p>")
+            if n == 0:
+                parts.append("<p>no frames logged</p>")
+                continue
+            parts.append(_figure(_delta_figure, f"station {s} errors", log, s, n, t, phases, motion))
+            parts.append(_figure(_gimbal_figure, f"station {s} gimbals", log, s, n, t, phases, motion))
+        if vehicles and n:
+            parts.append("<h2>Trajectories</h2>" + _figure(_trajectory_figure, "trajectories", log, vehicles, n, t))
         parts.append("<h2>Scenario</h2><pre>"
                      f"{html.escape(str(log.attrs.get('scenario_toml', '')))}</pre>")
     data = json.dumps([asdict(p) for p in peaks])

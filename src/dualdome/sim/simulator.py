@@ -9,6 +9,12 @@ One frame (period ``1 / frame_rate_hz``)::
 
 Both vehicles see each other's state from the start of the frame, so the order in
 which they are stepped does not matter (the facility's central computer did the same).
+
+A NaN or infinity in a vehicle state (checked here, one numba pass per vehicle) or in a
+station's commands, hardware state or optics (checked by the station's kernel) stops the
+run at that frame with :class:`dualdome.errors.NonFiniteError` naming the channel, the
+frame and the time; the frames before it are in the recorder (flushed), the failing
+frame is not.
 The loop does no I/O of its own: the recorder buffers in memory and writes once per
 flush interval, and the progress callback is called once per simulated second.
 Real-time pacing is a separate concern and lives outside this loop.
@@ -30,7 +36,10 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Protocol, Sequence
 
-from ..errors import DualdomeInputError, require_positive
+import numpy as np
+from numba import njit
+
+from ..errors import DualdomeInputError, NonFiniteError, require_positive
 from ..vehicle.state import VehicleState
 from .channels import vehicle_channels, vehicle_values
 from .recorder import Channel, Recorder
@@ -58,6 +67,36 @@ class Station(Protocol):
 
 
 ProgressCallback = Callable[[int, int], None]   # (frames done, frames in all)
+
+# The VehicleState fields _first_nonfinite_nb checks, in its argument order.
+_CHECKED_FIELDS = ("position_ned", "velocity_ned", "velocity_body", "quat_body_from_ned", "omega_body",
+                   "omega_dot_body", "eye_body", "latitude", "longitude", "altitude", "load_factor_normal",
+                   "load_factor_lateral", "mach", "true_airspeed", "angle_of_attack", "sideslip",
+                   "rate_of_climb")
+
+
+@njit(cache=True)
+def _first_nonfinite_nb(a0, a1, a2, a3, a4, a5, a6, s0, s1, s2, s3, s4, s5, s6, s7, s8, s9) -> int:
+    """Index into ``_CHECKED_FIELDS`` of the first field holding a NaN or infinity, or -1."""
+    arrays = (a0, a1, a2, a3, a4, a5, a6)
+    for k in range(7):
+        a = arrays[k]
+        for i in range(a.shape[0]):
+            if not math.isfinite(a[i]):
+                return k
+    scalars = (s0, s1, s2, s3, s4, s5, s6, s7, s8, s9)
+    for k in range(10):
+        if not math.isfinite(scalars[k]):
+            return 7 + k
+    return -1
+
+
+def check_vehicle_state(state: VehicleState) -> None:
+    """Raise :class:`NonFiniteError` (channel ``<name>/vehicle/<field>``) if ``state`` holds a NaN or inf."""
+    k = _first_nonfinite_nb(*(np.ascontiguousarray(getattr(state, f), dtype=float) for f in _CHECKED_FIELDS[:7]),
+                            *(float(getattr(state, f)) for f in _CHECKED_FIELDS[7:]))
+    if k >= 0:
+        raise NonFiniteError(f"{state.name}/vehicle/{_CHECKED_FIELDS[k]}", state.t)
 
 
 @dataclass
@@ -123,16 +162,26 @@ class Simulator:
         self._pairs = [(s, a if s.name == a.name else b, b if s.name == a.name else a)
                        for s in self.stations]
         states = {a.name: a.initialize(), b.name: b.initialize()}
+        try:
+            for v in (a, b):
+                check_vehicle_state(states[v.name])
+        except NonFiniteError as exc:
+            raise exc.locate(0, None) from None
         values: dict = {}
-        for station, own, other in self._pairs:
-            values.update(station.initialize(states[own.name], states[other.name]))
+        try:
+            for station, own, other in self._pairs:
+                values.update(station.initialize(states[own.name], states[other.name]))
+        except NonFiniteError as exc:
+            raise exc.locate(0, None) from None
         self._initial = (states, values)
 
     def run(self, recorder: Recorder | None = None,
             progress: ProgressCallback | None = None) -> RunStats:
         """Fly the whole duration; record every frame into ``recorder`` (if given).
 
-        Returns the frames recorded and the wall-clock time of the loop.
+        Returns the frames recorded and the wall-clock time of the loop. A non-finite
+        value stops the run with :class:`NonFiniteError` (frame and last logged time filled
+        in) after the recorder has flushed the frames before it.
         """
         if self._initial is None:
             self.start()
@@ -147,12 +196,19 @@ class Simulator:
         sa, sb = states[a.name], states[b.name]
         frames_per_report = max(1, int(round(self.frame_rate_hz)))
         for k in range(1, self.n_steps + 1):
-            sa, sb = a.step(dt, sb), b.step(dt, sa)
-            for station, own_is_a in stations:
-                if own_is_a:
-                    values.update(station.step(sa, sb, dt))
-                else:
-                    values.update(station.step(sb, sa, dt))
+            try:
+                sa, sb = a.step(dt, sb), b.step(dt, sa)
+                check_vehicle_state(sa)
+                check_vehicle_state(sb)
+                for station, own_is_a in stations:
+                    if own_is_a:
+                        values.update(station.step(sa, sb, dt))
+                    else:
+                        values.update(station.step(sb, sa, dt))
+            except NonFiniteError as exc:
+                if recorder is not None:
+                    recorder.flush()
+                raise exc.locate(k, (k - 1) * dt if recorder is not None else None) from None
             if recorder is not None:
                 vehicle_values(a.name, sa, a.phase or "", values)
                 vehicle_values(b.name, sb, b.phase or "", values)

@@ -32,16 +32,17 @@ import math
 import numpy as np
 from numba import njit
 
-from ..errors import DualdomeInputError, require_in_range, require_positive
+from ..errors import DualdomeInputError, NonFiniteError, require_in_range, require_positive
 from ..frames import dcm_from_quat, mat_mul_t3, mat_t_vec3, mat_vec3
 from ..geometry import relative_geometry_nb
 from ..gimbal.drive_laws import alpha_rate_for_attitude_nb, make_law
 from ..gimbal.dynamics import inverse_dynamics_nb
-from ..gimbal.kinematics import dcm_transparency_from_mount_nb, gimbal_accelerations_nb, inner_angles_nb
+from ..gimbal.kinematics import (LOCK_MARGIN_COS, dcm_transparency_from_mount_nb, gimbal_accelerations_nb,
+                                 inner_angles_nb, min_theta_nb)
 from ..interface.sky_earth import sky_earth_commands_nb
 from ..hardware.optics import SkyEarthGeometry, TargetProjectorGeometry, projection_errors_nb
 from ..hardware.servo import REFERENCE_WN, REFERENCE_ZETA, ideal_discretization, ideal_servo_step_nb
-from ..hardware.ses_gimbals import ses_frame_nb
+from ..hardware.ses_gimbals import ses_frame_nb, slew_limited_rates_nb
 from ..interface.cockpit import CK_AI, CK_AIRSPEED, CK_BUFFET, CK_G, CK_GSUIT, CK_HEADING
 from ..interface.target import (P_CAMERA_FOCAL_MAX, P_CAMERA_RATIO, P_MAG_MAX, TargetImageChain,
                                 TargetInterface, target_commands_nb)
@@ -132,7 +133,21 @@ F_MIRROR = slice(91, 93)          # actual mirror angles, rad
 F_V0 = slice(93, 96)
 F_B = slice(96, 99)
 F_DELTA = slice(99, 102)
-N_FRAME = 102
+F_LOCK = 102                      # 1.0: |cos theta| of the commands within the lock margin
+N_FRAME = 103
+
+# What station_frame_nb returns besides the index of the first non-finite value in ``out``.
+FRAME_OK = -1
+FRAME_NO_LINE_OF_SIGHT = -2
+
+
+@njit(cache=True)
+def first_nonfinite_nb(out: np.ndarray) -> int:
+    """Index of the first NaN or infinite value of ``out``, or ``FRAME_OK`` (-1) if none."""
+    for i in range(out.shape[0]):
+        if not math.isfinite(out[i]):
+            return i
+    return FRAME_OK
 
 
 @njit(cache=True)
@@ -194,6 +209,7 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
     out[F_THROW] = throw
     out[31] = tgt[14]
     out[32] = tgt[15]
+    out[F_LOCK] = 1.0 if abs(ses[8]) < LOCK_MARGIN_COS else 0.0
     return True
 
 
@@ -229,26 +245,30 @@ def optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, d
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                      other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, ses, ses_params,
-                     ideal_state, ideal_ad, ideal_b0, ideal_b1, start, out) -> bool:
+                     ideal_state, ideal_ad, ideal_b0, ideal_b1, start, out) -> int:
     """One whole frame with the hardware servo models: commands, hardware, optics, into ``out``.
 
     ``start`` is the previous frame's array (its commands were sent at the start of this
-    frame and ramp at their rates within it); ``ses`` (SES state) and ``ideal_state``
-    (lamp and mirror servos, (5, 2)) are advanced in place. False: no line of sight
-    (nothing but the geometry and alpha moved).
+    frame and ramp at their rates within it; the rate commands are clipped to the drives'
+    slew rates); ``ses`` (SES state) and ``ideal_state`` (lamp and mirror servos, (5, 2))
+    are advanced in place. Returns ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the
+    geometry and alpha moved); or the index of the first non-finite value of ``out`` (one
+    isfinite pass over commands, hardware state and optics).
     """
     if not commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
                              other_vel, other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount,
                              dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount,
                              out):
-        return False
-    new_ses = ses_frame_nb(ses, start[0:8].copy(), ses_params, par[P_HW_DT], int(par[P_SUBSTEPS]))
+        return FRAME_NO_LINE_OF_SIGHT
+    commands = start[0:8].copy()
+    commands[4:8] = slew_limited_rates_nb(start[4:8], ses_params)
+    new_ses = ses_frame_nb(ses, commands, ses_params, par[P_HW_DT], int(par[P_SUBSTEPS]))
     ses[:] = new_ses
     new_ideal = ideal_servo_step_nb(ideal_state, start[13:18], start[18:23], ideal_ad, ideal_b0, ideal_b1)
     ideal_state[:, :] = new_ideal
     optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                     mirror_centre, dcm_sphere_from_q, out)
-    return True
+    return first_nonfinite_nb(out)
 
 
 class DomeStation:
@@ -270,8 +290,10 @@ class DomeStation:
         The hardware servo models, or every drive exactly on its command.
     substeps : int
         Hardware integration steps per frame (the sky-Earth gimbal RK4).
-    alpha0 : float
-        Initial fourth-axis angle, rad.
+    alpha0 : float or None
+        Initial fourth-axis angle, rad. None (the default): the alpha that minimises
+        |theta| for the own vehicle's initial attitude (``min_theta_nb``), computed in
+        :meth:`initialize`; the start is then as far from gimbal lock as the attitude allows.
     ses_params : SesGimbalParams, optional
         Inertias, drives and gains of the sky-Earth gimbals (default: the data files).
     projection : dict, optional
@@ -280,7 +302,7 @@ class DomeStation:
 
     def __init__(self, name: str, *, frame_dt: float, beta: float = math.radians(30.0),
                  law: str = "eq4", gain: float = 1.0, servos: str = "model", substeps: int = 8,
-                 alpha0: float = 0.0, ses_params=None, projection: dict | None = None):
+                 alpha0: float | None = None, ses_params=None, projection: dict | None = None):
         from ..hardware.ses_gimbals import STATE_SIZE, SesGimbalParams, check_params_array, check_step
 
         self.name = name
@@ -293,7 +315,8 @@ class DomeStation:
         if not isinstance(substeps, int) or substeps < 1:
             raise DualdomeInputError(f"substeps: must be an integer >= 1, got {substeps!r}")
         self.substeps = substeps
-        self.alpha0 = float(alpha0)
+        self.alpha0 = None if alpha0 is None else float(require_in_range("alpha0", alpha0, -4 * math.pi,
+                                                                          4 * math.pi))
         # Geometry of both projectors, with this station's beta.
         self.ses_geometry = SkyEarthGeometry.from_data(projection, beta=self.beta)
         self.target_geometry = TargetProjectorGeometry.from_data(projection)
@@ -346,6 +369,9 @@ class DomeStation:
             Channel(p[SES_FLAGS], (4,), "1", "gimbal", "limit flags: 1 stall torque, 2 slew curve, 3 both",
                     GIMBALS, dtype="i1"),
             Channel(p[SES_COS_THETA], (), "1", "", "cos(theta) of the commanded angles (0 at gimbal lock)"),
+            Channel(p[SES_LOCK_FLAG], (), "1", "", f"1: commanded angles within the lock margin, |cos theta| < "
+                    f"{LOCK_MARGIN_COS:g} (rates from the regularised, bounded inverse)", dtype="i1",
+                    extra={"lock_margin_cos": LOCK_MARGIN_COS}),
             Channel(p[LAMP_COMMANDED], (3,), "m", "transparency", "commanded lamp-drive carriage position",
                     ("x", "y", "z")),
             Channel(p[LAMP], (3,), "m", "transparency", "actual lamp-drive carriage position", ("x", "y", "z")),
@@ -383,9 +409,20 @@ class DomeStation:
     # ------------------------------------------------------------------ stepping
 
     def initialize(self, own: VehicleState, other: VehicleState) -> dict:
-        """Commands at t = 0; the hardware starts at rest on them (rates as commanded)."""
+        """Commands at t = 0; the hardware starts on them (rates as commanded, within the slew rates).
+
+        With ``alpha0`` None the fourth axis starts at the alpha minimising |theta| for
+        ``own``'s attitude (:attr:`alpha_start` holds the angle used).
+        """
         mem = self._mem = np.zeros(N_MEMORY)
-        mem[M_ALPHA] = self.alpha0
+        g = self.ses_geometry
+        if self.alpha0 is None:
+            c = dcm_transparency_from_mount_nb(dcm_from_quat(np.asarray(own.quat_body_from_ned, float)),
+                                               g.dcm_body_from_mount, g.dcm_t_from_ned)
+            self.alpha_start = float(min_theta_nb(c, self.beta)[1])
+        else:
+            self.alpha_start = self.alpha0
+        mem[M_ALPHA] = self.alpha_start
         self.target_interface.reset()
         self.cockpit.attitude_indicator.reset()
         self.cockpit.g_meter.reset()
@@ -400,6 +437,7 @@ class DomeStation:
                             ti.chain.dcm_k_from_model_mount, self._ses, self._params, self._ideal_state,
                             *self._ideal)
         self._hardware_on_commands(out)
+        self._check_finite(first_nonfinite_nb(out), own)
         return self._finish(out, own)
 
     def step(self, own: VehicleState, other: VehicleState, dt: float) -> dict:
@@ -411,13 +449,22 @@ class DomeStation:
             out = self._commands(own, other, dt)
             self._ses[20:24] = 0.0
             self._hardware_on_commands(out)
+            code = first_nonfinite_nb(out)
         else:
             out = np.empty(N_FRAME)
-            if not station_frame_nb(own.position_ned, own.velocity_ned, own.quat_body_from_ned, own.omega_body,
+            code = station_frame_nb(own.position_ned, own.velocity_ned, own.quat_body_from_ned, own.omega_body,
                                     own.omega_dot_body, own.eye_body, other.position_ned, other.velocity_ned,
-                                    other.quat_body_from_ned, dt, *self._frame_args, self._out, out):
+                                    other.quat_body_from_ned, dt, *self._frame_args, self._out, out)
+            if code == FRAME_NO_LINE_OF_SIGHT:
                 self._no_line_of_sight(own, other, out)
+        if code != FRAME_OK:
+            self._check_finite(code, own)
         return self._finish(out, own)
+
+    def _check_finite(self, code: int, own: VehicleState) -> None:
+        """Raise :class:`NonFiniteError` naming the channel of ``out[code]`` (``FRAME_OK``: nothing)."""
+        if code != FRAME_OK:
+            raise NonFiniteError(f"{self.name}/{_frame_index_name(code)}", own.t)
 
     def _commands(self, own: VehicleState, other: VehicleState, dt: float) -> np.ndarray:
         """Interface computing for the state ``own`` (seeing ``other``): a fresh frame array."""
@@ -432,6 +479,8 @@ class DomeStation:
         return out
 
     def _no_line_of_sight(self, own: VehicleState, other: VehicleState, out: np.ndarray):
+        # A non-finite geometry is a non-finite state, not a missing line of sight.
+        self._check_finite(first_nonfinite_nb(out[:F_HW]), own)
         raise DualdomeInputError(f"vehicles: no line of sight from {own.name} to {other.name} "
                                  f"at t = {own.t:g} s (range {out[F_RANGE]!r} m)")
 
@@ -441,6 +490,10 @@ class DomeStation:
         s[0:4] = out[F_SES_ANGLES]
         s[4:8] = out[F_SES_RATES]
         s[12:16] = out[F_SES_ACCELS]
+        if not self.perfect:
+            # The drives cannot start faster than their slew rates (at a lock start the
+            # bounded inverse can still ask for ~100 times the body rate).
+            s[4:8] = slew_limited_rates_nb(out[F_SES_RATES], self._params)
         self._ideal_state[:, 0] = out[F_IDEAL_POS]
         self._ideal_state[:, 1] = out[F_IDEAL_RATE]
         if self.perfect:
@@ -459,7 +512,7 @@ class DomeStation:
             p[SES_COMMANDED_ANGLES]: out[F_SES_ANGLES], p[SES_COMMANDED_RATES]: out[F_SES_RATES],
             p[SES_ANGLES]: out[F_ANGLES], p[SES_RATES]: out[F_RATES], p[SES_ACCELS]: out[F_ACCELS],
             p[SES_TORQUES]: out[F_TORQUES], p[SES_ERRORS]: out[F_ERRORS], p[SES_FLAGS]: out[F_FLAGS],
-            p[SES_COS_THETA]: out[F_COS_THETA], p[LAMP_COMMANDED]: out[F_LAMP_COMMANDED], p[LAMP]: out[F_LAMP],
+            p[SES_COS_THETA]: out[F_COS_THETA], p[SES_LOCK_FLAG]: out[F_LOCK], p[LAMP_COMMANDED]: out[F_LAMP_COMMANDED], p[LAMP]: out[F_LAMP],
             p[MIRROR_COMMANDED]: out[F_MIRROR_COMMANDED], p[MIRROR]: out[F_MIRROR],
             p[MODEL_ANGLES]: out[F_MODEL], p[ZOOM]: out[F_ZOOM], p[FOCUS]: out[F_FOCUS], p[THROW]: out[F_THROW],
             p[RANGE_FLAGS]: out[F_RANGE_FLAGS], p[DELTA_XYZ]: out[F_DELTA], p[V0]: out[F_V0], p[B]: out[F_B],
@@ -473,6 +526,7 @@ class DomeStation:
 SES_ERRORS = "ses/tracking_errors"
 SES_FLAGS = "ses/limit_flags"
 SES_COS_THETA = "ses/cos_theta"
+SES_LOCK_FLAG = "ses/lock_flag"
 LAMP_COMMANDED = "ses/commanded_lamp"
 LAMP = "ses/lamp"
 MIRROR_COMMANDED = "target/commanded_mirror"
@@ -492,7 +546,31 @@ COCKPIT_G = "cockpit/g_meter"
 COCKPIT_BUFFET = "cockpit/buffet"
 COCKPIT_GSUIT = "cockpit/gsuit_pressure"
 _CHANNEL_NAMES = (SES_COMMANDED_ANGLES, SES_COMMANDED_RATES, SES_ANGLES, SES_RATES, SES_ACCELS,
-                  SES_TORQUES, SES_ERRORS, SES_FLAGS, SES_COS_THETA, LAMP_COMMANDED, LAMP,
+                  SES_TORQUES, SES_ERRORS, SES_FLAGS, SES_COS_THETA, SES_LOCK_FLAG, LAMP_COMMANDED, LAMP,
                   MIRROR_COMMANDED, MIRROR, MODEL_ANGLES, ZOOM, FOCUS, THROW, RANGE_FLAGS,
                   DELTA_XYZ, V0, B, LOS_BODY, RANGE, RANGE_RATE, ASPECT, COCKPIT_AI, COCKPIT_AIRSPEED,
                   COCKPIT_HEADING, COCKPIT_G, COCKPIT_BUFFET, COCKPIT_GSUIT)
+
+
+# What each value of the frame array is, for the message of a non-finite value: the
+# recorded channel where there is one, else the interface-computing quantity.
+_FRAME_NAMES = (
+    [(F_SES_ANGLES, SES_COMMANDED_ANGLES), (F_SES_RATES, SES_COMMANDED_RATES), (slice(8, 9), SES_COS_THETA),
+     (F_SES_ACCELS, "ses/commanded_accels"), (F_LAMP_COMMANDED, LAMP_COMMANDED),
+     (F_MIRROR_COMMANDED, MIRROR_COMMANDED), (slice(18, 21), "ses/commanded_lamp_rate"),
+     (slice(21, 23), "target/commanded_mirror_rate"), (F_MODEL, MODEL_ANGLES), (F_ZOOM, ZOOM),
+     (slice(F_FOCUS, F_FOCUS + 1), FOCUS), (slice(F_THROW, F_THROW + 1), THROW), (F_RANGE_FLAGS, RANGE_FLAGS),
+     (F_LOS_BODY, LOS_BODY), (F_LOS_NED, "geometry/los_ned"), (slice(F_RANGE, F_RANGE + 1), RANGE),
+     (slice(F_RANGE_RATE, F_RANGE_RATE + 1), RANGE_RATE), (slice(F_GEO + 8, F_GEO + 18), "geometry"),
+     (F_ASPECT, ASPECT), (slice(F_GEO + 20, F_HW), "geometry"),
+     (F_ANGLES, SES_ANGLES), (F_RATES, SES_RATES), (F_TORQUES, SES_TORQUES), (F_ACCELS, SES_ACCELS),
+     (F_FLAGS, SES_FLAGS), (F_ERRORS, SES_ERRORS), (F_LAMP, LAMP), (F_MIRROR, MIRROR), (F_V0, V0), (F_B, B),
+     (F_DELTA, DELTA_XYZ), (slice(F_LOCK, F_LOCK + 1), SES_LOCK_FLAG)])
+
+
+def _frame_index_name(i: int) -> str:
+    """The channel (or quantity) that element ``i`` of the frame array belongs to."""
+    for sl, name in _FRAME_NAMES:
+        if sl.start <= i < sl.stop:
+            return name
+    return f"frame_array[{i}]"
