@@ -63,8 +63,9 @@ def _run_gimbal(args) -> int:
     else:
         name = args.preset or "roll6pitch3"
         rates, label = TABLE2_PRESETS[name], f"Table 2 preset {name} {TABLE2_PRESETS[name]} rad/s"
-    if not (math.isfinite(args.beta) and 0.0 < args.beta <= 90.0):
-        raise DualdomeInputError(f"--beta: must be in (0, 90] deg, got {args.beta:g}")
+    if not (math.isfinite(args.beta) and 0.0 < args.beta < 90.0):
+        raise DualdomeInputError(f"--beta: must be in (0, 90) deg, got {args.beta:g} (at 90 deg the drive "
+                                 "laws' cone, 90 deg - beta, is 0, where Eqs. (3) and (4) are not defined)")
     law = make_law(args.law, args.gain, math.radians(90.0 - args.beta))
     if args.alpha0 is not None and not math.isfinite(args.alpha0):
         raise DualdomeInputError(f"--alpha0: must be finite, got {args.alpha0:g}")

@@ -155,12 +155,21 @@ VehicleConfig = Annotated[Union[JSBSimVehicleConfig, PrescribedVehicleConfig],
 DriveLaw = Literal["eq2", "eq2c", "eq3", "eq4", "frozen"]   # names of gimbal.drive_laws.LAWS
 
 
+def _below_ninety(value):
+    """beta_deg must stay below 90 deg: the reason is in the message."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 90.0:
+        raise ValueError(f"must be < 90 deg, got {value!r}: at 90 deg the cone of the drive laws "
+                         "(90 deg - beta) is 0, where Eqs. (3) and (4) are not defined (Eq. (3) would "
+                         "drive alpha at the full gain for every theta)")
+    return value
+
+
 class StationConfig(_Model):
     """Hardware of one sphere. ``None`` means "the default from the data files"
     (``data/station_defaults.toml`` for the drive, ``data/ses_servos.toml``,
     ``data/ses_inertias.toml`` and ``data/projection.toml`` for the hardware)."""
 
-    beta_deg: Number = Field(30.0, gt=0.0, le=90.0)
+    beta_deg: Annotated[Number, BeforeValidator(_below_ninety)] = Field(30.0, gt=0.0)
     drive_law: DriveLaw | None = None
     drive_gain_per_s: Number | None = Field(None, ge=0.0, le=1000.0)
     alpha0_deg: Number | None = Field(None, ge=-360.0, le=360.0)

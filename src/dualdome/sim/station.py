@@ -308,6 +308,9 @@ class DomeStation:
         self.name = name
         self.frame_dt = require_positive("frame_dt", frame_dt)
         self.beta = require_in_range("beta", beta, 0.0, 0.5 * math.pi, lo_open=True)
+        if self.beta >= 0.5 * math.pi:
+            raise DualdomeInputError("beta: must be < 90 deg: at 90 deg the drive laws' cone (90 deg - beta) "
+                                     "is 0, where Eqs. (3) and (4) are not defined")
         self.law = make_law(law, require_positive("gain", gain, allow_zero=True), 0.5 * math.pi - self.beta)
         if servos not in ("model", "perfect"):
             raise DualdomeInputError(f"servos: must be 'model' or 'perfect', got {servos!r}")
