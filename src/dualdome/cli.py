@@ -83,11 +83,12 @@ def _run_gimbal(args) -> int:
     how = "given" if args.alpha0 is not None else "min |theta| for the initial attitude"
     print(f"{label}; law {law.name}, K = {law.gain:g} rad/s; {args.duration:g} s at dt = {args.dt:g} s; "
           f"alpha0 = {alpha_start:.2f} deg ({how})")
-    print(f"  run (t > 0):  max |theta| {math.degrees(m['abs_theta']):10.2f} deg")
+    print(f"  max |theta|            {math.degrees(max(m['abs_theta'], s0['abs_theta'])):10.2f} deg")
+    print("  peaks of the run after the start (samples t >= dt; the start transient is the last line):")
     for g in GIMBALS:
         print(f"  max |{g + '_dot|':<10}      {math.degrees(m[g + '_rate']):10.1f} deg/s"
               f"   max |{g + '_ddot|':<11} {math.degrees(m[g + '_accel']):12.1f} deg/s^2")
-    print(f"  start (t = 0 and first step): |theta| {math.degrees(s0['abs_theta']):.2f} deg, "
+    print(f"  start transient (t = 0 sample and first step): theta {math.degrees(result.angles[0, 2]):.2f} deg, "
           + ", ".join(f"|{g}_dot| {math.degrees(s0[g + '_rate']):.1f}" for g in GIMBALS) + " deg/s")
     n_lock = int(np.count_nonzero(np.abs(result.cos_theta) < LOCK_MARGIN_COS))
     if n_lock:
