@@ -40,7 +40,8 @@ def test_quick_study_writes_page_and_states_its_headline(study):
 
 
 def test_perfect_servos_give_zero_projection_error(tmp_path):
-    sc = scenario_for("split_s_4g", "eq3", 10.0, duration=12.0, servos="perfect")
+    # 16 s: from the default min-|theta| start the split S first moves the fourth gimbal at 14 s
+    sc = scenario_for("split_s_4g", "eq3", 10.0, duration=16.0, servos="perfect")
     fly(sc, tmp_path / "perfect.h5")
     stats = error_statistics(tmp_path / "perfect.h5")
     assert stats["intervals"], "the fourth gimbal must move in this window"
