@@ -30,8 +30,12 @@ def test_perfect_servos_keep_the_errors_at_numerical_zero(default_runs):
         for s in ("A", "B"):
             assert np.abs(log[f"{s}/display/delta_xyz"][:]).max() < 1e-12
             # The run exercised the fourth gimbal (alpha moved) and the manoeuvres pulled g.
+            # From the default start (alpha minimising |theta|, theta = 0) Eq. (4) moves alpha
+            # only where |theta| passes the 60 deg cone: about 0.4 deg in this run (from
+            # alpha0 = 0 it was several degrees).
         alpha = log["A/ses/angles"][:, 0]
-        assert np.ptp(alpha) > math.radians(1.0)
+        assert np.ptp(alpha) > math.radians(0.1)
+        assert np.count_nonzero(log["A/ses/commanded_rates"][:, 0]) > 10
         assert log["A/vehicle/load_factor_normal"][:].max() > 3.0
         phases = {p.decode() for p in log["A/vehicle/phase"][:]}
     assert {"loop", "split S", "spiral"} <= {p.split(":")[0] for p in phases if p}

@@ -23,6 +23,14 @@ Per frame, from the own and the other aircraft's states at the end of the frame:
 5. **Optics** (:func:`dualdome.hardware.optics.projection_errors_nb`): from the *actual*
    hardware state, the horizon ray V0 and the target image ray B seen from the eye, and
    Delta = the rotation vector taking V0 into B, sphere axes, rad (Fig. 10's Delta X, Y, Z).
+
+The fourth axis starts at ``alpha0``, by default the alpha minimising |theta| for the own
+aircraft's initial attitude. Frames whose commanded angles are within the gimbal-lock margin
+(``|cos theta| < LOCK_MARGIN_COS``; the rates there come from the bounded regularised inverse)
+are flagged in ``ses/lock_flag``; the rate commands fed to the sky-Earth servos are clipped to
+the drives' slew rates. One isfinite pass over the frame array (commands, hardware state,
+optics) ends each frame: a NaN or infinity raises :class:`dualdome.errors.NonFiniteError`
+naming its channel.
 """
 
 from __future__ import annotations
@@ -483,7 +491,9 @@ class DomeStation:
 
     def _no_line_of_sight(self, own: VehicleState, other: VehicleState, out: np.ndarray):
         # A non-finite geometry is a non-finite state, not a missing line of sight.
-        self._check_finite(first_nonfinite_nb(out[:F_HW]), own)
+        # (only the geometry is set when there is no line of sight; the rest is uninitialised)
+        bad = first_nonfinite_nb(out[F_GEO:F_HW])
+        self._check_finite(FRAME_OK if bad == FRAME_OK else F_GEO + bad, own)
         raise DualdomeInputError(f"vehicles: no line of sight from {own.name} to {other.name} "
                                  f"at t = {own.t:g} s (range {out[F_RANGE]!r} m)")
 
