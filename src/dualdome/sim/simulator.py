@@ -76,15 +76,35 @@ _CHECKED_FIELDS = ("position_ned", "velocity_ned", "velocity_body", "quat_body_f
 
 
 @njit(cache=True)
+def _finite_array_nb(a) -> bool:
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
 def _first_nonfinite_nb(a0, a1, a2, a3, a4, a5, a6, s0, s1, s2, s3, s4, s5, s6, s7, s8, s9) -> int:
-    """Index into ``_CHECKED_FIELDS`` of the first field holding a NaN or infinity, or -1."""
-    arrays = (a0, a1, a2, a3, a4, a5, a6)
-    for k in range(7):
-        a = arrays[k]
-        for i in range(a.shape[0]):
-            if not math.isfinite(a[i]):
-                return k
-    scalars = (s0, s1, s2, s3, s4, s5, s6, s7, s8, s9)
+    """Index into ``_CHECKED_FIELDS`` of the first field holding a NaN or infinity, or -1.
+
+    Each array is checked on its own (its type may differ from the others'); no copies.
+    """
+    if not _finite_array_nb(a0):
+        return 0
+    if not _finite_array_nb(a1):
+        return 1
+    if not _finite_array_nb(a2):
+        return 2
+    if not _finite_array_nb(a3):
+        return 3
+    if not _finite_array_nb(a4):
+        return 4
+    if not _finite_array_nb(a5):
+        return 5
+    if not _finite_array_nb(a6):
+        return 6
+    scalars = (float(s0), float(s1), float(s2), float(s3), float(s4), float(s5), float(s6), float(s7),
+               float(s8), float(s9))
     for k in range(10):
         if not math.isfinite(scalars[k]):
             return 7 + k
@@ -92,9 +112,15 @@ def _first_nonfinite_nb(a0, a1, a2, a3, a4, a5, a6, s0, s1, s2, s3, s4, s5, s6, 
 
 
 def check_vehicle_state(state: VehicleState) -> None:
-    """Raise :class:`NonFiniteError` (channel ``<name>/vehicle/<field>``) if ``state`` holds a NaN or inf."""
-    k = _first_nonfinite_nb(*(np.ascontiguousarray(getattr(state, f), dtype=float) for f in _CHECKED_FIELDS[:7]),
-                            *(float(getattr(state, f)) for f in _CHECKED_FIELDS[7:]))
+    """Raise :class:`NonFiniteError` (channel ``<name>/vehicle/<field>``) if ``state`` holds a NaN or inf.
+
+    One numba call on the state's own arrays and scalars (about a microsecond per vehicle).
+    """
+    s = state
+    k = _first_nonfinite_nb(s.position_ned, s.velocity_ned, s.velocity_body, s.quat_body_from_ned, s.omega_body,
+                            s.omega_dot_body, s.eye_body, s.latitude, s.longitude, s.altitude,
+                            s.load_factor_normal, s.load_factor_lateral, s.mach, s.true_airspeed,
+                            s.angle_of_attack, s.sideslip, s.rate_of_climb)
     if k >= 0:
         raise NonFiniteError(f"{state.name}/vehicle/{_CHECKED_FIELDS[k]}", state.t)
 
