@@ -16,6 +16,7 @@ from dualdome.gimbal import OffsetFourGimbal
 from dualdome.gimbal.drive_laws import Eq3, Eq4
 from dualdome.gimbal.kinematics import LOCK_MARGIN_COS, four_gimbal_dcm_nb
 from dualdome.gimbal.tracker import track_body_rates
+from dualdome.sim.recorder import Recorder, channel_paths, is_complete, open_log
 from dualdome.sim.simulator import Simulator
 from dualdome.sim.station import DomeStation
 
@@ -142,17 +143,13 @@ def station_sim(own, station, duration=0.5):
     return Simulator([own, other], [station], frame_rate_hz=50.0, duration_s=duration)
 
 
-def run_values(sim):
-    """Every frame's station values, stacked by channel."""
-    sim.start()
-    rows = [dict(sim._initial[1])]
-    a, b = sim.vehicles
-    sa, sb = sim._initial[0][a.name], sim._initial[0][b.name]
-    st = sim.stations[0]
-    for _ in range(sim.n_steps):
-        sa, sb = a.step(sim.dt, sb), b.step(sim.dt, sa)
-        rows.append(dict(st.step(sa, sb, sim.dt)))
-    return {k: np.array([r[k] for r in rows]) for k in rows[0]}
+def run_values(sim, path):
+    """Fly ``sim`` into a log at ``path``; every station channel, as arrays (the log must be complete)."""
+    with Recorder(path, sim.channels(), frame_dt=sim.dt) as rec:
+        sim.run(rec)
+    with open_log(path) as log:
+        assert is_complete(log)
+        return {p: log[p][:] for p in channel_paths(log) if p.startswith("A/") and "/vehicle/" not in p}
 
 
 def check_bounded_and_flagged(v, station, lock_expected):
@@ -171,41 +168,41 @@ def check_bounded_and_flagged(v, station, lock_expected):
         assert np.any(v["A/ses/limit_flags"] != 0)
 
 
-def test_station_start_pitched_60_deg_with_alpha0_zero_is_bounded_and_flagged():
+def test_station_start_pitched_60_deg_with_alpha0_zero_is_bounded_and_flagged(tmp_path):
     own = ConstantRateVehicle("A", (0.0, 0.1, 0.0), euler321=(0.0, math.radians(60.0), 0.0))
     station = DomeStation("A", frame_dt=0.02, alpha0=0.0, gain=10.0)
-    v = run_values(station_sim(own, station))
+    v = run_values(station_sim(own, station), tmp_path / "log.h5")
     assert abs(v["A/ses/cos_theta"][0]) < LOCK_MARGIN_COS     # the start really is at lock
     check_bounded_and_flagged(v, station, lock_expected=True)
 
 
-def test_station_sweep_of_lock_starts():
+def test_station_sweep_of_lock_starts(tmp_path):
     station = DomeStation("A", frame_dt=0.02, gain=10.0)
     g_ = station.ses_geometry
-    for angles in lock_angles(6):
+    for i, angles in enumerate(lock_angles(6)):
         q = attitude_for(angles, station.beta, g_.dcm_body_from_mount, g_.dcm_t_from_ned)
         own = ConstantRateVehicle("A", (0.5, 0.3, 0.1), lag=0.2, euler321=euler321_of(q))
         st = DomeStation("A", frame_dt=0.02, alpha0=float(angles[0]), gain=10.0)
-        v = run_values(station_sim(own, st, duration=0.3))
+        v = run_values(station_sim(own, st, duration=0.3), tmp_path / f"log{i}.h5")
         assert abs(v["A/ses/cos_theta"][0]) < LOCK_MARGIN_COS
         check_bounded_and_flagged(v, st, lock_expected=True)
 
 
 @pytest.mark.parametrize("beta_deg", [80.0, 85.0, 89.0, 89.9, 89.999999])
-def test_beta_80_to_90_with_explicit_alpha0_is_bounded_and_flagged(beta_deg):
+def test_beta_80_to_90_with_explicit_alpha0_is_bounded_and_flagged(beta_deg, tmp_path):
     # level flight, alpha0 = 0: theta starts at -beta, as close to lock as beta is to 90 deg
     own = ConstantRateVehicle("A", (0.2, 0.1, 0.0))
     st = DomeStation("A", frame_dt=0.02, beta=math.radians(beta_deg), alpha0=0.0, gain=10.0)
-    v = run_values(station_sim(own, st, duration=0.4))
+    v = run_values(station_sim(own, st, duration=0.4), tmp_path / "log.h5")
     assert v["A/ses/commanded_angles"][0, 2] == pytest.approx(-math.radians(beta_deg), abs=1e-9)
     check_bounded_and_flagged(v, st, lock_expected=math.cos(math.radians(beta_deg)) < LOCK_MARGIN_COS)
 
 
 @pytest.mark.parametrize("beta_deg", [80.0, 89.0, 89.999999])
-def test_beta_80_to_90_default_alpha0_starts_at_theta_zero(beta_deg):
+def test_beta_80_to_90_default_alpha0_starts_at_theta_zero(beta_deg, tmp_path):
     own = ConstantRateVehicle("A", (0.2, 0.1, 0.0))
     st = DomeStation("A", frame_dt=0.02, beta=math.radians(beta_deg), gain=10.0)
-    v = run_values(station_sim(own, st, duration=0.2))
+    v = run_values(station_sim(own, st, duration=0.2), tmp_path / "log.h5")
     assert abs(v["A/ses/commanded_angles"][0, 2]) < 1e-9
     check_bounded_and_flagged(v, st, lock_expected=False)
 

@@ -48,6 +48,13 @@ def test_drive_laws_and_min_theta_return_nan_for_nan():
     assert np.all(np.isnan(min_theta_nb(c, math.radians(30.0))))
 
 
+def test_inner_angles_of_a_nan_attitude_are_all_nan():
+    from dualdome.gimbal.kinematics import inner_angles_nb
+
+    c = np.full((3, 3), NAN)
+    assert np.all(np.isnan(inner_angles_nb(c, 0.1, math.radians(30.0), 0.4, 0.5, True)))
+
+
 def test_elevation_of_a_nan_direction_is_nan():
     assert np.all(np.isnan(azimuth_elevation_nb(np.array([NAN, 0.0, NAN]))))
 

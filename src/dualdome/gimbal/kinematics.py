@@ -87,8 +87,10 @@ def inner_angles_nb(c: np.ndarray, alpha: float, beta: float,
         phi = math.atan2(-m[2, 1], m[2, 2])
         if has_prev:
             phi = phi_prev + wrap_to_pi(phi - phi_prev)
-    else:
+    elif cos_theta <= LOCK_COS_THETA:
         phi = phi_prev if has_prev else 0.0
+    else:
+        phi = math.nan               # a non-finite C: no angle is finite (not the held phi)
     z = mat_mul_t3(mat_mul_t3(m, dcm_x(phi)), dcm_y(theta))
     psi = math.atan2(z[0, 1], z[0, 0])
     if has_prev:
