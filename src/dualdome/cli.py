@@ -25,30 +25,35 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def bounded(lo: float, hi: float, *, lo_open: bool = False, unit: str = ""):
-    """An argparse ``type``: a finite float in [lo, hi] (``(lo, hi]`` with ``lo_open``).
+def bounded(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False, unit: str = ""):
+    """An argparse ``type``: a finite float in [lo, hi] (an end open with ``lo_open``/``hi_open``).
 
     A value outside is a usage error naming the option, one line, exit status 2.
     """
-    left = "(" if lo_open else "["
+    interval = _interval(lo, hi, lo_open, hi_open) + unit
 
     def parse(text: str) -> float:
         try:
             x = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-        if not (math.isfinite(x) and (x > lo if lo_open else x >= lo) and x <= hi):
-            raise argparse.ArgumentTypeError(f"must be in {left}{lo:g}, {hi:g}]{unit}, got {text}")
+        inside = (x > lo if lo_open else x >= lo) and (x < hi if hi_open else x <= hi)
+        if not (math.isfinite(x) and inside):
+            raise argparse.ArgumentTypeError(f"must be in {interval}, got {text}")
         return x
 
     parse.__name__ = "number"
     return parse
 
 
-def range_help(text: str, lo: float, hi: float, *, lo_open: bool = False, unit: str = "") -> str:
+def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
+    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+
+
+def range_help(text: str, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False,
+               unit: str = "") -> str:
     """``text`` followed by the option's range and default, as ``--help`` shows them."""
-    left = "(" if lo_open else "["
-    return f"{text}; {left}{lo:g}, {hi:g}]{unit}, default %(default)s"
+    return f"{text}; {_interval(lo, hi, lo_open, hi_open)}{unit}, default %(default)s"
 
 
 # Ranges of the gimbal tracker's options. Rates: 2.5 times Table 1's largest body rate; the
@@ -81,20 +86,24 @@ def _add_gimbal(sub) -> None:
     p.add_argument("--duration", type=bounded(0.0, MAX_DURATION, lo_open=True), default=10.0,
                    help=range_help("seconds", 0.0, MAX_DURATION, lo_open=True) +
                    f"; at most {MAX_STEPS:.0e} steps of --dt")
-    p.add_argument("--alpha0", type=bounded(-360.0, 360.0), default=0.0,
-                   help=range_help("initial fourth-axis angle, deg", -360.0, 360.0))
+    p.add_argument("--alpha0", type=bounded(-360.0, 360.0), default=None,
+                   help=range_help("initial fourth-axis angle, deg", -360.0, 360.0) +
+                   " (none: the one minimising |theta| for the initial attitude)")
     p.add_argument("--pitch0", type=bounded(-90.0, 90.0), default=30.0,
                    help=range_help("initial aircraft pitch attitude, deg", -90.0, 90.0))
     p.add_argument("--lag", type=bounded(0.0, 60.0), default=DEFAULT_LAG, help=range_help("onset lag, s", 0.0, 60.0))
     p.add_argument("--dt", type=bounded(MIN_DT, MAX_DT), default=DEFAULT_DT,
                    help=range_help("integration step, s", MIN_DT, MAX_DT))
-    p.add_argument("--beta", type=bounded(0.0, 90.0, lo_open=True), default=30.0,
-                   help=range_help("gimbal offset, deg", 0.0, 90.0, lo_open=True))
+    # At 90 deg the drive laws' cone, 90 deg - beta, is 0: Eqs. (3) and (4) are not defined there.
+    p.add_argument("--beta", type=bounded(0.0, 90.0, lo_open=True, hi_open=True), default=30.0,
+                   help=range_help("gimbal offset, deg", 0.0, 90.0, lo_open=True, hi_open=True))
     p.add_argument("--out", type=Path, default=Path("dualdome-gimbal"), help="output folder")
     p.set_defaults(func=_run_gimbal)
 
 
 def _run_gimbal(args) -> int:
+    import numpy as np
+
     from .gimbal.drive_laws import make_law
     from .gimbal.tracker import GIMBALS, TABLE2_PRESETS, track_body_rates
 
@@ -107,18 +116,33 @@ def _run_gimbal(args) -> int:
         raise DualdomeInputError(f"--duration: {args.duration:g} s at --dt {args.dt:g} s is "
                                  f"{args.duration / args.dt:.3g} steps, more than {MAX_STEPS:.0e}")
     law = make_law(args.law, args.gain, math.radians(90.0 - args.beta))
+    if args.alpha0 is not None and not math.isfinite(args.alpha0):
+        raise DualdomeInputError(f"--alpha0: must be finite, got {args.alpha0:g}")
     result = track_body_rates(rates, args.duration, law, dt=args.dt, lag=args.lag,
-                              alpha0=math.radians(args.alpha0), attitude0=(0.0, math.radians(args.pitch0), 0.0),
-                              beta=math.radians(args.beta))
+                              alpha0=None if args.alpha0 is None else math.radians(args.alpha0),
+                              attitude0=(0.0, math.radians(args.pitch0), 0.0), beta=math.radians(args.beta))
     out = _make_folder(args.out)
     csv_path = result.to_csv(out / "gimbal.csv")
     png_path = result.plot(out / "gimbal.png", title=f"{label}, {law.name} K = {law.gain:g} rad/s")
-    m = result.maxima()
-    print(f"{label}; law {law.name}, K = {law.gain:g} rad/s; {args.duration:g} s at dt = {args.dt:g} s")
-    print(f"  max |theta|            {math.degrees(m['abs_theta']):10.2f} deg")
+    from .gimbal.kinematics import LOCK_MARGIN_COS
+
+    m = result.maxima(skip_start=True)
+    s0 = result.start_transient()
+    alpha_start = math.degrees(result.angles[0, 0])
+    how = "given" if args.alpha0 is not None else "min |theta| for the initial attitude"
+    print(f"{label}; law {law.name}, K = {law.gain:g} rad/s; {args.duration:g} s at dt = {args.dt:g} s; "
+          f"alpha0 = {alpha_start:.2f} deg ({how})")
+    print(f"  max |theta|            {math.degrees(max(m['abs_theta'], s0['abs_theta'])):10.2f} deg")
+    print("  peaks of the run after the start (samples t >= dt; the start transient is the last line):")
     for g in GIMBALS:
         print(f"  max |{g + '_dot|':<10}      {math.degrees(m[g + '_rate']):10.1f} deg/s"
               f"   max |{g + '_ddot|':<11} {math.degrees(m[g + '_accel']):12.1f} deg/s^2")
+    print(f"  start transient (t = 0 sample and first step): theta {math.degrees(result.angles[0, 2]):.2f} deg, "
+          + ", ".join(f"|{g}_dot| {math.degrees(s0[g + '_rate']):.1f}" for g in GIMBALS) + " deg/s")
+    n_lock = int(np.count_nonzero(np.abs(result.cos_theta) < LOCK_MARGIN_COS))
+    if n_lock:
+        print(f"  {n_lock} samples within the gimbal-lock margin (|cos theta| < {LOCK_MARGIN_COS:g}): "
+              "rates there from the bounded regularised inverse")
     print(f"  wrote {csv_path} and {png_path}")
     return 0
 

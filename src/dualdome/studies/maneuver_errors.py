@@ -60,6 +60,9 @@ class ProfileCase:
     how: str            # what it is, for the page
 
 
+STUDY_ALPHA0_DEG = 0.0    # deg: the study's explicit fourth-gimbal start (see scenario_for)
+
+
 def _cases():
     out = []
     for m in ("loop", "split_s", "spiral"):
@@ -119,7 +122,11 @@ def scenario_for(profile: str, law: str, gain: float, *, duration: float | None 
     c, s = math.cos(psi0), math.sin(psi0)
     dn = TARGET_OFFSET_FT[0] * c - TARGET_OFFSET_FT[1] * s
     de = TARGET_OFFSET_FT[0] * s + TARGET_OFFSET_FT[1] * c
-    station = {"drive_law": law, "drive_gain_per_s": gain, "servos": servos}
+    # The study starts the fourth gimbal at its zero, an explicit alpha0 (STUDY_ALPHA0_DEG), not at
+    # the station's default min-|theta| angle: from that start these profiles barely move the
+    # fourth gimbal (the split S once, for 0.7 s; the spiral never), and the study is about what
+    # the drive laws do while it moves.
+    station = {"drive_law": law, "drive_gain_per_s": gain, "servos": servos, "alpha0_deg": STUDY_ALPHA0_DEG}
     return Scenario.model_validate({
         "title": f"{case.name}, {law} K = {gain:g} rad/s",
         "mode": "cooperative",
