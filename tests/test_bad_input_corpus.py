@@ -228,7 +228,7 @@ GIMBAL_CASES = [
     (["--duration", "100", "--dt", "1e-5"], "--duration: 100 s at --dt 1e-05 s is 1e+07 steps"),
     (["--gain", "-1"], "--gain: must be in [0, 1000]"),
     (["--gain", "inf"], "--gain"),
-    (["--beta", "0"], "--beta: must be in (0, 90]"),
+    (["--beta", "0"], "--beta: must be in (0, 90)"),
     (["--beta", "91"], "--beta"),
     (["--lag", "-1"], "--lag: must be in [0, 60]"),
     (["--pitch0", "100"], "--pitch0: must be in [-90, 90]"),

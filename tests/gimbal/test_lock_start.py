@@ -159,7 +159,7 @@ def check_bounded_and_flagged(v, station, lock_expected):
     # the hardware never far beyond the slew rates (coupling can push a drive a little past
     # its no-load speed); the optics error stays an angle
     assert np.all(np.abs(v["A/ses/rates"]) <= 1.25 * slew)
-    assert np.all(np.linalg.norm(v["A/display/delta_xyz"], axis=1) <= math.pi)
+    assert np.all(np.linalg.norm(v["A/display/delta_rotation"], axis=1) <= math.pi)
     if lock_expected:
         assert v["A/ses/lock_flag"][0] == 1
     over_slew = np.abs(v["A/ses/commanded_rates"]) > slew

@@ -24,7 +24,7 @@ def pure_pitch(tmp_path):
     sc = Scenario.model_validate({
         "title": "pure pitch", "mode": "cooperative", "duration_s": 3.0, "frame_rate_hz": 50.0,
         "vehicles": {"A": vehicle, "B": dict(vehicle, initial=dict(vehicle["initial"], north_ft=2000, east_ft=500))},
-        "stations": {"A": {"drive_law": "eq4", "drive_gain_per_s": 5.0}},
+        "stations": {"A": {"drive_law": "eq4", "drive_gain_per_s": 5.0, "alpha0_deg": 0.0}},
         "outputs": {"report": False, "tacview": False}})
     fly(sc, tmp_path / "pitch.h5")
     return tmp_path / "pitch.h5"

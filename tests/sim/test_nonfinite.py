@@ -103,7 +103,7 @@ def check_failed_log(path, exc, frame, channel_pattern):
         assert log.attrs["run_status"] == "failed"
         assert n_frames(log) == frame                       # frames 0 .. frame-1
         assert log["time"][-1] == pytest.approx((frame - 1) * 0.02)
-        for name in ("A/ses/angles", "A/display/delta_xyz", "A/vehicle/omega_body", "B/ses/rates"):
+        for name in ("A/ses/angles", "A/display/delta_rotation", "A/vehicle/omega_body", "B/ses/rates"):
             assert np.all(np.isfinite(log[name][:])), name
     html = write_report(path, path.with_suffix(".html")).read_text()
     assert f"run failed: {exc}" in html
@@ -174,7 +174,7 @@ def test_nan_in_the_optics_output_stops_the_run(tmp_path, monkeypatch):
     monkeypatch.setattr(station_module, "optics_frame_nb", optics)
     sim = standin_simulator(servos="perfect", duration=2.0)
     exc = fly(sim, tmp_path / "log.h5")
-    check_failed_log(tmp_path / "log.h5", exc, frame, r"A/display/delta_xyz")
+    check_failed_log(tmp_path / "log.h5", exc, frame, r"A/display/delta_rotation")
 
 
 SCENARIO = """

@@ -199,7 +199,7 @@ class StationConfig(_Model):
     (``data/station_defaults.toml`` for the drive, ``data/ses_servos.toml``,
     ``data/ses_inertias.toml`` and ``data/projection.toml`` for the hardware)."""
 
-    beta_deg: Annotated[Number, BeforeValidator(_below_ninety)] = Field(30.0, gt=0.0)
+    beta_deg: Annotated[Number, BeforeValidator(_below_ninety)] = Field(30.0, gt=0.0, lt=90.0)
     drive_law: DriveLaw | None = None
     drive_gain_per_s: Number | None = Field(None, ge=0.0, le=1000.0)
     alpha0_deg: Number | None = Field(None, ge=-360.0, le=360.0)
