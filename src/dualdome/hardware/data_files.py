@@ -31,6 +31,7 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, ValidationE
                       model_validator)
 
 from ..errors import DualdomeInputError
+from ..messages import describe
 from ..textio import load_toml_file
 from ..units import FOOT_POUND, SLUG_FT2
 from .servo import DriveParams
@@ -262,35 +263,9 @@ class ProjectionFile(_Table):
 
 # --------------------------------------------------------------------------- loading
 
-_MESSAGES = {
-    "missing": lambda e: "required value missing",
-    "greater_than": lambda e: f"must be > {e['ctx']['gt']:g}",
-    "greater_than_equal": lambda e: f"must be >= {e['ctx']['ge']:g}",
-    "less_than": lambda e: f"must be < {e['ctx']['lt']:g}",
-    "less_than_equal": lambda e: f"must be <= {e['ctx']['le']:g}",
-    "finite_number": lambda e: "must be finite",
-    "float_type": lambda e: "must be a number",
-    "float_parsing": lambda e: "must be a number",
-    "list_type": lambda e: "must be a list",
-    "model_type": lambda e: "must be a table",
-    "too_short": lambda e: f"must have at least {e['ctx']['min_length']} items",
-    "too_long": lambda e: f"must have at most {e['ctx']['max_length']} items",
-    "literal_error": lambda e: f"must be one of {e['ctx']['expected']}",
-    "extra_forbidden": lambda e: "unknown key",
-}
-
-
 def _problem(err: dict) -> str:
     path = ".".join(str(p) for p in err["loc"]) or "file"
-    kind = err["type"]
-    if kind == "value_error":
-        msg = err["msg"].removeprefix("Value error, ")
-    else:
-        msg = _MESSAGES.get(kind, lambda e: e["msg"])(err)
-    value = err.get("input")
-    if kind not in ("missing", "extra_forbidden") and isinstance(value, (int, float, str)) and ", got " not in msg:
-        msg += f", got {value!r}"
-    return f"{path}: {msg}"
+    return f"{path}: {describe(err)}"
 
 
 _DEFAULTS = {"servo_file": "ses_servos.toml", "inertia_file": "ses_inertias.toml",

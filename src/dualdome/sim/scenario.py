@@ -29,6 +29,7 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr
                       StrictStr, ValidationError, field_validator, model_validator)
 
 from ..errors import DualdomeInputError
+from ..messages import describe
 from ..textio import parse_toml, read_text_file
 
 DEFAULT_SCENARIO_NAME = "default.toml"
@@ -306,32 +307,6 @@ class Scenario(_Model):
 
 # --------------------------------------------------------------------------- loading
 
-_MESSAGES = {
-    "missing": lambda e: "required value missing",
-    "greater_than": lambda e: f"must be > {e['ctx']['gt']:g}",
-    "greater_than_equal": lambda e: f"must be >= {e['ctx']['ge']:g}",
-    "less_than": lambda e: f"must be < {e['ctx']['lt']:g}",
-    "less_than_equal": lambda e: f"must be <= {e['ctx']['le']:g}",
-    "finite_number": lambda e: "must be finite",
-    "float_type": lambda e: "must be a number",
-    "float_parsing": lambda e: "must be a number",
-    "int_type": lambda e: "must be an integer",
-    "int_from_float": lambda e: "must be an integer",
-    "bool_type": lambda e: "must be true or false",
-    "bool_parsing": lambda e: "must be true or false",
-    "string_type": lambda e: "must be a string",
-    "list_type": lambda e: "must be a list",
-    "dict_type": lambda e: "must be a table",
-    "model_type": lambda e: "must be a table",
-    "too_short": lambda e: f"must have at least {e['ctx']['min_length']} items",
-    "too_long": lambda e: f"must have at most {e['ctx']['max_length']} items",
-    "string_too_short": lambda e: f"must have at least {e['ctx']['min_length']} characters",
-    "string_too_long": lambda e: f"must have at most {e['ctx']['max_length']} characters",
-    "literal_error": lambda e: f"must be one of {e['ctx']['expected']}",
-    "union_tag_invalid": lambda e: f"kind must be one of {e['ctx']['expected_tags']}",
-    "union_tag_not_found": lambda e: "required value missing: kind",
-}
-
 _TAGS = {"jsbsim", "prescribed", "manoeuvre", "pursuit", "formation", "hold"}
 
 
@@ -373,18 +348,7 @@ def _format_error(err: dict) -> str:
         close = difflib.get_close_matches(key, list(_field_owners()), n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]}?)" if close else ""
         return f"{path}: unknown key{hint}"
-    if kind == "value_error":
-        msg = err["msg"].removeprefix("Value error, ")
-    elif kind in _MESSAGES:
-        msg = _MESSAGES[kind](err)
-    else:
-        msg = err["msg"]
-    value = err.get("input")
-    if kind not in ("missing", "union_tag_not_found") and isinstance(value, (int, float, str, bool)):
-        if ", got " not in msg:
-            shown = repr(value)
-            msg += f", got {shown if len(shown) <= 40 else shown[:37] + '...'}"
-    return f"{path}: {msg}"
+    return f"{path}: {describe(err)}"
 
 
 def parse_scenario(text: str, source: str = "scenario") -> Scenario:
