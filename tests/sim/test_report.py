@@ -61,3 +61,29 @@ def test_report_is_self_contained_and_labels_phases(standin_log, tmp_path):
 def test_inch_scale_of_the_40_ft_sphere():
     # 1 deg of arc on a 20-ft radius: 240 in * pi / 180; the paper rounds it to 4 in.
     assert math.isclose(INCH_PER_DEG, 240.0 * math.pi / 180.0, rel_tol=1e-12)
+
+
+def test_plot_envelope_keeps_every_extreme_in_few_points(tmp_path):
+    # The figures of an hour-long run draw at most PLOT_POINTS points per line; what they keep
+    # must be real samples, in time order, with every bin's minimum and maximum (so every peak).
+    from dualdome.sim.report import PLOT_POINTS, envelope
+
+    rng = np.random.default_rng(3)
+    n = 180_001
+    t = np.arange(n) * 0.02
+    y = np.cumsum(rng.normal(size=(n, 3)), axis=0)
+    y[123_457, 1] = 1e6                                   # a one-frame spike
+    with h5py.File(tmp_path / "e.h5", "w") as f:
+        f["time"], f["y"] = t, y
+        env = envelope(f["y"], n, f["time"])
+    assert len(env) == 3
+    for i, (te, ye) in enumerate(env):
+        assert len(te) <= PLOT_POINTS + 2 and np.all(np.diff(te) >= 0.0)
+        rows = np.rint(te / 0.02).astype(int)
+        np.testing.assert_array_equal(ye, y[rows, i])     # real samples
+        assert ye.max() == y[:, i].max() and ye.min() == y[:, i].min()
+        per_bin = -(-2 * n // PLOT_POINTS)
+        for b in (0, 17, len(te) // 2 - 1):              # each bin's own extremes are there
+            lo, hi = b * per_bin, min(n, (b + 1) * per_bin)
+            assert {y[lo:hi, i].min(), y[lo:hi, i].max()} <= set(ye[2 * b:2 * b + 2])
+    assert env[1][1].max() == 1e6

@@ -102,36 +102,91 @@ def display_value(value: float, unit: str) -> tuple[float, str]:
     return value * factor, shown
 
 
-def _peaks_of(log, path: str, label: str, t: np.ndarray, n: int) -> list[Peak]:
+# The report reads the log this many frames at a time and draws at most this many points per
+# line, so its memory and time stay flat in the length of the run (an hour is 180,000 frames).
+BLOCK_ROWS = 16384
+PLOT_POINTS = 4000
+
+
+def _blocks(ds, n: int, rows: int = BLOCK_ROWS):
+    """``(start, block)`` of rows ``start:start+rows`` of ``ds`` as float, up to row ``n``."""
+    for start in range(0, n, rows):
+        yield start, np.asarray(ds[start:min(n, start + rows)], dtype=float)
+
+
+def envelope(ds, n: int, time_ds, points: int = PLOT_POINTS) -> list[tuple[np.ndarray, np.ndarray]]:
+    """What a plot of the first ``n`` rows of ``ds`` against time shows, in at most ``points``
+    points per component: per bin of rows its minimum and its maximum, in time order.
+
+    Every extreme of the data is kept (a peak never disappears from a figure); returns one
+    ``(t, y)`` per component (the rows themselves when there are few enough).
+    """
+    width = int(np.prod(ds.shape[1:])) if ds.ndim > 1 else 1
+    if n <= points:
+        t = np.asarray(time_ds[:n], dtype=float)
+        y = np.asarray(ds[:n], dtype=float).reshape(n, width)
+        return [(t, y[:, i]) for i in range(width)]
+    per_bin = -(-2 * n // points)                        # rows per bin, two points out of each
+    rows = per_bin * max(1, BLOCK_ROWS // per_bin)
+    ts, ys = [[] for _ in range(width)], [[] for _ in range(width)]
+    for start, block in _blocks(ds, n, rows):
+        t = np.asarray(time_ds[start:start + block.shape[0]], dtype=float)
+        m = block.shape[0]
+        bins = -(-m // per_bin)
+        pad = bins * per_bin - m
+        y = np.pad(block.reshape(m, width), ((0, pad), (0, 0)), mode="edge").reshape(bins, per_bin, width)
+        tt = np.pad(t, (0, pad), mode="edge").reshape(bins, per_bin)
+        low = np.argmin(np.where(np.isnan(y), np.inf, y), axis=1)
+        high = np.argmax(np.where(np.isnan(y), -np.inf, y), axis=1)
+        for i in range(width):
+            first, second = np.minimum(low[:, i], high[:, i]), np.maximum(low[:, i], high[:, i])
+            idx = np.stack([first, second], axis=1)                     # time order within the bin
+            rows_of = np.arange(bins)[:, None]
+            ys[i].append(y[rows_of, idx, i].ravel())
+            ts[i].append(tt[rows_of, idx].ravel())
+    return [(np.concatenate(ts[i]), np.concatenate(ys[i])) for i in range(width)]
+
+
+def _peaks_of(log, path: str, label: str, t, n: int) -> list[Peak]:
+    """The peaks of every component of channel ``path`` over its first ``n`` rows (``t``: the
+    time dataset or array), read ``BLOCK_ROWS`` at a time."""
     ds = log[path]
-    data = np.asarray(ds[:n], dtype=float)
-    if n == 0:
-        data = np.zeros((1, *data.shape[1:]))
-        t = np.zeros(1)
-    if data.ndim == 1:
-        data = data.reshape(-1, 1)
     comps = [c for c in str(ds.attrs.get("components", "")).split(",") if c] or [""]
+    width = len(comps)
+    # (value, row) of the largest |x|, the minimum and the maximum per component. A NaN (a log
+    # written before runs stopped on non-finite values) is the peak: inf.
+    peak = np.full(width, -1.0)
+    low, high = np.full(width, np.inf), np.full(width, -np.inf)
+    k_peak, k_low, k_high = np.zeros(width, int), np.zeros(width, int), np.zeros(width, int)
+    for start, block in _blocks(ds, n):
+        block = block.reshape(block.shape[0], width)
+        bad = np.isnan(block)
+        mag = np.where(bad, np.inf, np.abs(block))
+        for values, best, rows, better, pick in (
+                (mag, peak, k_peak, np.greater, np.argmax),
+                (np.where(bad, -np.inf, block), low, k_low, np.less, np.argmin),
+                (np.where(bad, np.inf, block), high, k_high, np.greater, np.argmax)):
+            k = pick(values, axis=0)
+            v = values[k, np.arange(width)]
+            take = better(v, best)
+            best[take], rows[take] = v[take], start + k[take]
+    if n == 0:
+        peak[:], low[:], high[:] = 0.0, 0.0, 0.0
+    times = t if n else np.zeros(1)
 
     def per_component(name):
         value = ds.attrs.get(name)
-        return None if value is None else np.broadcast_to(np.asarray(value, float), (len(comps),))
+        return None if value is None else np.broadcast_to(np.asarray(value, float), (width,))
 
     limits, lowers, uppers = per_component("limit"), per_component("limit_lower"), per_component("limit_upper")
     out = []
     for i, comp in enumerate(comps):
-        column = data[:, i]
-        # A NaN (a log written before runs stopped on non-finite values) is the peak: inf.
-        bad = np.isnan(column)
-        k = int(np.argmax(np.where(bad, np.inf, np.abs(column))))
-        k_min = int(np.argmin(np.where(bad, -np.inf, column)))
-        k_max = int(np.argmax(np.where(bad, np.inf, column)))
         limit = None if limits is None else float(limits[i])
         lower = float(lowers[i]) if lowers is not None else (None if limit is None else -limit)
         upper = float(uppers[i]) if uppers is not None else limit
         out.append(Peak(path, comp, f"{label} {comp}".strip(), str(ds.attrs.get("unit", "")),
-                        math.inf if bad[k] else float(abs(column[k])), float(t[k]), limit,
-                        str(ds.attrs.get("limit_source", "")),
-                        float(column[k_min]), float(t[k_min]), float(column[k_max]), float(t[k_max]),
+                        float(peak[i]), float(times[k_peak[i]]), limit, str(ds.attrs.get("limit_source", "")),
+                        float(low[i]), float(times[k_low[i]]), float(high[i]), float(times[k_high[i]]),
                         lower, upper))
     return out
 
@@ -314,12 +369,12 @@ def _gimbal_figure(log, s: str, n: int, t, phases, motion) -> str:
         ds = log[station_path(s, name)]
         unit = str(ds.attrs.get("unit", ""))
         shown, factor = _DISPLAY.get(unit, (unit, 1.0))
-        data = ds[:n] * factor
         limits = ds.attrs.get("limit")
-        for i, g in enumerate(GIMBALS):
-            ax.plot(t, data[:, i], lw=1.0, label=g, color=f"C{i}")
-        finite = np.abs(data[np.isfinite(data)])
-        peak = float(np.max(finite)) if finite.size else 0.0
+        peak = 0.0
+        for i, (g, (tc, yc)) in enumerate(zip(GIMBALS, envelope(ds, n, log["time"]))):
+            ax.plot(tc, yc * factor, lw=1.0, label=g, color=f"C{i}")
+            finite = np.abs(yc[np.isfinite(yc)]) * factor
+            peak = max(peak, float(np.max(finite)) if finite.size else 0.0)
         if limits is not None:
             lims = np.broadcast_to(np.asarray(limits, float), (4,)) * factor
             top = max(peak * 1.15, 1e-12)
@@ -349,12 +404,13 @@ def _gimbal_figure(log, s: str, n: int, t, phases, motion) -> str:
 def _delta_figure(log, s: str, n: int, t, phases, motion) -> str:
     import matplotlib.pyplot as plt
 
-    data = np.degrees(log[station_path(s, DELTA_DIFFERENCES)][:n])
-    rot = np.degrees(log[station_path(s, DELTA_ROTATION)][:n])
+    data = envelope(log[station_path(s, DELTA_DIFFERENCES)], n, log["time"])
+    rot = envelope(log[station_path(s, DELTA_ROTATION)], n, log["time"])
     fig, axes = plt.subplots(3, 1, figsize=(10, 6.5), sharex=True)
     for i, (ax, comp) in enumerate(zip(axes, DELTA_COMPONENTS)):
-        ax.plot(t, rot[:, i], lw=0.8, color="tab:blue", alpha=0.6, label="rotation vector V0 -> B, component")
-        ax.plot(t, data[:, i], lw=1.0, color="k", label="component difference B - V0 (the paper's)")
+        ax.plot(rot[i][0], np.degrees(rot[i][1]), lw=0.8, color="tab:blue", alpha=0.6,
+                label="rotation vector V0 -> B, component")
+        ax.plot(data[i][0], np.degrees(data[i][1]), lw=1.0, color="k", label="component difference B - V0 (the paper's)")
         ax.set_ylabel(f"Δ{comp[1]}, deg")
         ax.grid(True, alpha=0.3)
         inch = ax.secondary_yaxis("right", functions=(lambda d: d * INCH_PER_DEG,
@@ -374,9 +430,12 @@ def _trajectory_figure(log, vehicles, n: int, t) -> str:
     import matplotlib.pyplot as plt
 
     fig, (plan, side, alt) = plt.subplots(1, 3, figsize=(14, 4.5))
+    # A flight path is smooth: every k-th frame draws it (PLOT_POINTS points in all).
+    stride = max(1, -(-n // PLOT_POINTS))
+    t = np.asarray(log["time"][0:n:stride])
     for v in vehicles:
-        p = log[f"{v}/vehicle/position_ned"][:n] / FOOT
-        h = log[f"{v}/vehicle/altitude"][:n] / FOOT
+        p = log[f"{v}/vehicle/position_ned"][0:n:stride] / FOOT
+        h = log[f"{v}/vehicle/altitude"][0:n:stride] / FOOT
         (line,) = plan.plot(p[:, 1], p[:, 0], lw=1.2, label=v)
         plan.plot(p[0, 1], p[0, 0], "o", color=line.get_color())
         side.plot(p[:, 0], h, lw=1.2, label=v, color=line.get_color())

@@ -83,13 +83,12 @@ def write_acmi(log_path, acmi_path, *, rate_hz: float = 10.0,
     with open_log(log_path) as log:
         names = _vehicle_names(log)
         n = n_frames(log)
-        t = log["time"][:n]
-        dt = float(log.attrs.get("frame_dt_s", t[1] - t[0] if n > 1 else 1.0))
+        time = log["time"]
+        dt = float(log.attrs.get("frame_dt_s", time[1] - time[0] if n > 1 else 1.0))
         stride = max(1, int(round(1.0 / (rate_hz * dt))))
-        rows = np.arange(0, n, stride)
-        if n and rows[-1] != n - 1:
-            rows = np.append(rows, n - 1)
-        data = {v: _read_vehicle(log, v, n) for v in names}
+        # Only the frames the replay shows are read: every stride-th, and the last one.
+        t = _rows(time, n, stride)
+        data = {v: _read_vehicle(log, v, n, stride) for v in names}
         aircraft = _aircraft_names(log, names)
         title = str(log.attrs.get("title", "dualdome run"))
         version = str(log.attrs.get("package_version", ""))
@@ -98,44 +97,60 @@ def write_acmi(log_path, acmi_path, *, rate_hz: float = 10.0,
         reference_lat_lon_deg = (round(first["lat"][0], 1), round(first["lon"][0], 1))
     lat0, lon0 = reference_lat_lon_deg
     ids = dict(zip(names, OBJECT_IDS))
-    lines = ["FileType=text/acmi/tacview", "FileVersion=2.2",
-             f"0,ReferenceTime={REFERENCE_TIME}", f"0,RecordingTime={REFERENCE_TIME}",
-             f"0,Title={_escape(title)}", f"0,DataRecorder=dualdome {version}",
-             "0,Author=dualdome", f"0,ReferenceLongitude={lon0:.6f}",
-             f"0,ReferenceLatitude={lat0:.6f}"]
+    header = ["FileType=text/acmi/tacview", "FileVersion=2.2",
+              f"0,ReferenceTime={REFERENCE_TIME}", f"0,RecordingTime={REFERENCE_TIME}",
+              f"0,Title={_escape(title)}", f"0,DataRecorder=dualdome {version}",
+              "0,Author=dualdome", f"0,ReferenceLongitude={lon0:.6f}",
+              f"0,ReferenceLatitude={lat0:.6f}"]
     last_phase = {v: None for v in names}
-    for i, k in enumerate(rows):
-        lines.append(f"#{t[k]:.3f}")
-        for j, v in enumerate(names):
-            d = data[v]
-            other = names[1 - j]
-            props = [f"T={d['lon'][k] - lon0:.7f}|{d['lat'][k] - lat0:.7f}|{d['alt'][k]:.2f}|"
-                     f"{d['roll'][k]:.3f}|{d['pitch'][k]:.3f}|{d['yaw'][k]:.3f}",
-                     f"Label={_escape(_los_label(d, k))}", f"LockedTarget={ids[other]}"]
-            if i == 0:
-                props += ["Type=Air+FixedWing", f"Name={_escape(aircraft[v])}",
-                          f"Pilot={v}", f"CallSign=Sphere {v}", f"Color={COLORS[j % 2]}"]
-            lines.append(f"{ids[v]}," + ",".join(props))
-            phase = d["phase"][k]
-            if phase != last_phase[v] and phase:
-                lines.append(f"0,Event=Message|{ids[v]}|{_escape(f'{v}: {phase}')}")
-            last_phase[v] = phase
     tmp = acmi_path.with_name(acmi_path.name + ".part")
-    tmp.write_text("\n".join(lines) + "\n", encoding="utf-8-sig")
+    with open(tmp, "w", encoding="utf-8-sig", newline="\n") as out:
+        out.write("\n".join(header) + "\n")
+        for k in range(len(t)):
+            lines = [f"#{t[k]:.3f}"]
+            for j, v in enumerate(names):
+                d = data[v]
+                other = names[1 - j]
+                props = [f"T={d['lon'][k] - lon0:.7f}|{d['lat'][k] - lat0:.7f}|{d['alt'][k]:.2f}|"
+                         f"{d['roll'][k]:.3f}|{d['pitch'][k]:.3f}|{d['yaw'][k]:.3f}",
+                         f"Label={_escape(_los_label(d, k))}", f"LockedTarget={ids[other]}"]
+                if k == 0:
+                    props += ["Type=Air+FixedWing", f"Name={_escape(aircraft[v])}",
+                              f"Pilot={v}", f"CallSign=Sphere {v}", f"Color={COLORS[j % 2]}"]
+                lines.append(f"{ids[v]}," + ",".join(props))
+                phase = d["phase"][k]
+                if phase != last_phase[v] and phase:
+                    lines.append(f"0,Event=Message|{ids[v]}|{_escape(f'{v}: {phase}')}")
+                last_phase[v] = phase
+            out.write("\n".join(lines) + "\n")
     tmp.replace(acmi_path)
     return acmi_path
 
 
-def _read_vehicle(log, name: str, n: int) -> dict:
+def _rows(ds, n: int, stride: int) -> np.ndarray:
+    """Rows 0, stride, 2 stride, ... of ``ds`` (first ``n``), and row ``n - 1`` if not among them."""
+    if n == 0:
+        return np.asarray(ds[0:0])
+    # Whole blocks read and thinned here: an HDF5 selection of every stride-th row costs memory
+    # in proportion to the rows it selects.
+    block = stride * max(1, 16384 // stride)
+    picked = [np.asarray(ds[start:min(n, start + block)])[::stride] for start in range(0, n, block)]
+    if (n - 1) % stride:
+        picked.append(np.asarray(ds[n - 1:n]))
+    return np.concatenate(picked)
+
+
+def _read_vehicle(log, name: str, n: int, stride: int) -> dict:
     g = log[f"{name}/vehicle"]
-    quat = g["quat_body_from_ned"][:n]
-    euler = np.array([euler321_from_quat(q) for q in quat]) if n else np.zeros((0, 3))
-    d = {"lat": np.degrees(g["latitude"][:n]), "lon": np.degrees(g["longitude"][:n]),
-         "alt": g["altitude"][:n], "roll": np.degrees(euler[:, 0]), "pitch": np.degrees(euler[:, 1]),
-         "yaw": np.degrees(euler[:, 2]) % 360.0, "phase": [p.decode("ascii", "replace") for p in g["phase"][:n]]}
+    quat = _rows(g["quat_body_from_ned"], n, stride)
+    euler = np.array([euler321_from_quat(q) for q in quat]) if len(quat) else np.zeros((0, 3))
+    d = {"lat": np.degrees(_rows(g["latitude"], n, stride)), "lon": np.degrees(_rows(g["longitude"], n, stride)),
+         "alt": _rows(g["altitude"], n, stride), "roll": np.degrees(euler[:, 0]), "pitch": np.degrees(euler[:, 1]),
+         "yaw": np.degrees(euler[:, 2]) % 360.0,
+         "phase": [p.decode("ascii", "replace") for p in _rows(g["phase"], n, stride)]}
     los_path, range_path = station_path(name, LOS_BODY), station_path(name, RANGE)
-    d["los"] = log[los_path][:n] if los_path in log else None
-    d["range"] = log[range_path][:n] if range_path in log else None
+    d["los"] = _rows(log[los_path], n, stride) if los_path in log else None
+    d["range"] = _rows(log[range_path], n, stride) if range_path in log else None
     return d
 
 
