@@ -1,5 +1,6 @@
 """Table 1 limits are checked in both directions with their sign (the paper: n_z from +10 to
--3 g; simulated range 300 to 45,000 ft), and reported in the units a person reads."""
+-3 g; simulated range 300 to 45,000 ft), and reported in the paper's units, by the CLI and the
+report alike."""
 
 import math
 
@@ -54,10 +55,12 @@ def test_negative_g_and_short_range_are_exceedances_with_their_sign(tmp_path):
 
 
 def test_symmetric_limits_still_report_the_side_crossed(tmp_path):
-    # A roll at -9 rad/s crosses Table 1's p limit on the negative side: "-9 < -458.4 deg/s".
+    # A roll at -9 rad/s crosses Table 1's p limit on the negative side: "-9 < -8 rad/s", in the
+    # paper's unit (Table 1 gives rad/sec), as the report shows it.
     text = PUSHOVER.replace("[0.0, -0.2, 0.0]", "[-9.0, 0.0, 0.0]").replace("north_ft = 200.0", "north_ft = 3000.0")
     summary = run_scenario(parse_scenario(text), tmp_path / "run")
     out = format_summary(summary)
     p_line = [x.strip() for x in out.splitlines() if x.strip().startswith("vehicle A body rate p:")]
-    assert p_line and f"< {-math.degrees(8.0):.4g} deg/s" in p_line[0], out
-    assert f"{-math.degrees(9.0):.4g} " in p_line[0]
+    assert p_line and "-9 < -8 rad/s at" in p_line[0], out
+    page = (tmp_path / "run" / "report.html").read_text()
+    assert "vehicle A body rate p: -9 &lt; -8 rad/s at" in page

@@ -47,8 +47,10 @@ INCH_PER_DEG = Sphere().inches_per_degree       # 4.19 in on the 40-ft sphere; t
 ALPHA_MOVING = 1e-9                              # |alpha_dot| above this, rad/s: fourth gimbal moving
 
 # How each unit is shown to people: (display unit, factor from the SI unit).
-_DISPLAY = {"rad": ("deg", math.degrees(1.0)), "rad/s": ("deg/s", math.degrees(1.0)),
-            "rad/s^2": ("deg/s²", math.degrees(1.0)), "m": ("ft", 1.0 / FOOT),
+# The paper's units: Tables 1 and 2 give rates in rad/sec and accelerations in rad/sec^2, ranges
+# in ft; Figs. 11-12 give the errors in degrees. The CLI's summary and the report use these alike.
+_DISPLAY = {"rad": ("deg", math.degrees(1.0)), "rad/s": ("rad/s", 1.0),
+            "rad/s^2": ("rad/s²", 1.0), "m": ("ft", 1.0 / FOOT),
             "m/s": ("ft/s", 1.0 / FOOT), "N m": ("N m", 1.0), "g": ("g", 1.0), "1": ("", 1.0)}
 
 
