@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from ..errors import DualdomeInputError
-from ..units import FOOT
+from ..units import FOOT, POUND_MASS
 from ..vehicle.state import VehicleState
 from .scenario import (MAX_BODY_RATE_RAD_S, FormationPilot, HoldPilot, JSBSimVehicleConfig, ManoeuvrePilot,
                        PrescribedVehicleConfig, PursuitPilot, Scenario, StationConfig,
@@ -48,13 +48,20 @@ class PilotedJSBSim:
             raise DualdomeInputError(f"vehicles.{name}.{exc}") from None
         self.pilot = None
         self.state: VehicleState | None = None
+        self.fuel = None if config.fuel_lbs is None else config.fuel_lbs * POUND_MASS   # kg
+        if self.fuel is not None and self.fuel > self.fdm.fuel_capacity * (1.0 + 1e-9):
+            raise DualdomeInputError(f"vehicles.{name}.fuel_lbs: must be <= {self.fdm.fuel_capacity / POUND_MASS:.0f} "
+                                     f"(the {config.aircraft}'s tank capacity), got {config.fuel_lbs:g}")
+
+    has_fuel = True       # logs vehicle/fuel
 
     def initialize(self) -> VehicleState:
         ic = self.config.initial
         try:
             self.state = self.fdm.initialize(
                 altitude=ic.altitude_ft * FOOT, mach=ic.mach, heading=math.radians(ic.heading_deg),
-                position_ned=(ic.north_ft * FOOT, ic.east_ft * FOOT), roll=math.radians(ic.roll_deg))
+                position_ned=(ic.north_ft * FOOT, ic.east_ft * FOOT), roll=math.radians(ic.roll_deg),
+                fuel=self.fuel)
         except DualdomeInputError as exc:
             raise DualdomeInputError(f"vehicles.{self.name}.initial: {exc}") from None
         self.pilot = make_pilot(self.config.pilot, self.fdm.controls().get("throttle", 0.7))
@@ -230,4 +237,4 @@ def build_simulator(scenario: Scenario, *, servos: str | None = None) -> Simulat
             cfg = cfg.model_copy(update={"servos": servos})
         stations.append(make_station(n, cfg, scenario))
     return Simulator(vehicles, stations, frame_rate_hz=scenario.frame_rate_hz,
-                     duration_s=scenario.duration_s)
+                     duration_s=scenario.duration_s, on_ground_impact=scenario.on_ground_impact)

@@ -76,8 +76,11 @@ def table1_bounds(*quantities: str) -> dict:
     return {"limit_lower": lower, "limit_upper": upper}
 
 
-def vehicle_channels(name: str) -> list[Channel]:
-    """The channels recorded for vehicle ``name`` from its :class:`VehicleState`."""
+def vehicle_channels(name: str, fuel: bool = False) -> list[Channel]:
+    """The channels recorded for vehicle ``name`` from its :class:`VehicleState`.
+
+    ``fuel``: the vehicle has a fuel model (JSBSim): add ``vehicle/fuel`` (kg).
+    """
     g = f"{name}/vehicle"
     ch = [
         Channel(f"{g}/position_ned", (3,), "m", "NED",
@@ -113,6 +116,8 @@ def vehicle_channels(name: str) -> list[Channel]:
         Channel(f"{g}/phase", (), "1", "", "name of the pilot's manoeuvre phase (empty: none)",
                 dtype=PHASE_DTYPE),
     ]
+    if fuel:
+        ch.append(Channel(f"{g}/fuel", (), "kg", "", "fuel on board (JSBSim's total-fuel-lbs)"))
     return ch
 
 
@@ -129,6 +134,7 @@ def vehicle_values(name: str, state: VehicleState, phase: str, out: dict) -> Non
     for f in _STATE_FIELDS:
         out[g + f] = getattr(state, f)
     out[g + "phase"] = phase
+    out[g + "fuel"] = state.fuel     # recorded only where the vehicle has the channel (JSBSim)
 
 
 def load_factor_g(acceleration: np.ndarray) -> np.ndarray:

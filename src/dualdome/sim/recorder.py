@@ -11,6 +11,8 @@ Layout of a log::
                             2 when it failed (stopped on a non-finite value); a failed
                             log has the root attrs run_status = "failed" and failure
                             (the one-line reason), and is readable up to its last frame
+    /events                 (M,) compound (t, source, kind, message): the run's events
+                            (:mod:`dualdome.sim.events`), written with the frames of each flush
 
 Frames are appended to an in-memory buffer (no file access in the hot loop) and
 written out, then flushed to disk, whenever the buffer holds ``flush_interval_s`` of
@@ -34,8 +36,10 @@ import numpy as np
 
 from .. import __version__
 from ..errors import DualdomeInputError, require_positive
+from .events import EVENT_DTYPE, EVENTS_DATASET, Event, to_records
 
 LOG_FORMAT = "dualdome-run-log/1"
+_RESERVED = ("time", "status", EVENTS_DATASET)      # root datasets that are not channels
 STATUS_RUNNING, STATUS_COMPLETE, STATUS_FAILED = 0, 1, 2
 
 
@@ -80,7 +84,7 @@ class Channel:
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        if not self.path or self.path.startswith("/") or self.path in ("time", "status"):
+        if not self.path or self.path.startswith("/") or self.path in _RESERVED:
             raise DualdomeInputError(f"channel.path: invalid channel path {self.path!r}")
         if self.components and len(self.components) != (self.shape[-1] if self.shape else 1):
             raise DualdomeInputError(f"channel.components: {self.path} has {len(self.components)} "
@@ -136,6 +140,10 @@ class Recorder:
         self._time_ds = self._make_dataset("time", (), "f8")
         self._time_ds.attrs.update(unit="s", frame="", description="simulation time")
         self._status = self._file.create_dataset("status", data=np.zeros(1, dtype="i1"))
+        self._events_ds = self._file.create_dataset(EVENTS_DATASET, shape=(0,), maxshape=(None,), chunks=(16,),
+                                                    dtype=EVENT_DTYPE)
+        self._events: list[Event] = []       # not yet written
+        self.n_events = 0
         self._buffers = {c.path: self._make_buffer(c) for c in self.channels}
         self._slots = [(path, buf.data) for path, buf in self._buffers.items()]
         self._file.swmr_mode = True
@@ -190,10 +198,17 @@ class Recorder:
         if self._n_buffered == self.rows_per_flush:
             self.flush()
 
+    def add_event(self, event: Event) -> None:
+        """Keep ``event`` for the next flush (it is written with the frames buffered with it)."""
+        self._events.append(event)
+
     def flush(self) -> None:
-        """Write the buffered frames to the file and flush it to disk."""
+        """Write the buffered frames (and events) to the file and flush it to disk."""
         n = self._n_buffered
         if n == 0:
+            if self._events:
+                self._write_events()
+                self._file.flush()
             return
         start, end = self.n_written, self.n_written + n
         # Data first, time last: a reader that trusts len(time) never sees a missing sample.
@@ -201,10 +216,20 @@ class Recorder:
         # channel once per flush); one H5Fflush at the end makes it all durable for readers.
         for buf in self._buffers.values():
             _append_rows(buf.dataset, buf.data[:n], start)
+        if self._events:
+            self._write_events()
         _append_rows(self._time_ds, self._time[:n], start)
         self._file.flush()
         self.n_written = end
         self._n_buffered = 0
+
+    def _write_events(self) -> None:
+        rows = to_records(self._events)
+        start = self.n_events
+        self._events_ds.resize((start + len(rows),))
+        self._events_ds[start:] = rows
+        self.n_events = start + len(rows)
+        self._events = []
 
     # ------------------------------------------------------------------ end
 
@@ -289,11 +314,11 @@ def open_log(path) -> h5py.File:
 
 
 def channel_paths(log: h5py.File) -> list[str]:
-    """Paths of every recorded channel in ``log`` (not ``time`` or ``status``), sorted."""
+    """Paths of every recorded channel in ``log`` (not ``time``, ``status`` or ``events``), sorted."""
     found: list[str] = []
 
     def visit(name, obj):
-        if isinstance(obj, h5py.Dataset) and name not in ("time", "status"):
+        if isinstance(obj, h5py.Dataset) and name not in _RESERVED:
             found.append(name)
 
     log.visititems(visit)

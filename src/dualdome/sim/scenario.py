@@ -42,6 +42,10 @@ MAX_BODY_RATE_RAD_S = 20.0
 # A trimmed JSBSim start with a bank is a steady coordinated turn at n = 1 / cos(roll):
 # 80 deg is 5.8 g, inside every pilot's 9 g; steeper banks are not steady flight.
 MAX_TRIM_ROLL_DEG = 80.0
+# Fuel of any one JSBSim vehicle, lb: above the largest tankage JSBSim bundles (the J246
+# launcher's 4.2 million lb; the 787-8 holds 224,000 lb); each aircraft's own capacity is
+# checked against its file when the vehicle is built.
+MAX_FUEL_LBS = 5.0e6
 
 
 class ScenarioError(DualdomeInputError):
@@ -156,6 +160,10 @@ class JSBSimVehicleConfig(_Model):
     aircraft: StrictStr = Field("f16", min_length=1, max_length=64)
     initial: InitialConditions = Field(default_factory=InitialConditions)
     pilot: Pilot = Field(default_factory=lambda: HoldPilot(kind="hold"))
+    # Fuel on board at the start, lb; None: the tanks the aircraft file loads, full (the F-16:
+    # 6,972 lb internal). The aircraft's own capacity (F-16: 12,954 lb with its two external
+    # tanks) is checked when the vehicle is built.
+    fuel_lbs: Number | None = Field(None, ge=0.0, le=MAX_FUEL_LBS)
 
 
 class PrescribedVehicleConfig(_Model):
@@ -234,6 +242,7 @@ class Scenario(_Model):
     duration_s: Number = Field(gt=0.0, le=36000.0)
     frame_rate_hz: Number = Field(50.0, gt=0.0, le=2000.0)
     hardware_substeps: Count = Field(8, ge=1, le=1000)
+    on_ground_impact: Literal["stop", "continue"] = "stop"     # what a ground impact does (simulator)
     origin: Origin = Field(default_factory=Origin)
     vehicles: dict[str, VehicleConfig]
     stations: dict[str, StationConfig] = Field(default_factory=dict)

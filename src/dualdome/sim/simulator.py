@@ -16,6 +16,17 @@ station's commands, hardware state or optics (checked by the station's kernel) s
 run at that frame with :class:`dualdome.errors.NonFiniteError` naming the channel, the
 frame and the time; the frames before it are in the recorder (flushed), the failing
 frame is not.
+
+Events (:mod:`dualdome.sim.events`) are looked for after the vehicles step, with one
+comparison per vehicle and frame: the first frame a vehicle is on the ground
+(``VehicleState.on_ground``) is its ``ground_impact``, the first frame its fuel is 0 its
+``fuel_starvation``. Each event goes into the recorder (written with its frame) and into
+:attr:`RunStats.events`. After a ground impact ``on_ground_impact`` decides: ``"stop"``
+(default) records that frame, both stations included, and ends the run there, cleanly (the
+log is complete: a crash is an outcome of the flight, not a failure of the simulator);
+``"continue"`` flies on with the crashed vehicle frozen where it hit (position and attitude
+held, velocities, rates and accelerations 0, phase "on the ground"), no longer stepped (JSBSim
+would integrate on underground), while the other vehicle and both stations carry on.
 The loop does no I/O of its own: the recorder buffers in memory and writes once per
 flush interval, and the progress callback is called once per simulated second.
 Real-time pacing is a separate concern and lives outside this loop.
@@ -34,15 +45,17 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Callable, Protocol, Sequence
 
 import numpy as np
 from numba import njit
 
 from ..errors import DualdomeInputError, NonFiniteError, require_positive
+from ..units import FOOT, POUND_MASS
 from ..vehicle.state import VehicleState
 from .channels import vehicle_channels, vehicle_values
+from .events import FUEL_STARVATION, GROUND_IMPACT, Event
 from .recorder import Channel, Recorder
 
 
@@ -133,6 +146,8 @@ class RunStats:
     frames: int            # frames recorded, the initial one included
     simulated_s: float     # simulated time, s
     wall_s: float          # wall-clock time of the loop, s
+    events: list = field(default_factory=list)     # Event, in the order they happened
+    stopped_by: Event | None = None                # the ground impact that ended the run ("stop")
 
     @property
     def real_time_factor(self) -> float:
@@ -153,10 +168,15 @@ class Simulator:
         Frames per simulated second.
     duration_s : float
         Simulated time, s.
+    on_ground_impact : {"stop", "continue"}
+        What a ground impact does (module docstring).
     """
 
     def __init__(self, vehicles: Sequence[Vehicle], stations: Sequence[Station], *,
-                 frame_rate_hz: float, duration_s: float):
+                 frame_rate_hz: float, duration_s: float, on_ground_impact: str = "stop"):
+        if on_ground_impact not in ("stop", "continue"):
+            raise DualdomeInputError(f"on_ground_impact: must be \"stop\" or \"continue\", got {on_ground_impact!r}")
+        self.on_ground_impact = on_ground_impact
         self.frame_rate_hz = require_positive("frame_rate_hz", frame_rate_hz)
         self.duration_s = require_positive("duration_s", duration_s)
         self.vehicles = list(vehicles)
@@ -175,7 +195,7 @@ class Simulator:
         """Every channel one frame records: both vehicles', then both stations'."""
         out: list[Channel] = []
         for v in self.vehicles:
-            out.extend(vehicle_channels(v.name))
+            out.extend(vehicle_channels(v.name, fuel=getattr(v, "has_fuel", False)))
         for s in self.stations:
             out.extend(s.channels())
         return out
@@ -222,11 +242,29 @@ class Simulator:
         self._record(recorder, 0.0, states, values)
         sa, sb = states[a.name], states[b.name]
         frames_per_report = max(1, int(round(self.frame_rate_hz)))
+        va, vb = a, b                  # a crashed vehicle's wreck takes its place ("continue")
+        self._reported: set = set()    # (vehicle, kind) already reported
+        events: list[Event] = []
+        stopped_by = None
+        k_last = self.n_steps
         for k in range(1, self.n_steps + 1):
             try:
-                sa, sb = a.step(dt, sb), b.step(dt, sa)
+                sa, sb = va.step(dt, sb), vb.step(dt, sa)
                 check_vehicle_state(sa)
                 check_vehicle_state(sb)
+                if sa.on_ground or sb.on_ground or sa.fuel <= 0.0 or sb.fuel <= 0.0:
+                    new = self._events_of(sa) + self._events_of(sb)
+                    for event in new:
+                        events.append(event)
+                        if recorder is not None:
+                            recorder.add_event(event)
+                        if event.kind == GROUND_IMPACT:
+                            if self.on_ground_impact == "stop":
+                                stopped_by = stopped_by or event
+                            elif event.source == va.name:
+                                va = _Wreck(va.name, sa)
+                            else:
+                                vb = _Wreck(vb.name, sb)
                 for station, own_is_a in stations:
                     if own_is_a:
                         values.update(station.step(sa, sb, dt))
@@ -237,15 +275,38 @@ class Simulator:
                     recorder.flush()
                 raise exc.locate(k, (k - 1) * dt if recorder is not None else None) from None
             if recorder is not None:
-                vehicle_values(a.name, sa, a.phase or "", values)
-                vehicle_values(b.name, sb, b.phase or "", values)
+                vehicle_values(a.name, sa, va.phase or "", values)
+                vehicle_values(b.name, sb, vb.phase or "", values)
                 recorder.append(k * dt, values)
             if progress is not None and k % frames_per_report == 0:
                 progress(k, self.n_steps)
+            if stopped_by is not None:
+                k_last = k
+                break
         if progress is not None:
             progress(self.n_steps, self.n_steps)
         wall = time.perf_counter() - wall0
-        return RunStats(self.n_steps + 1, self.n_steps * self.dt, wall)
+        return RunStats(k_last + 1, k_last * self.dt, wall, events, stopped_by)
+
+    def _events_of(self, state: VehicleState) -> list[Event]:
+        """The new events of one vehicle's state (each kind once per vehicle)."""
+        out = []
+        if state.on_ground and (state.name, GROUND_IMPACT) not in self._reported:
+            self._reported.add((state.name, GROUND_IMPACT))
+            v = state.velocity_ned
+            speed = float(np.linalg.norm(v))
+            gamma = math.degrees(math.atan2(-float(v[2]), math.hypot(float(v[0]), float(v[1]))))
+            out.append(Event(state.t, state.name, GROUND_IMPACT,
+                             f"ground impact at {speed:.0f} m/s ({speed / FOOT:.0f} ft/s), flight path "
+                             f"{gamma:.0f} deg, CG {state.height_agl:.1f} m above the ground, "
+                             f"lat {math.degrees(state.latitude):.5f} lon {math.degrees(state.longitude):.5f} deg; "
+                             f"run {'stops' if self.on_ground_impact == 'stop' else 'continues, aircraft frozen'}"))
+        if state.fuel <= 0.0 and (state.name, FUEL_STARVATION) not in self._reported:
+            self._reported.add((state.name, FUEL_STARVATION))
+            out.append(Event(state.t, state.name, FUEL_STARVATION,
+                             f"fuel starvation: no fuel left ({state.fuel / POUND_MASS:.0f} lb), the engines "
+                             f"flame out; altitude {state.altitude / FOOT:.0f} ft, Mach {state.mach:.2f}"))
+        return out
 
     def _record(self, recorder, t: float, states: dict, values: dict) -> None:
         if recorder is None:
@@ -253,3 +314,24 @@ class Simulator:
         for v in self.vehicles:
             vehicle_values(v.name, states[v.name], v.phase or "", values)
         recorder.append(t, values)
+
+
+class _Wreck:
+    """A vehicle after its ground impact ("continue"): held where it hit, at rest, not stepped."""
+
+    phase = "on the ground"
+
+    def __init__(self, name: str, state: VehicleState):
+        self.name = name
+        c = state.dcm_body_from_ned
+        zero = np.zeros(3)
+        # At rest the specific force is -g (up): n_z = -f_z / g = C[2, 2], n_y = f_y / g = -C[1, 2].
+        self._state = replace(state, velocity_ned=zero, velocity_body=zero.copy(), velocity_ecef=zero.copy(),
+                              omega_body=zero.copy(), omega_dot_body=zero.copy(), mach=0.0, true_airspeed=0.0,
+                              angle_of_attack=0.0, sideslip=0.0, rate_of_climb=0.0,
+                              load_factor_normal=float(c[2, 2]), load_factor_lateral=float(-c[1, 2]))
+        self._t = state.t
+
+    def step(self, dt: float, other: VehicleState) -> VehicleState:
+        self._t += dt
+        return replace(self._state, t=self._t)

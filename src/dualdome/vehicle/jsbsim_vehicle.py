@@ -62,7 +62,7 @@ from numba import njit
 
 from ..errors import DualdomeInputError, require_finite, require_number, require_positive
 from ..frames import cross3, dcm_from_quat, mat_vec3, quat_from_euler321
-from ..units import FOOT, INCH
+from ..units import FOOT, INCH, POUND_MASS
 from .earth import geodetic_from_ned, ned_from_geodetic_nb, transport_rate_ned_nb
 from .state import VehicleState
 
@@ -107,7 +107,13 @@ _STATE_PROPERTIES = (
     "velocities/ecef-x-fps",            # 34  velocity relative to the Earth, ECEF components
     "velocities/ecef-y-fps",            # 35
     "velocities/ecef-z-fps",            # 36
+    "position/h-agl-ft",                # 37  CG above JSBSim's terrain (flat, 0 ft ASL unless set)
+    "propulsion/total-fuel-lbs",        # 38
+    "forces/fbx-gear-lbs",              # 39  ground reactions of every contact point (gear and
+    "forces/fby-gear-lbs",              # 40  structure) in body axes: nonzero when any of them
+    "forces/fbz-gear-lbs",              # 41  touches the terrain
 )
+_GEAR_FORCES = slice(39, 42)
 _N_RAW = len(_STATE_PROPERTIES)
 
 _CONTROL_PROPERTIES = {
@@ -140,10 +146,13 @@ _IC_PROPERTIES = {
 _TRIM_FULL = 1
 _TRIM_TURN = 5
 
-# Layout of the SI state vector made by _si_state_nb: 39 state values, then a flag that is
-# 1.0 when every raw value was finite.
-_N_SI = 40
-_FINITE_FLAG = 39
+# Layout of the SI state vector made by _si_state_nb: 39 state values, height above ground
+# (39), fuel (40, kg), on-ground flag (41), then a flag that is 1.0 when every raw value was finite.
+_N_SI = 43
+_FINITE_FLAG = 42
+# A tank's capacity is read by asking JSBSim for more than any tank holds (it clips the contents
+# to the capacity), lb.
+_TANK_PROBE_LBS = 1.0e12
 
 
 def available_aircraft(root_dir: str | None = None) -> list[str]:
@@ -220,6 +229,10 @@ def _si_state_nb(raw: np.ndarray, params: np.ndarray) -> np.ndarray:
         out[32] = -(raw[27] - raw[30]) * INCH
     for i in range(6):
         out[33 + i] = raw[31 + i] * FOOT     # ECEF position, ECEF velocity
+    out[39] = raw[37] * FOOT
+    out[40] = raw[38] * POUND_MASS
+    touching = raw[39] != 0.0 or raw[40] != 0.0 or raw[41] != 0.0
+    out[41] = 1.0 if (touching or raw[37] <= 0.0) else 0.0
     return out
 
 
@@ -229,7 +242,7 @@ _FIELD_ORDER = ("t", "position_ned", "latitude", "longitude", "altitude", "veloc
                 "velocity_body", "quat_body_from_ned", "omega_body", "omega_dot_body",
                 "load_factor_normal", "load_factor_lateral", "mach", "true_airspeed",
                 "angle_of_attack", "sideslip", "rate_of_climb", "eye_body", "name",
-                "position_ecef", "velocity_ecef")
+                "position_ecef", "velocity_ecef", "height_agl", "fuel", "on_ground")
 if tuple(f.name for f in dataclasses.fields(VehicleState))[:len(_FIELD_ORDER)] != _FIELD_ORDER:
     raise ImportError("VehicleState's field order changed: update jsbsim_vehicle._state_from_si")
 
@@ -241,7 +254,7 @@ def _state_from_si(v: np.ndarray, name: str) -> VehicleState:
         raise FloatingPointError(f"{name}: JSBSim returned a non-finite state at t = {s[0]!r} s")
     return VehicleState(s[0], v[1:4], s[4], s[5], s[6], v[7:10], v[10:13], v[13:17], v[17:20],
                         v[20:23], s[23], s[24], s[25], s[26], s[27], s[28], s[29], v[30:33], name,
-                        v[33:36], v[36:39])
+                        v[33:36], v[36:39], s[39], s[40], s[41] != 0.0)
 
 
 class JSBSimVehicle:
@@ -332,6 +345,19 @@ class JSBSimVehicle:
         self._set_control = {k: n.set_double_value for k, n in control_nodes.items()}
         self._get_control = {k: n.get_double_value for k, n in control_nodes.items()}
         self._ic = {k: pm.get_node(p, False) for k, p in _IC_PROPERTIES.items()}
+        gear = tuple(self._read[_GEAR_FORCES])
+        agl = self._read[_STATE_PROPERTIES.index("position/h-agl-ft")]
+        # Substeps stop at the first ground contact: JSBSim's contact springs at impact speed
+        # produce non-finite states within a few steps (a split S into the ground: 19 g, then NaN).
+        self._touching = lambda: gear[0]() != 0.0 or gear[1]() != 0.0 or gear[2]() != 0.0 or agl() <= 0.0
+        self._tanks = [pm.get_node(f"propulsion/tank[{i}]/contents-lbs", False)
+                       for i in range(_count_tanks(catalog))]
+        self._tank_file_lbs = [t.get_double_value() for t in self._tanks]      # the aircraft file's load
+        self._tank_capacity_lbs = []
+        for t, lbs in zip(self._tanks, self._tank_file_lbs):
+            t.set_double_value(_TANK_PROBE_LBS)
+            self._tank_capacity_lbs.append(t.get_double_value())
+            t.set_double_value(lbs)
         self._kernel_params = np.array([self.origin_lat, self.origin_lon, float(self._use_fixed_eye),
                                         *self._eye_fixed])
         self._state: VehicleState | None = None
@@ -344,6 +370,19 @@ class JSBSimVehicle:
         return self._dt
 
     @property
+    def fuel_capacity(self) -> float:
+        """Fuel the aircraft's tanks hold when full, kg (all tanks of its file)."""
+        return sum(self._tank_capacity_lbs) * POUND_MASS
+
+    @property
+    def default_fuel(self) -> float:
+        """Fuel :meth:`initialize` loads when given none, kg: every tank that the aircraft file
+        loads, filled to its capacity (the F-16: its two internal tanks, 2 x 3,486 lb = 6,972 lb;
+        its file loads 1,500 lb in each and leaves the two external tanks empty)."""
+        loaded = [c for c, f in zip(self._tank_capacity_lbs, self._tank_file_lbs) if f > 0.0]
+        return sum(loaded or self._tank_capacity_lbs) * POUND_MASS
+
+    @property
     def initial_conditions(self) -> dict | None:
         """The checked arguments of the last :meth:`initialize` (SI, rad), or None."""
         return None if self._initial_conditions is None else dict(self._initial_conditions)
@@ -351,7 +390,7 @@ class JSBSimVehicle:
     # ------------------------------------------------------------------ set-up
     def initialize(self, *, altitude: float, mach: float | None = None, speed: float | None = None,
                    heading: float = 0.0, position_ned=(0.0, 0.0, 0.0), pitch: float | None = None,
-                   roll: float = 0.0, trim: bool = True) -> VehicleState:
+                   roll: float = 0.0, trim: bool = True, fuel: float | None = None) -> VehicleState:
         """Set the initial conditions, optionally trim, and return the state at t = 0.
 
         Parameters
@@ -375,6 +414,10 @@ class JSBSimVehicle:
             Trim (engines running, steady flight) before returning. A failed trim raises
             :class:`DualdomeInputError` naming ``trim`` and the flight condition. Without trim
             every command starts at 0 (throttle idle): set the controls before stepping.
+        fuel : float, optional
+            Fuel on board, kg, in [0, :attr:`fuel_capacity`]; :attr:`default_fuel` (full tanks)
+            when left out. It goes first into the tanks the aircraft file loads, in proportion
+            to their capacities, and what they cannot hold into the others the same way.
 
         Returns
         -------
@@ -382,6 +425,7 @@ class JSBSimVehicle:
         """
         ic = self._checked_initial_conditions(altitude, mach, speed, heading, position_ned,
                                               pitch, roll, trim)
+        ic["fuel"] = self._checked_fuel(fuel)
         n = self._ic
         # Order matters: JSBSim keeps the airspeed fixed while the position changes, so a
         # latitude set after the Mach number would change the Mach number.
@@ -405,6 +449,10 @@ class JSBSimVehicle:
             else:
                 # Again: reset every model (FCS integrators, engine, clock), then apply the ICs.
                 self._fdm.reset_to_initial_conditions(0)
+            # After the reset (it restores the file's tank contents); the second run_ic makes
+            # JSBSim's mass, CG and total-fuel-lbs take the new contents before the trim.
+            self._load_fuel(ic["fuel"])
+            self._fdm.run_ic()
             n["engines_running"].set_double_value(-1)       # -1: every engine
             if trim:
                 self._trim(ic)
@@ -423,6 +471,34 @@ class JSBSimVehicle:
                 f"trim: JSBSim could not trim {self.aircraft} in {kind} at altitude="
                 f"{ic['altitude']:g} m, {speed}, roll={ic['roll']:g} rad; try a lower speed or "
                 f"another altitude") from None
+
+    def _checked_fuel(self, fuel) -> float:
+        if fuel is None:
+            return self.default_fuel
+        kg = require_positive("fuel", fuel, allow_zero=True)
+        cap = self.fuel_capacity
+        if kg > cap * (1.0 + 1e-9):
+            raise DualdomeInputError(f"fuel: must be <= {cap / POUND_MASS:.0f} lb ({cap:.0f} kg), the "
+                                     f"{self.aircraft}'s tank capacity, got {kg / POUND_MASS:.6g} lb")
+        return min(kg, cap)
+
+    def _load_fuel(self, kg: float) -> None:
+        """Put ``kg`` of fuel into the tanks: the file's loaded tanks first, by capacity."""
+        caps = self._tank_capacity_lbs
+        first = [i for i, f in enumerate(self._tank_file_lbs) if f > 0.0] or list(range(len(caps)))
+        rest = [i for i in range(len(caps)) if i not in first]
+        left = kg / POUND_MASS
+        contents = [0.0] * len(caps)
+        for group in (first, rest):
+            room = sum(caps[i] for i in group)
+            if room <= 0.0 or left <= 0.0:
+                continue
+            share = min(left, room)
+            for i in group:
+                contents[i] = share * caps[i] / room
+            left -= share
+        for node, lbs in zip(self._tanks, contents):
+            node.set_double_value(lbs)
 
     def _checked_initial_conditions(self, altitude, mach, speed, heading, position_ned,
                                     pitch, roll, trim) -> dict:
@@ -482,8 +558,14 @@ class JSBSimVehicle:
         if self._state is None:
             raise DualdomeInputError("initialize: call initialize() before step()")
         run = self._run
-        for _ in range(self.substeps):
+        if self.substeps == 1:
             run()
+        else:
+            touching = self._touching
+            for _ in range(self.substeps):
+                run()
+                if touching():       # the rest of the frame would integrate the crash
+                    break
         self._state = self._read_state()
         return self._state
 
@@ -501,6 +583,14 @@ class JSBSimVehicle:
     def __repr__(self) -> str:
         return (f"JSBSimVehicle(aircraft={self.aircraft!r}, name={self.name!r}, dt={self._dt:g}, "
                 f"substeps={self.substeps})")
+
+
+def _count_tanks(catalog) -> int:
+    """Number of tanks in a property catalogue (tank 0 is listed as ``propulsion/tank/...``)."""
+    n = 0
+    while f"propulsion/tank[{n}]/contents-lbs" in catalog or (n == 0 and "propulsion/tank/contents-lbs" in catalog):
+        n += 1
+    return n
 
 
 def _require_latitude(name: str, value) -> float:

@@ -8,6 +8,7 @@ scenario origin, for display and guidance only.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,6 +67,15 @@ class VehicleState:
     velocity_ecef : ndarray (3,)
         Velocity of the CG relative to the Earth, ECEF components, m/s
         (``C_ecef_from_ned(lat, lon) velocity_ned``; computed so when left out).
+    height_agl : float
+        Height of the CG above the ground below it, m: JSBSim's ``h-agl`` over its terrain; when
+        left out, ``altitude`` (a prescribed vehicle: the ellipsoid is its ground).
+    fuel : float
+        Fuel on board, kg; ``inf`` for a vehicle without a fuel model (prescribed motion).
+    on_ground : bool
+        The vehicle touches the ground: a JSBSim aircraft when any contact point of its file
+        (gear, wing tips, radome) feels a ground force or ``height_agl <= 0``; when left out,
+        ``height_agl <= 0``. The simulator makes the first such frame a ground-impact event.
     """
 
     t: float
@@ -89,8 +99,15 @@ class VehicleState:
     name: str = ""
     position_ecef: np.ndarray | None = None
     velocity_ecef: np.ndarray | None = None
+    height_agl: float | None = None
+    fuel: float = math.inf
+    on_ground: bool | None = None
 
     def __post_init__(self):
+        if self.height_agl is None:
+            self.height_agl = self.altitude
+        if self.on_ground is None:
+            self.on_ground = self.height_agl <= 0.0
         if self.position_ecef is None:
             self.position_ecef = ecef_from_geodetic_nb(float(self.latitude), float(self.longitude),
                                                        float(self.altitude))
