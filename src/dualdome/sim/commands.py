@@ -112,7 +112,17 @@ def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict
         failed.outputs = outputs
         raise failed
     return {"stats": stats, "peaks": peaks_from_log(log_path), "outputs": outputs,
-            "post_s": time.perf_counter() - t0, "lock_frames": lock_frames_from_log(log_path)}
+            "post_s": time.perf_counter() - t0, "lock_frames": lock_frames_from_log(log_path),
+            "events": _logged_events(log_path)}
+
+
+def _logged_events(log_path) -> list:
+    """The events as the log holds them (what the report shows too)."""
+    from .events import events_from_log
+    from .recorder import open_log
+
+    with open_log(log_path) as log:
+        return events_from_log(log)
 
 
 class _progress_bar:
@@ -163,6 +173,13 @@ def format_summary(summary: dict) -> str:
     crossed = exceedance_lines(peaks)
     lines.append(f"limit exceedances: {len(crossed)}")
     lines += [f"  {line}" for line in crossed]
+    events = summary.get("events", [])
+    lines.append(f"events: {len(events)}")
+    lines += [f"  {e.line()}" for e in events]
+    stop = getattr(stats, "stopped_by", None)
+    if stop is not None:
+        lines.append(f"run stopped at t = {stats.simulated_s:.2f} s by the ground impact of {stop.source} "
+                     f"(on_ground_impact = \"stop\"; the log is complete up to that frame)")
     lines.append("wrote " + ", ".join(str(o) for o in summary["outputs"]))
     return "\n".join(lines)
 

@@ -14,7 +14,9 @@ memory), so the report says what the log holds. The page has:
   and Delta X, Y, Z (component differences, with the rotation vector beside them) in
   degrees with an inch scale, manoeuvre phases labelled on the time
   axis and the periods of fourth-gimbal motion shaded (as in Figs. 11-12);
-* the trajectories of both aircraft.
+* the trajectories of both aircraft;
+* the run's events (ground impacts, fuel starvation: :mod:`dualdome.sim.events`), a table of
+  time, vehicle, kind and message.
 
 A failed run (stopped on a non-finite value) is reported from the frames its log
 holds, under a "run failed: ..." banner; a figure that cannot be drawn is replaced by
@@ -41,6 +43,7 @@ from ..units import FOOT
 from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, PHASE, RANGE, RANGE_RATE,
                        SES_ACCELS, SES_ANGLES, SES_RATES, SES_TORQUES, TABLE1_RANGE_RATE,
                        TABLE1_RANGE, TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE, station_path)
+from .events import events_from_log
 from .recorder import failure, is_complete, n_frames, open_log
 
 INCH_PER_DEG = Sphere().inches_per_degree       # 4.19 in on the 40-ft sphere; the paper (Sec. 8.4) says 4 in
@@ -138,12 +141,12 @@ def _peaks_of(log, path: str, label: str, t: np.ndarray, n: int) -> list[Peak]:
 
 def stations_in(log) -> list[str]:
     """Names of the stations recorded in ``log`` (those with a Delta X, Y, Z channel)."""
-    return [k for k in log if k not in ("time", "status") and station_path(k, DELTA_DIFFERENCES) in log]
+    return [k for k in log if k not in ("time", "status", "events") and station_path(k, DELTA_DIFFERENCES) in log]
 
 
 def vehicles_in(log) -> list[str]:
     """Names of the vehicles recorded in ``log``."""
-    return [k for k in log if k not in ("time", "status") and f"{k}/vehicle" in log]
+    return [k for k in log if k not in ("time", "status", "events") and f"{k}/vehicle" in log]
 
 
 def peaks_from_log(log_path) -> list[Peak]:
@@ -442,6 +445,16 @@ th{background:#eee}.over{color:#b00}.banner{background:#b00;color:#fff;padding:.
 font-size:12px;overflow-x:auto}"""
 
 
+def _events_section(events) -> str:
+    """The "Events" section: one row per event (time, vehicle, kind, message)."""
+    if not events:
+        return "<h2>Events</h2><p>none</p>"
+    rows = "".join(f"<tr><td>{e.t:.2f}</td><td>{html.escape(e.source)}</td><td>{html.escape(e.kind)}</td>"
+                   f"<td>{html.escape(e.message)}</td></tr>" for e in events)
+    return (f"<h2>Events</h2><table id='events'><tr><th>t, s</th><th>vehicle</th><th>kind</th><th>message</th></tr>"
+            f"{rows}</table>")
+
+
 def _figure(draw, what: str, *args) -> str:
     """``<img>`` of ``draw(*args)``, or a visible note if it cannot be drawn (the report never raises)."""
     try:
@@ -483,6 +496,7 @@ def write_report(log_path, html_path) -> Path:
         over = exceedance_lines(peaks)
         parts.append(f"<p>Limit exceedances: <b>{len(over)}</b>"
                      + ("".join(f"<br>{html.escape(line)}" for line in over)) + "</p>")
+        parts.append(_events_section(events_from_log(log)))
         for s in stations:
             ext = range_extent(log, s, n)
             if ext:

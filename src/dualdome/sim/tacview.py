@@ -49,7 +49,7 @@ def _escape(text: str) -> str:
 def _vehicle_names(log) -> list[str]:
     names = []
     for key in log:
-        if key not in ("time", "status") and "vehicle" in log[key]:
+        if key not in ("time", "status", "events") and "vehicle" in log[key]:
             names.append(key)
     return names
 
