@@ -199,20 +199,28 @@ def test_fuel_above_the_aircrafts_capacity_is_one_line_exit_2(tmp_path, capsys):
     assert not (tmp_path / "run" / "log.h5").exists()
 
 
-def test_default_fuel_is_the_files_loaded_tanks_full():
+def test_fuel_load_default_capacity_and_distribution_follow_the_aircraft_file():
     import jsbsim
 
     from dualdome.vehicle.jsbsim_vehicle import JSBSimVehicle
 
     root = ET.parse(os.path.join(jsbsim.get_default_root_dir(), "aircraft", "f16", "f16.xml")).getroot()
     tanks = [(float(t.find("capacity").text), float(t.find("contents").text)) for t in root.iter("tank")]
-    full_loaded = sum(c for c, contents in tanks if contents > 0.0)          # 2 x 3,486 lb
     v = JSBSimVehicle("f16", "A")
     s = v.initialize(altitude=6000.0, mach=0.8)
-    assert s.fuel == pytest.approx(full_loaded * LB, rel=1e-9)
-    assert v.fuel_capacity == pytest.approx(sum(c for c, _ in tanks) * LB, rel=1e-9)
+    assert s.fuel == pytest.approx(sum(f for _, f in tanks) * LB, rel=1e-9)          # the file's 3,000 lb
+    assert v.fuel_capacity == pytest.approx(sum(c for c, _ in tanks) * LB, rel=1e-9)  # 12,954 lb
+    assert v.full_internal_fuel == pytest.approx(sum(c for c, f in tanks if f > 0) * LB, rel=1e-9)
     s = v.initialize(altitude=6000.0, speed=200.0, pitch=0.0, trim=False, fuel=123.0 * LB)
     assert s.fuel == pytest.approx(123.0 * LB, rel=1e-9)      # read back from JSBSim, no trim
+    # More than the loaded tanks hold: they are full, the rest shared by the others by capacity.
+    v.initialize(altitude=6000.0, mach=0.8, fuel=8000.0 * LB)
+    contents = [v._fdm.get_property_value(f"propulsion/tank[{i}]/contents-lbs") for i in range(len(tanks))]
+    loaded = [c for c, f in tanks if f > 0]
+    rest = 8000.0 - sum(loaded)
+    others = [c for c, f in tanks if f == 0]
+    expected = [c if f > 0 else rest * c / sum(others) for c, f in tanks]
+    np.testing.assert_allclose(contents, expected, rtol=1e-9)
 
 
 KILLED = textwrap.dedent("""

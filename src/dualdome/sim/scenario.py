@@ -160,9 +160,9 @@ class JSBSimVehicleConfig(_Model):
     aircraft: StrictStr = Field("f16", min_length=1, max_length=64)
     initial: InitialConditions = Field(default_factory=InitialConditions)
     pilot: Pilot = Field(default_factory=lambda: HoldPilot(kind="hold"))
-    # Fuel on board at the start, lb; None: the tanks the aircraft file loads, full (the F-16:
-    # 6,972 lb internal). The aircraft's own capacity (F-16: 12,954 lb with its two external
-    # tanks) is checked when the vehicle is built.
+    # Fuel on board at the start, lb; None: the aircraft file's load (the F-16: 3,000 lb; its
+    # internal tanks hold 6,972 lb). The aircraft's own capacity (F-16: 12,954 lb with its two
+    # external tanks) is checked when the vehicle is built.
     fuel_lbs: Number | None = Field(None, ge=0.0, le=MAX_FUEL_LBS)
 
 

@@ -376,9 +376,15 @@ class JSBSimVehicle:
 
     @property
     def default_fuel(self) -> float:
-        """Fuel :meth:`initialize` loads when given none, kg: every tank that the aircraft file
-        loads, filled to its capacity (the F-16: its two internal tanks, 2 x 3,486 lb = 6,972 lb;
-        its file loads 1,500 lb in each and leaves the two external tanks empty)."""
+        """Fuel :meth:`initialize` loads when given none, kg: the aircraft file's own load (the
+        F-16: 1,500 lb in each of its two internal tanks of 3,486 lb, the two external tanks
+        empty: 3,000 lb). Full tanks would make the F-16 19 % heavier than the loading the
+        pilots of :mod:`dualdome.vehicle.pilots` were tuned at."""
+        return sum(self._tank_file_lbs) * POUND_MASS
+
+    @property
+    def full_internal_fuel(self) -> float:
+        """Fuel of every tank that the aircraft file loads, filled to capacity, kg (F-16: 6,972 lb)."""
         loaded = [c for c, f in zip(self._tank_capacity_lbs, self._tank_file_lbs) if f > 0.0]
         return sum(loaded or self._tank_capacity_lbs) * POUND_MASS
 
@@ -415,8 +421,8 @@ class JSBSimVehicle:
             :class:`DualdomeInputError` naming ``trim`` and the flight condition. Without trim
             every command starts at 0 (throttle idle): set the controls before stepping.
         fuel : float, optional
-            Fuel on board, kg, in [0, :attr:`fuel_capacity`]; :attr:`default_fuel` (full tanks)
-            when left out. It goes first into the tanks the aircraft file loads, in proportion
+            Fuel on board, kg, in [0, :attr:`fuel_capacity`]; :attr:`default_fuel` (the aircraft
+            file's load) when left out. It goes first into the tanks the aircraft file loads, in proportion
             to their capacities, and what they cannot hold into the others the same way.
 
         Returns
