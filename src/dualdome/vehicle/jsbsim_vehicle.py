@@ -40,6 +40,18 @@ from the ECEF position (to 1e-11 rad). ``altitude`` is JSBSim's ``h-sl-ft``.
 scenario origin (``origin_lat``, ``origin_lon``, mean sea level) defined in
 :mod:`dualdome.vehicle.earth`, for display and guidance only.
 
+Fuel and the ground
+-------------------
+``fuel`` is ``propulsion/total-fuel-lbs`` in kg. :meth:`JSBSimVehicle.initialize` loads the fuel it
+is given (default: the aircraft file's own load, the F-16's 3,000 lb) into the tanks, the file's
+loaded tanks first in proportion to their capacities; the capacities are read from JSBSim at
+construction (it clips a tank's contents to its capacity). ``height_agl`` is JSBSim's
+``h-agl-ft`` (above its terrain: flat, 0 ft ASL by default); ``on_ground`` is true when any
+contact point of the aircraft file (gear or structure: ``forces/fb[xyz]-gear-lbs`` nonzero)
+touches the terrain, or the CG is at or below it. Near the ground (CG lower than
+``_CONTACT_REACH_M`` plus two frames of travel) a frame's JSBSim steps stop at the first contact:
+JSBSim's contact springs at impact speed reach 19 g and NaN within a few steps.
+
 Body rates: JSBSim's ``p, q, r`` are relative to the Earth (ECEF: in trimmed level flight north
 they hold ``q - theta_dot = -v_N / (R + h)``); ``omega_body`` is relative to the local NED, as the
 attitude is, so the adapter subtracts the transport rate ``w`` (about 5e-5 rad/s at Mach 1,
@@ -153,6 +165,10 @@ _FINITE_FLAG = 42
 # A tank's capacity is read by asking JSBSim for more than any tank holds (it clips the contents
 # to the capacity), lb.
 _TANK_PROBE_LBS = 1.0e12
+# Below this height of the CG above the ground (plus two frames of travel) a frame's JSBSim steps
+# look for ground contact one by one, m: farther than any contact point of a bundled aircraft
+# lies from its CG (the 747 is 71 m long).
+_CONTACT_REACH_M = 100.0
 
 
 def available_aircraft(root_dir: str | None = None) -> list[str]:
@@ -564,9 +580,11 @@ class JSBSimVehicle:
         if self._state is None:
             raise DualdomeInputError("initialize: call initialize() before step()")
         run = self._run
-        if self.substeps == 1:
-            run()
-        else:
+        s = self._state
+        if self.substeps == 1 or s.height_agl > _CONTACT_REACH_M + 2.0 * s.true_airspeed * self._dt:
+            for _ in range(self.substeps):
+                run()
+        else:                        # near the ground: look for contact after every JSBSim step
             touching = self._touching
             for _ in range(self.substeps):
                 run()
