@@ -263,3 +263,30 @@ def test_cli_and_report_show_the_ground_impact(tmp_path, capsys):
     assert "<h2>Events</h2>" in page and "ground_impact" in page and "ground impact at" in page
     with open_log(out / "log.h5") as log:
         assert is_complete(log) and n_frames(log) < 10 * 50 + 1
+
+
+def test_report_lists_events_escaped_or_says_none(tmp_path):
+    from dualdome.errors import DualdomeInputError
+    from dualdome.sim.channels import vehicle_channels
+    from dualdome.sim.recorder import Channel
+    from dualdome.sim.report import write_report
+
+    with pytest.raises(DualdomeInputError, match="invalid channel path 'events'"):
+        Channel("events")
+    sc = parse_scenario(DIVE.format(duration=1.0, policy="stop"))       # 1 s: no impact yet
+    for name, events in (("none", []), ("one", [Event(0.5, "A", GROUND_IMPACT, "hit <b>&</b>")])):
+        sim = Simulator([make_vehicle(n, c, sc) for n, c in sc.vehicles.items()], [], frame_rate_hz=50.0,
+                        duration_s=1.0)
+        path = tmp_path / f"{name}.h5"
+        with Recorder(path, sim.channels(), frame_dt=sim.dt) as rec:
+            for e in events:
+                rec.add_event(e)
+            assert sim.run(rec).events == []
+        page = write_report(path, tmp_path / f"{name}.html").read_text()
+        section = page[page.index("<h2>Events</h2>"):]
+        if events:
+            assert "<td>0.50</td><td>A</td><td>ground_impact</td><td>hit &lt;b&gt;&amp;&lt;/b&gt;</td>" in section
+        else:
+            assert section.startswith("<h2>Events</h2><p>none</p>")
+    assert [c.path for c in vehicle_channels("A", fuel=True)][-1] == "A/vehicle/fuel"
+    assert "A/vehicle/fuel" not in [c.path for c in vehicle_channels("A")]
