@@ -2,6 +2,15 @@
 
 import sys
 
-from .cli import main
+from . import interrupt
+
+interrupt.install()          # first: a signal during the imports below ends the command cleanly
+
+try:
+    from .cli import main
+except interrupt.Interrupted as exc:
+    interrupt.hold()
+    print(f"dualdome: {exc} during start-up", file=sys.stderr)
+    sys.exit(exc.exit_status)
 
 sys.exit(main())

@@ -12,7 +12,8 @@ import math
 import sys
 from pathlib import Path
 
-from .errors import DualdomeInputError
+from . import interrupt
+from .errors import DualdomeInputError, LogWriteError
 
 # Modules that add subcommands through ``register(subparsers)``; absent ones are skipped.
 COMMAND_MODULES = ("dualdome.sim.commands",)
@@ -231,17 +232,43 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Entry point of the ``dualdome`` command; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of the ``dualdome`` command; returns the exit status.
+
+    SIGINT and SIGTERM end any subcommand with one line and status 130 or 143
+    (:mod:`dualdome.interrupt`); a run log that cannot be written (full disk) with one
+    line and status 1. Called with ``argv`` (from a program), the previous signal handlers
+    are restored on return.
+    """
+    restore = interrupt.install()
+    command = "dualdome"
     try:
-        return int(args.func(args) or 0)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        command = f"dualdome {args.command}"
+        status = int(args.func(args) or 0)
+        interrupt.checkpoint()          # a signal whose exception something swallowed
+    except interrupt.Interrupted as exc:
+        interrupt.hold()
+        print(f"{command}: {exc}", file=sys.stderr)
+        status = exc.exit_status
     except DualdomeInputError as exc:
-        print(f"dualdome {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("dualdome: interrupted", file=sys.stderr)
-        return 130
+        interrupt.hold()
+        print(f"{command}: error: {exc}", file=sys.stderr)
+        status = 2
+    except LogWriteError as exc:
+        interrupt.hold()
+        print(f"{command}: error: {exc}", file=sys.stderr)
+        status = 1
+    except KeyboardInterrupt:           # no handler of ours (not the main thread)
+        print(f"{command}: interrupted", file=sys.stderr)
+        status = 130
+    else:
+        interrupt.hold()
+    if interrupt.REQUEST.signum is not None and status == 0:
+        status = 128 + interrupt.REQUEST.signum   # landed after the last checkpoint: still not "ok"
+    if restore is not None and argv is not None:
+        restore()
+    return status
 
 
 if __name__ == "__main__":

@@ -50,6 +50,63 @@ class NonFiniteError(RuntimeError):
         return self
 
 
+class LogWriteError(RuntimeError):
+    """An output of a run could not be written (a full disk, a quota, an I/O error).
+
+    ``path``: the file being written; ``errno``: the OS error number (``errno.ENOSPC`` for
+    a full disk); ``what``: "log", "report", "replay" ...; ``readable_to_t``: time of the last
+    frame the log holds readable, s (None: no frame); ``note``: what else was not written.
+    Not a :class:`DualdomeInputError`: the CLI exits 1. ``str()`` is the one line it prints,
+    e.g. ``no space left on /mnt/runs (tmpfs), writing /mnt/runs/a/log.h5; log readable up to
+    t = 12.3 s; report and replay skipped``.
+    """
+
+    def __init__(self, path, errno_: int | None, *, what: str = "log", strerror: str = "",
+                 readable_to_t: float | None = None, note: str = ""):
+        self.path = str(path)
+        self.errno = errno_
+        self.what = what
+        self.strerror = strerror
+        self.readable_to_t = readable_to_t
+        self.note = note
+        super().__init__(self.message())
+
+    def message(self) -> str:
+        import errno as _errno
+
+        if self.errno == _errno.ENOSPC:
+            head = f"no space left on {_device_of(self.path)}, writing the {self.what} {self.path}"
+        else:
+            head = f"cannot write the {self.what} {self.path}: {self.strerror or 'I/O error'}"
+        parts = [head]
+        if self.what == "log" or self.readable_to_t is not None:
+            parts.append("no frame logged" if self.readable_to_t is None
+                         else f"log readable up to t = {self.readable_to_t:g} s")
+        if self.note:
+            parts.append(self.note)
+        return "; ".join(parts)
+
+    def __str__(self) -> str:
+        return self.message()
+
+
+def _device_of(path) -> str:
+    """``"MOUNT (SOURCE)"`` of the file system holding ``path`` (from /proc/mounts), or its folder."""
+    import os
+
+    folder = os.path.dirname(os.path.abspath(path))
+    mount = folder
+    while not os.path.ismount(mount):
+        mount = os.path.dirname(mount)
+    try:
+        with open("/proc/mounts", encoding="utf-8", errors="replace") as f:
+            rows = [line.split() for line in f]
+    except OSError:
+        return mount
+    sources = [r[0] for r in rows if len(r) > 2 and r[1].replace("\\040", " ") == mount]
+    return f"{mount} ({sources[-1]})" if sources else mount
+
+
 def require_finite(name: str, value) -> np.ndarray:
     """Return ``value`` as a float array, or raise if any element is NaN or infinite."""
     try:

@@ -19,7 +19,8 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import DualdomeInputError, NonFiniteError
+from .. import interrupt
+from ..errors import DualdomeInputError, LogWriteError, NonFiniteError
 from .channels import DELTA_DIFFERENCES
 from .recorder import Recorder
 from .runfolder import RunFolder
@@ -71,15 +72,30 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
     is checked before the first file is written. A run stopped by a non-finite value
     still gets its report (of the frames logged, with a "run failed" banner) and replay;
     then the :class:`NonFiniteError` is raised again, its ``outputs`` attribute listing them.
+
+    A SIGINT/SIGTERM (:mod:`dualdome.interrupt`) raises
+    :class:`~dualdome.interrupt.Interrupted`: during start-up with nothing written; during
+    the frame loop after the log is closed and marked interrupted (no report or replay:
+    the command ends at once); while the report or replay is written with the log complete
+    and no half-written file. A log that cannot be written (a full disk) raises
+    :class:`LogWriteError`, the log readable up to its last flush, no report or replay.
     """
     from .build import build_simulator
 
-    folder = RunFolder(out, RUN_OUTPUTS, force=force)
-    folder.check()                           # raises before any work is done
-    sim = build_simulator(scenario, servos=servos)
-    sim.start()
-    with folder:                             # this run owns the folder until its outputs are written
-        return _record_and_report(scenario, sim, out, servos, progress)
+    try:
+        folder = RunFolder(out, RUN_OUTPUTS, force=force)
+        folder.check()                           # raises before any work is done
+        sim = build_simulator(scenario, servos=servos)
+        interrupt.checkpoint()
+        sim.start()
+        interrupt.checkpoint()
+    except interrupt.Interrupted as exc:
+        exc.when, exc.note = "during start-up", "nothing written"
+        raise
+    with interrupt.deferred():                   # the folder's claim and release are not cut short
+        with folder:                             # this run owns the folder until its outputs are written
+            with interrupt.resumed():
+                return _record_and_report(scenario, sim, out, servos, progress)
 
 
 def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict:
@@ -93,21 +109,38 @@ def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict
              "servos_override": servos or ""}
     bar = _progress_bar(sim.n_steps, sim.dt) if progress else None
     failed = None
+    rec = None
     try:
-        with Recorder(log_path, sim.channels(), frame_dt=sim.dt,
-                      flush_interval_s=scenario.outputs.flush_interval_s, attrs=attrs) as rec:
-            stats = sim.run(rec, progress=bar.callback if bar else None)
+        # Signals are only recorded from here to the closed log: the loop ends the run between
+        # two frames and the recorder closes the log cleanly.
+        with interrupt.deferred():
+            with Recorder(log_path, sim.channels(), frame_dt=sim.dt,
+                          flush_interval_s=scenario.outputs.flush_interval_s, attrs=attrs) as rec:
+                stats = sim.run(rec, progress=bar.callback if bar else None)
     except NonFiniteError as exc:
         failed = exc
+    except interrupt.Interrupted as exc:
+        exc.readable_to_t = rec.last_t if rec is not None else None
+        exc.note = "report and replay skipped"
+        raise
+    except LogWriteError as exc:
+        exc.note = "report and replay skipped"
+        raise
     finally:
         if bar:
             bar.close()
     t0 = time.perf_counter()
     outputs = [log_path]
-    if scenario.outputs.report:
-        outputs.append(write_report(log_path, out / REPORT_NAME))
-    if scenario.outputs.tacview and (failed is None or failed.readable_to_t is not None):
-        outputs.append(write_acmi(log_path, out / REPLAY_NAME, rate_hz=scenario.outputs.tacview_rate_hz))
+    try:
+        interrupt.checkpoint()                   # a signal while the log was being closed
+        if scenario.outputs.report:
+            outputs.append(write_report(log_path, out / REPORT_NAME))
+        if scenario.outputs.tacview and (failed is None or failed.readable_to_t is not None):
+            outputs.append(write_acmi(log_path, out / REPLAY_NAME, rate_hz=scenario.outputs.tacview_rate_hz))
+    except interrupt.Interrupted as exc:
+        exc.when = "while writing the report and replay"
+        exc.note = (f"log {'failed' if failed else 'complete'}; wrote {', '.join(str(o) for o in outputs)}")
+        raise
     if failed is not None:
         failed.outputs = outputs
         raise failed
@@ -168,16 +201,23 @@ def format_summary(summary: dict) -> str:
 
 
 def run_command(args) -> int:
-    scenario = load_scenario(args.scenario)
-    if args.duration is not None:
-        # Through the scenario's own validation: the same range as duration_s in a file.
-        scenario = with_overrides(scenario, {"duration_s": ("--duration", args.duration)})
     try:
+        scenario = load_scenario(args.scenario)
+        if args.duration is not None:
+            # Through the scenario's own validation: the same range as duration_s in a file.
+            scenario = with_overrides(scenario, {"duration_s": ("--duration", args.duration)})
         summary = run_scenario(scenario, args.out, force=args.force, servos=args.servos,
                                progress=not args.no_progress)
+        interrupt.checkpoint("after the run")
     except NonFiniteError as exc:
         print(f"dualdome run: error: {exc}", file=sys.stderr)
         return 1
+    except interrupt.Interrupted as exc:
+        if not exc.when and exc.t is None:
+            exc.when, exc.note = "during start-up", "nothing written"
+        elif exc.when == "after the run":
+            exc.note = "log, report and replay complete; no summary printed"
+        raise
     print(format_summary(summary))
     return 0
 

@@ -10,14 +10,19 @@ Layout of a log::
     /status                 (1,) int8: 0 while running, 1 when the run finished cleanly,
                             2 when it failed (stopped on a non-finite value); a failed
                             log has the root attrs run_status = "failed" and failure
-                            (the one-line reason), and is readable up to its last frame
+                            (the one-line reason), and is readable up to its last frame;
+                            3 when SIGINT or SIGTERM ended it: root attrs run_status =
+                            "interrupted", interrupted_by ("SIGINT") and interruption
+                            (the one-line reason); every frame before the signal is in it
 
 Frames are appended to an in-memory buffer (no file access in the hot loop) and
 written out, then flushed to disk, whenever the buffer holds ``flush_interval_s`` of
 simulated time. The file is written in HDF5's single-writer/multiple-reader (SWMR)
 mode, whose ordered metadata writes keep the file readable whenever the writer is
 killed; a run killed midway (even by SIGKILL) leaves every channel readable up to its
-last flush. Open such a log with :func:`open_log` (or ``h5py.File(path, "r",
+last flush. A write that fails (a full disk) stops the recorder at once: it makes no
+more writes, closes the file as it was at the last good flush (status stays 0,
+incomplete) and raises :class:`~dualdome.errors.LogWriteError`. Open such a log with :func:`open_log` (or ``h5py.File(path, "r",
 swmr=True)``, or clear its flag with ``h5clear -s``): plain HDF5 readers refuse a file
 that was still marked open for writing.
 """
@@ -26,6 +31,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,10 +39,11 @@ import h5py
 import numpy as np
 
 from .. import __version__
-from ..errors import DualdomeInputError, require_positive
+from ..errors import DualdomeInputError, LogWriteError, require_positive
+from ..interrupt import Interrupted
 
 LOG_FORMAT = "dualdome-run-log/1"
-STATUS_RUNNING, STATUS_COMPLETE, STATUS_FAILED = 0, 1, 2
+STATUS_RUNNING, STATUS_COMPLETE, STATUS_FAILED, STATUS_INTERRUPTED = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
@@ -126,20 +133,33 @@ class Recorder:
         # Frames per flush: never more than flush_interval_s of simulated time in memory.
         self.rows_per_flush = max(1, int(math.floor(flush_interval_s / frame_dt + 1e-9)))
         self.n_written = 0
+        self.last_t: float | None = None     # time of the last frame flushed, s (None: none)
         self._n_buffered = 0
+        self._error: LogWriteError | None = None   # set by a failed write: no more writes
+        self._error_raised = False
+        self._closed = True
         # No chunk cache: every flush writes whole chunks straight to the file. HDF5's default
         # cache kept each written chunk, so memory and the time of each flush (which walks the
         # cache) grew with the run: 0.6 ms a flush at the start, 29 ms after 1,500 s.
-        self._file = h5py.File(self.path, "w", libver="latest", rdcc_nbytes=0, rdcc_nslots=1)
-        self._write_root_attrs(attrs or {}, frame_dt, flush_interval_s)
-        self._time = np.empty(self.rows_per_flush)
-        self._time_ds = self._make_dataset("time", (), "f8")
-        self._time_ds.attrs.update(unit="s", frame="", description="simulation time")
-        self._status = self._file.create_dataset("status", data=np.zeros(1, dtype="i1"))
-        self._buffers = {c.path: self._make_buffer(c) for c in self.channels}
-        self._slots = [(path, buf.data) for path, buf in self._buffers.items()]
-        self._file.swmr_mode = True
+        try:
+            self._file = h5py.File(self.path, "w", libver="latest", rdcc_nbytes=0, rdcc_nslots=1)
+        except OSError as exc:
+            raise LogWriteError(self.path, _errno_of(exc), strerror=_strerror_of(exc)) from None
         self._closed = False
+        try:
+            self._write_root_attrs(attrs or {}, frame_dt, flush_interval_s)
+            self._time = np.empty(self.rows_per_flush)
+            self._time_ds = self._make_dataset("time", (), "f8")
+            self._time_ds.attrs.update(unit="s", frame="", description="simulation time")
+            self._status = self._file.create_dataset("status", data=np.zeros(1, dtype="i1"))
+            self._buffers = {c.path: self._make_buffer(c) for c in self.channels}
+            self._slots = [(path, buf.data) for path, buf in self._buffers.items()]
+            self._file.swmr_mode = True
+        except OSError as exc:
+            self._fail(exc)
+            self._error_raised = True
+            self.close()
+            raise self._error from None
 
     # ------------------------------------------------------------------ setup
 
@@ -191,7 +211,13 @@ class Recorder:
             self.flush()
 
     def flush(self) -> None:
-        """Write the buffered frames to the file and flush it to disk."""
+        """Write the buffered frames to the file and flush it to disk.
+
+        A write that fails (OSError from HDF5: a full disk ...) raises
+        :class:`~dualdome.errors.LogWriteError`; the recorder makes no more writes.
+        """
+        if self._error is not None:
+            self._raise_error()
         n = self._n_buffered
         if n == 0:
             return
@@ -199,35 +225,120 @@ class Recorder:
         # Data first, time last: a reader that trusts len(time) never sees a missing sample.
         # The low-level calls skip h5py's per-call selection machinery (this runs for every
         # channel once per flush); one H5Fflush at the end makes it all durable for readers.
-        for buf in self._buffers.values():
-            _append_rows(buf.dataset, buf.data[:n], start)
-        _append_rows(self._time_ds, self._time[:n], start)
-        self._file.flush()
+        try:
+            for buf in self._buffers.values():
+                _append_rows(buf.dataset, buf.data[:n], start)
+            _append_rows(self._time_ds, self._time[:n], start)
+            self._file.flush()
+        except OSError as exc:
+            self._fail(exc)
+            self._raise_error()
         self.n_written = end
+        self.last_t = float(self._time[n - 1])
         self._n_buffered = 0
+
+    @property
+    def error(self) -> LogWriteError | None:
+        """The write error that stopped the recorder, or None."""
+        return self._error
+
+    def _fail(self, exc: OSError) -> None:
+        """Remember a failed write; shrink every dataset back to the last good flush.
+
+        The extents set by the failed flush live in HDF5's metadata cache; the close that
+        follows writes them out, so they are put back first (``time`` would otherwise
+        claim frames whose samples never reached the disk).
+        """
+        self._error = LogWriteError(self.path, _errno_of(exc), strerror=_strerror_of(exc),
+                                    readable_to_t=self.last_t)
+        for ds in [b.dataset for b in getattr(self, "_buffers", {}).values()] + \
+                  ([self._time_ds] if hasattr(self, "_time_ds") else []):
+            try:
+                ds.id.set_extent((self.n_written, *ds.shape[1:]))
+            except Exception:                   # noqa: BLE001 -- best effort; the file is failing
+                pass
+
+    def _raise_error(self):
+        self._error_raised = True
+        raise self._error from None
 
     # ------------------------------------------------------------------ end
 
-    def close(self, *, complete: bool = True, failure: str | None = None) -> None:
+    def close(self, *, complete: bool = True, failure: str | None = None,
+              interrupted: Interrupted | None = None) -> None:
         """Flush what is left, mark the log complete (unless ``complete=False``), close.
 
         ``failure`` (a one-line reason) marks the log failed instead: status 2, and the
         root attributes ``run_status = "failed"`` and ``failure``, written after the SWMR
-        session is closed (SWMR forbids new attributes).
+        session is closed (SWMR forbids new attributes). ``interrupted`` (the signal's
+        exception) marks it interrupted: status 3, ``run_status = "interrupted"``,
+        ``interrupted_by`` (the signal's name) and ``interruption`` (the one-line reason).
+
+        After a failed write nothing more is written: the file is closed as it was at the
+        last good flush (status 0), and the :class:`~dualdome.errors.LogWriteError` is
+        raised here unless it was raised already.
         """
         if self._closed:
             return
-        self.flush()
-        if failure is not None:
-            self._status[0] = STATUS_FAILED
-        elif complete:
-            self._status[0] = STATUS_COMPLETE
+        if self._error is None:
+            try:
+                self.flush()
+                if failure is not None:
+                    self._status[0] = STATUS_FAILED
+                elif interrupted is not None:
+                    self._status[0] = STATUS_INTERRUPTED
+                elif complete:
+                    self._status[0] = STATUS_COMPLETE
+            except LogWriteError:
+                pass
+            except OSError as exc:              # the status write itself
+                self._fail(exc)
+        if self._error is not None:
+            self._close_failed()
+            if not self._error_raised:
+                self._raise_error()
+            return
         self._file.close()
         self._closed = True
+        attrs = {}
         if failure is not None:
-            with h5py.File(self.path, "r+") as f:
-                f.attrs["run_status"] = "failed"
-                f.attrs["failure"] = str(failure)
+            attrs = {"run_status": "failed", "failure": str(failure)}
+        elif interrupted is not None:
+            attrs = {"run_status": "interrupted", "interrupted_by": interrupted.signal_name,
+                     "interruption": str(interrupted)}
+        if attrs:
+            try:
+                with h5py.File(self.path, "r+") as f:
+                    f.attrs.update(attrs)
+            except OSError:
+                pass        # the status is written; only the reason's text is missing
+
+    def _close_failed(self) -> None:
+        """Close the file of a recorder whose write failed, without a crash.
+
+        HDF5 writes its dirty metadata on close (the extents were put back to the last good
+        flush, so what it writes matches what the file holds). If that fails too, the file's
+        descriptor is pointed at /dev/null and the close retried: HDF5 releases the file
+        (which it otherwise retries at exit, where a failing close can crash the process)
+        and nothing more reaches the real file.
+        """
+        self._closed = True
+        try:
+            self._file.close()
+            return
+        except Exception:                       # noqa: BLE001 -- the disk is failing
+            pass
+        try:
+            fd = self._file.id.get_vfd_handle()
+            null = os.open(os.devnull, os.O_RDWR)
+            os.dup2(null, fd)
+            os.close(null)
+        except Exception:                       # noqa: BLE001
+            pass
+        try:
+            self._file.close()
+        except Exception:                       # noqa: BLE001
+            pass
 
     def __enter__(self):
         return self
@@ -237,9 +348,29 @@ class Recorder:
 
         if isinstance(exc, NonFiniteError):
             self.close(complete=False, failure=str(exc))
+        elif isinstance(exc, Interrupted):
+            self.close(complete=False, interrupted=exc)
         else:
             self.close(complete=exc_type is None)
         return False
+
+
+def _errno_of(exc: OSError) -> int | None:
+    """The OS error number of an h5py OSError (h5py often leaves ``errno`` unset and puts
+    HDF5's ``errno = 28`` in the message)."""
+    import re
+
+    if exc.errno:
+        return exc.errno
+    m = re.search(r"errno = (\d+)", str(exc))
+    return int(m.group(1)) if m else None
+
+
+def _strerror_of(exc: OSError) -> str:
+    if exc.strerror:
+        return exc.strerror
+    code = _errno_of(exc)
+    return os.strerror(code) if code else " ".join(str(exc).split())[:200]
 
 
 def _append_rows(ds: h5py.Dataset, rows: np.ndarray, start: int) -> None:
@@ -308,6 +439,13 @@ def n_frames(log: h5py.File) -> int:
 def is_complete(log: h5py.File) -> bool:
     """Whether the run that wrote ``log`` finished and closed it."""
     return bool(log["status"][0] == STATUS_COMPLETE)
+
+
+def interruption(log: h5py.File) -> str | None:
+    """Why an interrupted run stopped ("interrupted by SIGINT at t = ..."), or None."""
+    if log["status"][0] != STATUS_INTERRUPTED:
+        return None
+    return str(log.attrs.get("interruption", "interrupted (no reason recorded)"))
 
 
 def failure(log: h5py.File) -> str | None:

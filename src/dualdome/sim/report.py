@@ -41,7 +41,8 @@ from ..units import FOOT
 from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, PHASE, RANGE, RANGE_RATE,
                        SES_ACCELS, SES_ANGLES, SES_RATES, SES_TORQUES, TABLE1_RANGE_RATE,
                        TABLE1_RANGE, TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE, station_path)
-from .recorder import failure, is_complete, n_frames, open_log
+from .recorder import failure, interruption, is_complete, n_frames, open_log
+from .runfolder import write_replacing
 
 INCH_PER_DEG = Sphere().inches_per_degree       # 4.19 in on the 40-ft sphere; the paper (Sec. 8.4) says 4 in
 ALPHA_MOVING = 1e-9                              # |alpha_dot| above this, rad/s: fourth gimbal moving
@@ -457,7 +458,8 @@ def _figure(draw, what: str, *args) -> str:
 def write_report(log_path, html_path) -> Path:
     """Write the HTML report of the run log ``log_path`` to ``html_path``; return the path.
 
-    A failed run's log gets a "run failed: <reason>" banner above what it holds.
+    A failed run's log gets a "run failed: <reason>" banner above what it holds, an
+    interrupted one a "run interrupted by SIGINT at t = ..." banner.
     """
     import matplotlib
 
@@ -473,10 +475,14 @@ def write_report(log_path, html_path) -> Path:
         stations = stations_in(log)
         complete = is_complete(log)
         failed = failure(log)
+        stopped = interruption(log)
         parts.append(f"<h1>{html.escape(title)}</h1>")
         if failed is not None:
             parts.append(f"<p class='banner'>run failed: {html.escape(failed)}</p>")
+        if stopped is not None:
+            parts.append(f"<p class='banner'>run {html.escape(stopped)}</p>")
         state = ("complete" if complete else "<b>failed</b>" if failed is not None
+                 else "<b>interrupted</b>" if stopped is not None
                  else "<b>incomplete (run did not finish)</b>")
         parts.append(f"<p>{n} frames, {t[-1] if n else 0.0:.2f} s simulated; log {state}; "
                      f"dualdome {html.escape(str(log.attrs.get('package_version', '')))}.</p>")
@@ -524,10 +530,7 @@ def write_report(log_path, html_path) -> Path:
             f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>"
             + "\n".join(parts)
             + f"<script type='application/json' id='dualdome-peaks'>{data}</script></body></html>")
-    tmp = html_path.with_name(html_path.name + ".part")
-    tmp.write_text(page, encoding="utf-8")
-    tmp.replace(html_path)
-    return html_path
+    return write_replacing(html_path, page, what="report")
 
 
 def read_report_peaks(html_path) -> list[dict]:

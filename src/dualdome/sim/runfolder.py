@@ -12,7 +12,9 @@
 * The log is written in place (it must stay readable up to its last flush if the run is
   killed); the report, replay and CSV files are written to ``NAME.part`` and renamed into
   place, so a reader never sees half of one. With the lock, no second run can write into the
-  folder meanwhile, so a reader never sees a mix of two runs either.
+  folder meanwhile, so a reader never sees a mix of two runs either. :func:`write_replacing`
+  does that, and removes the ``.part`` when the write fails (a full disk) or is interrupted
+  (SIGINT/SIGTERM).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ..errors import DualdomeInputError
+from ..errors import DualdomeInputError, LogWriteError
 
 LOCK_NAME = ".dualdome-run.lock"
 
@@ -134,3 +136,25 @@ class RunFolder:
 
     def __exit__(self, *exc) -> None:
         self.release()
+
+
+def write_replacing(path: Path, text: str, *, encoding: str = "utf-8", what: str = "report") -> Path:
+    """Write ``text`` to ``path`` through ``PATH.part`` and a rename; return ``path``.
+
+    Whatever stops the write (a full disk, a signal) removes the ``.part``: a reader finds
+    the whole file or none. A failed write raises :class:`LogWriteError` naming ``what``.
+    """
+    path = Path(path)
+    tmp = path.with_name(path.name + ".part")
+    try:
+        tmp.write_text(text, encoding=encoding)
+        tmp.replace(path)
+    except BaseException as exc:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        if isinstance(exc, OSError):
+            raise LogWriteError(path, exc.errno, what=what, strerror=exc.strerror or str(exc)) from None
+        raise
+    return path

@@ -16,6 +16,10 @@ station's commands, hardware state or optics (checked by the station's kernel) s
 run at that frame with :class:`dualdome.errors.NonFiniteError` naming the channel, the
 frame and the time; the frames before it are in the recorder (flushed), the failing
 frame is not.
+A SIGINT or SIGTERM (recorded by :mod:`dualdome.interrupt`) ends the run between two
+frames with :class:`dualdome.interrupt.Interrupted` (``t``: the last frame recorded): the
+loop reads the stop request once per frame (one attribute read) and the handler does not
+raise inside the loop.
 The loop does no I/O of its own: the recorder buffers in memory and writes once per
 flush interval, and the progress callback is called once per simulated second.
 Real-time pacing is a separate concern and lives outside this loop.
@@ -40,6 +44,7 @@ from typing import Callable, Protocol, Sequence
 import numpy as np
 from numba import njit
 
+from .. import interrupt
 from ..errors import DualdomeInputError, NonFiniteError, require_positive
 from ..vehicle.state import VehicleState
 from .channels import vehicle_channels, vehicle_values
@@ -208,10 +213,16 @@ class Simulator:
 
         Returns the frames recorded and the wall-clock time of the loop. A non-finite
         value stops the run with :class:`NonFiniteError` (frame and last logged time filled
-        in) after the recorder has flushed the frames before it.
+        in) after the recorder has flushed the frames before it. A SIGINT or SIGTERM
+        (with :mod:`dualdome.interrupt`'s handlers installed) stops it between two frames
+        with :class:`~dualdome.interrupt.Interrupted`.
         """
         if self._initial is None:
             self.start()
+        with interrupt.deferred() as stop:
+            return self._loop(recorder, progress, stop)
+
+    def _loop(self, recorder, progress, stop) -> RunStats:
         a, b = self.vehicles
         # (station, own is vehicle a) per station: no name lookups in the loop.
         stations = [(station, own is a) for station, own, _ in self._pairs]
@@ -223,6 +234,8 @@ class Simulator:
         sa, sb = states[a.name], states[b.name]
         frames_per_report = max(1, int(round(self.frame_rate_hz)))
         for k in range(1, self.n_steps + 1):
+            if stop.signum is not None:
+                raise interrupt.Interrupted(stop.signum, t=(k - 1) * dt)
             try:
                 sa, sb = a.step(dt, sb), b.step(dt, sa)
                 check_vehicle_state(sa)

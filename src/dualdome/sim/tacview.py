@@ -24,6 +24,7 @@ from ..frames import euler321_from_quat
 from ..units import FOOT
 from .channels import LOS_BODY, RANGE, station_path
 from .recorder import n_frames, open_log
+from .runfolder import write_replacing
 
 OBJECT_IDS = ("101", "102")
 COLORS = ("Blue", "Red")
@@ -120,10 +121,7 @@ def write_acmi(log_path, acmi_path, *, rate_hz: float = 10.0,
             if phase != last_phase[v] and phase:
                 lines.append(f"0,Event=Message|{ids[v]}|{_escape(f'{v}: {phase}')}")
             last_phase[v] = phase
-    tmp = acmi_path.with_name(acmi_path.name + ".part")
-    tmp.write_text("\n".join(lines) + "\n", encoding="utf-8-sig")
-    tmp.replace(acmi_path)
-    return acmi_path
+    return write_replacing(acmi_path, "\n".join(lines) + "\n", encoding="utf-8-sig", what="replay")
 
 
 def _read_vehicle(log, name: str, n: int) -> dict:
