@@ -10,7 +10,8 @@ try:
     from .cli import main
 except interrupt.Interrupted as exc:
     interrupt.hold()
-    print(f"dualdome: {exc} during start-up", file=sys.stderr)
+    exc.when, exc.note = "during start-up", "nothing written"
+    print(f"dualdome: {exc}", file=sys.stderr)
     sys.exit(exc.exit_status)
 
 sys.exit(main())

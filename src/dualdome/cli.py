@@ -249,6 +249,8 @@ def main(argv=None) -> int:
         interrupt.checkpoint()          # a signal whose exception something swallowed
     except interrupt.Interrupted as exc:
         interrupt.hold()
+        if command == "dualdome" and not exc.when:
+            exc.when, exc.note = "during start-up", "nothing written"   # build_parser()'s imports
         print(f"{command}: {exc}", file=sys.stderr)
         status = exc.exit_status
     except DualdomeInputError as exc:

@@ -4,7 +4,8 @@ Standard library only, so that ``python -m dualdome`` installs the handlers befo
 heavy import (numpy, numba, h5py, JSBSim): start-up is covered too.
 
 * :func:`install` sets one handler for SIGINT and SIGTERM that records the first signal in
-  :data:`REQUEST` (``REQUEST.signum``).
+  :data:`REQUEST` (``REQUEST.signum``); a signal the parent process set to be ignored
+  (``nohup``, ``cmd &`` in a script) stays ignored.
 * Outside a :func:`deferred` region the handler also raises :class:`Interrupted` (a
   ``KeyboardInterrupt``: ``except Exception`` in library code lets it through), once: a
   second signal during the clean-up does not interrupt the clean-up.
@@ -134,7 +135,9 @@ def install():
     previous = {s: signal.getsignal(s) for s in SIGNALS}
     previous_hook = sys.unraisablehook
     for s in SIGNALS:
-        signal.signal(s, _handler)
+        # An ignored signal stays ignored (nohup, a background job of a non-interactive shell).
+        if previous[s] is not signal.SIG_IGN:
+            signal.signal(s, _handler)
     sys.unraisablehook = _unraisablehook
     _installed = True
 

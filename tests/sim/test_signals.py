@@ -1,0 +1,248 @@
+"""Ctrl-C and SIGTERM (issue 10): every SIGINT or SIGTERM ends ``dualdome run`` promptly with
+exit status 130 or 143, one line on stderr and no traceback, and leaves a log (if the run got
+that far) that opens with open_log, is marked interrupted (not complete) and holds every
+channel up to its frame count. The signals land at seeded random moments: right after the
+process starts, during the imports, the numba kernels' loading, the JSBSim trims, the frame
+loop and the report.
+
+Promptness: the issue asks for "within a second" of the signal. The test machine is a loaded
+2-core box on which the interpreter's own shutdown (unloading numba, h5py, matplotlib) takes
+a few hundred milliseconds, so the bound asserted is PROMPT_S = 2 s from the send to the exit;
+a swallowed signal (the issue's bug) makes the run go on for its whole duration (600 s here).
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dualdome.sim.recorder import (STATUS_COMPLETE, STATUS_INTERRUPTED, channel_paths, interruption,
+                                   is_complete, n_frames, open_log)
+
+PROMPT_S = 2.0
+# Before the interpreter has run dualdome/__main__.py's first lines no handler of ours exists:
+# SIGTERM then kills the process (a shell reports 143) and SIGINT is CPython's own: killed, or
+# (during the import of site and its .pth files) "Fatal Python error: init_import_site" and a
+# KeyboardInterrupt traceback with exit status 1, out of the package's reach. Only a signal
+# sent within a few bare interpreter start-ups of the start may end the process that way, and
+# then with nothing written.
+SRC = str(Path(__file__).resolve().parents[2] / "src")
+
+PRESCRIBED = """
+mode = "noncooperative"
+duration_s = {duration}
+[vehicles.A]
+kind = "prescribed"
+body_rates_rad_s = [0.5, 0.3, 0.1]
+[vehicles.B]
+kind = "prescribed"
+body_rates_rad_s = [0.0, 0.0, 0.0]
+initial = {{north_ft = 3000.0}}
+"""
+
+rng = np.random.default_rng(20261215)
+_count = [0]
+
+
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = SRC + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _bare_start_up_s() -> float:
+    """Seconds the interpreter takes to start and exit with no dualdome code (worst of 3)."""
+    times = []
+    for _ in range(3):
+        t0 = time.monotonic()
+        subprocess.run([sys.executable, "-c", "pass"], check=True, env=_env())
+        times.append(time.monotonic() - t0)
+    return max(times)
+
+
+BEFORE_HANDLERS_S = max(0.3, 3.0 * _bare_start_up_s())
+
+
+def _before_our_code(rc, stderr, sig) -> bool:
+    """The process ended the way CPython ends it before dualdome's first line ran."""
+    if rc == -sig:
+        return stderr == ""
+    return (sig == signal.SIGINT and rc == 1 and "init_import_site" in stderr
+            and "dualdome" not in stderr)
+
+
+def _log_complete(path: Path) -> bool:
+    try:
+        with open_log(path) as log:
+            return bool(log["status"][0] == STATUS_COMPLETE)
+    except Exception:        # noqa: BLE001 -- not there yet, or being created
+        return False
+
+
+def signal_run(tmp_path, run_args, sig, delay, *, after_log_complete=False):
+    """Start ``dualdome run``, send ``sig`` ``delay`` s after the start (or after its log is
+    complete), and return (returncode, stderr, seconds from the send to the exit, out)."""
+    _count[0] += 1
+    out = tmp_path / f"run{_count[0]}"
+    proc = subprocess.Popen([sys.executable, "-m", "dualdome", "run", *run_args, "--out", str(out),
+                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=_env())
+    start = time.monotonic()
+    try:
+        if after_log_complete:
+            deadline = start + 300.0
+            while not _log_complete(out / "log.h5"):
+                assert proc.poll() is None, "the run ended before its report could be interrupted"
+                assert time.monotonic() < deadline, "the run never completed its log"
+                time.sleep(0.01)
+            time.sleep(delay)
+        else:
+            time.sleep(max(0.0, start + delay - time.monotonic()))
+        sent = time.monotonic()
+        proc.send_signal(sig)
+        try:
+            _, stderr = proc.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"{sig.name} at {delay:.3f} s was swallowed: the run went on for 120 s more")
+        ended = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, stderr, ended, out
+
+
+def check_interrupted(result, sig, delay, *, report_phase=False):
+    rc, stderr, ended, out = result
+    what = f"{sig.name} {delay:.3f} s after the start: rc {rc}, stderr {stderr!r}"
+    assert ended < PROMPT_S, f"{what}; took {ended:.2f} s to end"
+    log_path = out / "log.h5"
+    if delay < BEFORE_HANDLERS_S and not report_phase and _before_our_code(rc, stderr, sig):
+        assert not out.exists(), what
+        return "before our code"
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr, what
+    assert rc == 128 + sig, what
+    lines = stderr.splitlines()
+    assert len(lines) == 1, what
+    line = lines[0]
+    assert re.fullmatch(rf"dualdome( run)?: interrupted by {sig.name}\b.*", line), what
+    assert not list(out.glob("*.part")) if out.exists() else True, what     # no half-written file
+    if not log_path.exists():
+        assert "during start-up" in line and "nothing written" in line, what
+        return "start-up"
+    with open_log(log_path) as log:
+        n = n_frames(log)
+        for path in channel_paths(log):
+            assert log[path].shape[0] == n, (path, what)       # every channel up to the frame count
+        t = log["time"][:n]
+        if report_phase or log["status"][0] == STATUS_COMPLETE:
+            # The run finished before the signal: it landed in the report or replay.
+            assert report_phase, what
+            assert re.search(r"while writing the report and replay|after the run", line), what
+            assert not (out / "report.html").exists() or "report.html" in line, what
+            return "report"
+        assert not is_complete(log), what
+        assert log["status"][0] == STATUS_INTERRUPTED, what
+        assert log.attrs["run_status"] == "interrupted" and log.attrs["interrupted_by"] == sig.name
+        assert n >= 1 and np.all(np.isfinite(t)), what
+        np.testing.assert_allclose(np.diff(t), 0.02, atol=1e-9)
+        # The line names the time the run reached and the log's last frame: both t[-1].
+        m = re.fullmatch(rf"dualdome run: interrupted by {sig.name} at t = (\S+) s; "
+                         r"log readable up to t = (\S+) s; report and replay skipped", line)
+        assert m, what
+        assert float(m.group(1)) == pytest.approx(t[-1], abs=1e-6)
+        assert float(m.group(2)) == pytest.approx(t[-1], abs=1e-6)
+        assert interruption(log).startswith(f"interrupted by {sig.name} at t = ")
+    assert not (out / "report.html").exists() and not (out / "replay.txt.acmi").exists(), what
+    assert not (out / ".dualdome-run.lock").exists(), what
+    return "loop"
+
+
+def _moments(early, late_lo, late_hi, n_late):
+    delays = list(early) + list(rng.uniform(late_lo, late_hi, n_late))
+    sigs = [signal.SIGINT if i % 2 == 0 else signal.SIGTERM for i in range(len(delays))]
+    return list(zip(delays, sigs))
+
+
+def test_signals_at_random_moments_of_a_prescribed_run(tmp_path):
+    scenario = tmp_path / "long.toml"
+    scenario.write_text(PRESCRIBED.format(duration=600.0))
+    seen = {}
+    for delay, sig in _moments([0.0, 0.0, 0.01, 0.05, 0.15, 0.4], 0.4, 4.0, 10):
+        kind = check_interrupted(signal_run(tmp_path, [str(scenario)], sig, delay), sig, delay)
+        seen[kind] = seen.get(kind, 0) + 1
+    # The moments did cover the start-up and the loop (the fast start: about 1.5 s of imports).
+    assert seen.get("loop", 0) >= 3, seen
+    assert seen.get("start-up", 0) >= 2, seen
+
+
+def test_signals_during_the_jsbsim_start_up_and_loop(tmp_path):
+    # The default scenario: JSBSim loads two F-16s and trims them (several seconds).
+    seen = {}
+    for delay, sig in _moments([0.0, 1.0], 1.0, 9.0, 4):
+        kind = check_interrupted(signal_run(tmp_path, ["--duration", "600"], sig, delay), sig, delay)
+        seen[kind] = seen.get(kind, 0) + 1
+    assert seen.get("start-up", 0) >= 1, seen
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_the_report_leaves_no_half_written_file(tmp_path, sig):
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(PRESCRIBED.format(duration=5.0))
+    delay = float(rng.uniform(0.0, 0.3))
+    result = signal_run(tmp_path, [str(scenario)], sig, delay, after_log_complete=True)
+    assert check_interrupted(result, sig, delay, report_phase=True) == "report"
+    with open_log(result[3] / "log.h5") as log:
+        assert is_complete(log) and n_frames(log) == 251
+
+
+SWALLOWED = textwrap.dedent("""
+    import gc, signal, sys, time, weakref
+    from dualdome import interrupt
+
+    interrupt.install()
+
+    class Thing:
+        pass
+
+    def callback(ref):
+        signal.raise_signal(signal.SIGINT)   # the handler raises here, inside a weakref callback
+        for _ in range(100):                 # ... and Python calls it before the callback returns
+            pass
+
+    thing = Thing()
+    ref = weakref.ref(thing, callback)
+    try:
+        del thing                            # runs the callback: its exception is swallowed
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 5.0:   # the "run" that completed in the issue
+            sum(range(1000))
+        print("not interrupted")
+    except interrupt.Interrupted as exc:
+        print(f"interrupted {exc.signal_name} after {time.monotonic() - t0:.3f}")
+""")
+
+
+def test_a_signal_swallowed_by_a_weakref_callback_is_delivered_again(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", SWALLOWED], capture_output=True, text=True, timeout=60,
+                          env=_env())
+    assert proc.stderr == ""                                   # no "Exception ignored in ..." traceback
+    m = re.fullmatch(r"interrupted SIGINT after (\S+)\n", proc.stdout)
+    assert m, proc.stdout
+    assert float(m.group(1)) < 1.0
+
+
+def test_an_ignored_sigint_stays_ignored(tmp_path):
+    code = ("import signal; signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+            "from dualdome import interrupt; interrupt.install()\n"
+            "print(signal.getsignal(signal.SIGINT) is signal.SIG_IGN, "
+            "signal.getsignal(signal.SIGTERM) is interrupt._handler)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=_env())
+    assert proc.stdout.split() == ["True", "True"], proc.stderr
