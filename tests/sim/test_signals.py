@@ -120,6 +120,12 @@ def signal_run(tmp_path, run_args, sig, delay, *, after_log_complete=False):
 
 
 def check_interrupted(result, sig, delay, *, report_phase=False):
+    kind = _check_interrupted(result, sig, delay, report_phase=report_phase)
+    print(f"{sig.name} at {delay:.3f} s: {kind}, ended {result[2]:.3f} s after the send")
+    return kind
+
+
+def _check_interrupted(result, sig, delay, *, report_phase=False):
     rc, stderr, ended, out = result
     what = f"{sig.name} {delay:.3f} s after the start: rc {rc}, stderr {stderr!r}"
     assert ended < PROMPT_S, f"{what}; took {ended:.2f} s to end"

@@ -137,6 +137,11 @@ def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict
             outputs.append(write_report(log_path, out / REPORT_NAME))
         if scenario.outputs.tacview and (failed is None or failed.readable_to_t is not None):
             outputs.append(write_acmi(log_path, out / REPLAY_NAME, rate_hz=scenario.outputs.tacview_rate_hz))
+    except LogWriteError as exc:                 # no room for the report or replay
+        wanted = [name for name, on in (("report", scenario.outputs.report), ("replay", scenario.outputs.tacview))
+                  if on and out / (REPORT_NAME if name == "report" else REPLAY_NAME) not in outputs]
+        exc.note = f"the log is {'complete' if failed is None else 'failed'}; {' and '.join(wanted)} not written"
+        raise
     except interrupt.Interrupted as exc:
         exc.when = "while writing the report and replay"
         exc.note = (f"log {'failed' if failed else 'complete'}; wrote {', '.join(str(o) for o in outputs)}")
