@@ -190,9 +190,12 @@ def test_signals_at_random_moments_of_a_prescribed_run(tmp_path):
 
 
 def test_signals_during_the_jsbsim_start_up_and_loop(tmp_path):
-    # The default scenario: JSBSim loads two F-16s and trims them (several seconds).
+    # The default scenario: JSBSim loads two F-16s and trims them. Warm, the imports take about
+    # 0.8 s, loading and trimming 0.4 s more (measured here): most moments fall in that window.
     seen = {}
-    for delay, sig in _moments([0.0, 1.0], 1.0, 9.0, 4):
+    moments = _moments([0.0, 0.5], 0.7, 1.5, 4)
+    moments += [(float(d), s) for d, s in zip(rng.uniform(1.5, 6.0, 2), (signal.SIGTERM, signal.SIGINT))]
+    for delay, sig in moments:
         kind = check_interrupted(signal_run(tmp_path, ["--duration", "600"], sig, delay), sig, delay)
         seen[kind] = seen.get(kind, 0) + 1
     assert seen.get("start-up", 0) >= 1, seen
@@ -252,3 +255,47 @@ def test_an_ignored_sigint_stays_ignored(tmp_path):
             "signal.getsignal(signal.SIGTERM) is interrupt._handler)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=_env())
     assert proc.stdout.split() == ["True", "True"], proc.stderr
+
+
+# ---------------------------------------------------------------------- in process
+
+
+def test_the_loop_stops_between_frames_and_the_log_and_report_say_interrupted(tmp_path):
+    from dualdome import interrupt
+    from dualdome.sim.recorder import Recorder
+    from dualdome.sim.report import write_report
+    from standins import SCENARIO_TEXT, ConstantRateVehicle, standin_simulator
+
+    class SignalAt(ConstantRateVehicle):
+        """Records a SIGTERM (as the handler would) during its step of frame ``frame``."""
+
+        def step(self, dt, other):
+            state = super().step(dt, other)
+            if self.steps == 37:
+                interrupt.REQUEST.signum = signal.SIGTERM
+            return state
+
+    sim = standin_simulator(duration=3.0)
+    a = sim.vehicles[0]
+    sim.vehicles[0] = SignalAt("A", a.omega_final, lag=a.lag)
+    path = tmp_path / "log.h5"
+    try:
+        with pytest.raises(interrupt.Interrupted) as info:
+            with Recorder(path, sim.channels(), frame_dt=sim.dt, flush_interval_s=0.5,
+                          attrs={"scenario_toml": SCENARIO_TEXT, "title": "stopped"}) as rec:
+                sim.run(rec)
+    finally:
+        interrupt.REQUEST.__init__()
+    exc = info.value
+    # Frame 37 was stepped and recorded; the loop saw the request before stepping frame 38.
+    assert exc.signum == signal.SIGTERM and exc.exit_status == 143
+    assert exc.t == pytest.approx(37 * 0.02)
+    with open_log(path) as log:
+        assert n_frames(log) == 38 and not is_complete(log)
+        assert log["status"][0] == STATUS_INTERRUPTED
+        assert interruption(log) == "interrupted by SIGTERM at t = 0.74 s"
+        for p in channel_paths(log):
+            assert log[p].shape[0] == 38, p
+    html = write_report(path, tmp_path / "report.html").read_text()
+    assert "run interrupted by SIGTERM at t = 0.74 s" in html and "log <b>interrupted</b>" in html
+    assert "<img" in html
