@@ -140,6 +140,22 @@ def test_a_run_that_fills_its_disk_ends_with_one_line_and_a_readable_log(tmp_pat
             np.testing.assert_array_equal(log[path][:], full[path][:n], err_msg=path)
 
 
+@pytest.mark.parametrize("size", ["40k", "200k"])
+def test_no_room_for_the_log_itself_ends_with_one_line_not_a_crash(tmp_path, small_fs, size):
+    # The log's datasets and the SWMR start (h5py: RuntimeError "Unable to start swmr writing",
+    # "File optional failed") do not fit: this is where the process used to die of SIGSEGV
+    # when h5py closed the failed file at exit.
+    scenario = tmp_path / "run.toml"
+    scenario.write_text(SCENARIO.format(duration=10.0))
+    fs = small_fs(size)
+    out = fs / "run"
+    proc = _run([str(scenario), "--out", str(out)])
+    assert proc.returncode == 1, (proc.returncode, proc.stderr[-2000:])
+    assert proc.stderr == (f"dualdome run: error: no space left on {_mount_label(fs)}, writing the log "
+                           f"{out / 'log.h5'}; no frame logged; report and replay skipped\n")
+    assert not (out / ".dualdome-run.lock").exists() and not list(out.glob("*.part"))
+
+
 def test_no_room_for_the_report_ends_with_one_line_and_no_part_file(tmp_path, small_fs):
     # A 5 s run's log is about 0.7 MB, its report about 0.45 MB: the log fits, the report does not.
     scenario = tmp_path / "run.toml"

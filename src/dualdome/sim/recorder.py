@@ -155,7 +155,7 @@ class Recorder:
             self._buffers = {c.path: self._make_buffer(c) for c in self.channels}
             self._slots = [(path, buf.data) for path, buf in self._buffers.items()]
             self._file.swmr_mode = True
-        except OSError as exc:
+        except _H5_WRITE_ERRORS as exc:
             self._fail(exc)
             self._error_raised = True
             self.close()
@@ -230,7 +230,7 @@ class Recorder:
                 _append_rows(buf.dataset, buf.data[:n], start)
             _append_rows(self._time_ds, self._time[:n], start)
             self._file.flush()
-        except OSError as exc:
+        except _H5_WRITE_ERRORS as exc:
             self._fail(exc)
             self._raise_error()
         self.n_written = end
@@ -242,7 +242,7 @@ class Recorder:
         """The write error that stopped the recorder, or None."""
         return self._error
 
-    def _fail(self, exc: OSError) -> None:
+    def _fail(self, exc: Exception) -> None:
         """Remember a failed write; shrink every dataset back to the last good flush.
 
         The extents set by the failed flush live in HDF5's metadata cache; the close that
@@ -291,7 +291,7 @@ class Recorder:
                     self._status[0] = STATUS_COMPLETE
             except LogWriteError:
                 pass
-            except OSError as exc:              # the status write itself
+            except _H5_WRITE_ERRORS as exc:     # the status write itself
                 self._fail(exc)
         if self._error is not None:
             self._close_failed()
@@ -317,28 +317,19 @@ class Recorder:
         """Close the file of a recorder whose write failed, without a crash.
 
         HDF5 writes its dirty metadata on close (the extents were put back to the last good
-        flush, so what it writes matches what the file holds). If that fails too, the file's
-        descriptor is pointed at /dev/null and the close retried: HDF5 releases the file
-        (which it otherwise retries at exit, where a failing close can crash the process)
-        and nothing more reaches the real file.
+        flush, so what it writes matches what the file holds). That close may fail too (HDF5
+        2.0 on a full tmpfs: "slist already enabled?" after a failed SWMR start); a second
+        call then releases the file. A file left open instead is closed by h5py when the
+        interpreter exits, and that crashed the process (SIGSEGV, exit status 139): measured
+        on a 20 kB-3 MB tmpfs, a failed file closed here once or twice never did.
         """
         self._closed = True
-        try:
-            self._file.close()
-            return
-        except Exception:                       # noqa: BLE001 -- the disk is failing
-            pass
-        try:
-            fd = self._file.id.get_vfd_handle()
-            null = os.open(os.devnull, os.O_RDWR)
-            os.dup2(null, fd)
-            os.close(null)
-        except Exception:                       # noqa: BLE001
-            pass
-        try:
-            self._file.close()
-        except Exception:                       # noqa: BLE001
-            pass
+        for _ in range(2):
+            try:
+                self._file.close()
+                return
+            except Exception:                   # noqa: BLE001 -- the disk is failing; try once more
+                pass
 
     def __enter__(self):
         return self
@@ -355,19 +346,24 @@ class Recorder:
         return False
 
 
-def _errno_of(exc: OSError) -> int | None:
+# What h5py raises when HDF5 cannot write: OSError mostly, RuntimeError from some calls
+# (start_swmr_write, a metadata-cache flush) with the OS error in the message.
+_H5_WRITE_ERRORS = (OSError, RuntimeError)
+
+
+def _errno_of(exc: Exception) -> int | None:
     """The OS error number of an h5py OSError (h5py often leaves ``errno`` unset and puts
     HDF5's ``errno = 28`` in the message)."""
     import re
 
-    if exc.errno:
+    if getattr(exc, "errno", None):
         return exc.errno
     m = re.search(r"errno = (\d+)", str(exc))
     return int(m.group(1)) if m else None
 
 
-def _strerror_of(exc: OSError) -> str:
-    if exc.strerror:
+def _strerror_of(exc: Exception) -> str:
+    if getattr(exc, "strerror", None):
         return exc.strerror
     code = _errno_of(exc)
     return os.strerror(code) if code else " ".join(str(exc).split())[:200]
