@@ -171,3 +171,21 @@ def test_no_room_for_the_report_ends_with_one_line_and_no_part_file(tmp_path, sm
     assert sorted(p.name for p in out.iterdir()) == ["log.h5"]
     with open_log(out / "log.h5") as log:
         assert log["status"][0] == STATUS_COMPLETE and n_frames(log) == 251
+
+
+def test_no_room_for_the_csv_export_ends_with_one_line_and_no_part_file(small_fs, capsys):
+    from dualdome.cli import main
+
+    fs = small_fs("1m")
+    path = fs / "log.h5"
+    channels = [Channel(f"A/c{i}", (3,), "m") for i in range(10)]
+    with Recorder(path, channels, frame_dt=0.02, flush_interval_s=1.0) as rec:
+        for k in range(1500):     # about 0.4 MB of HDF5; its CSV (text, 17 digits a number) over 1 MB
+            rec.append(0.02 * k, {c.path: np.array([k / 7.0, -k / 3.0, k / 9.0]) for c in channels})
+    assert main(["export", str(path), "--csv"]) == 1
+    err = capsys.readouterr().err
+    assert err == (f"dualdome export: error: no space left on {_mount_label(fs)}, writing the CSV file "
+                   f"{fs / 'csv' / 'A.csv'}\n")
+    assert list((fs / "csv").iterdir()) == []                   # no A.csv.part left behind
+    with open_log(path) as log:
+        assert is_complete(log) and n_frames(log) == 1500

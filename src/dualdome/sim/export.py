@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DualdomeInputError
+from ..errors import DualdomeInputError, LogWriteError
 from .recorder import channel_paths, n_frames, open_log
 
 
@@ -67,18 +67,25 @@ def export_csv(log_path, out_dir) -> list[Path]:
             header = ["time [s]"] + [name for rel in rels for name in _header(log, f"{top}/{rel}", rel)]
             target = out_dir / f"{top}.csv"
             tmp = target.with_name(target.name + ".part")
-            with open(tmp, "w", newline="") as fh:
-                writer = csv.writer(fh)
-                writer.writerow(header)
-                for start in range(0, n, ROWS_PER_BLOCK):
-                    stop = min(n, start + ROWS_PER_BLOCK)
-                    blocks = [time[start:stop].reshape(-1, 1)] + [_block(ds, start, stop) for ds in datasets]
-                    if any(b.dtype == object for b in blocks):
-                        table = np.hstack([b.astype(object) for b in blocks])
-                    else:
-                        table = np.hstack(blocks)
-                    # tolist() gives Python floats: the csv module writes their shortest round-trip repr.
-                    writer.writerows(table.tolist())
-            tmp.replace(target)
+            try:
+                with open(tmp, "w", newline="") as fh:
+                    writer = csv.writer(fh)
+                    writer.writerow(header)
+                    for start in range(0, n, ROWS_PER_BLOCK):
+                        stop = min(n, start + ROWS_PER_BLOCK)
+                        blocks = [time[start:stop].reshape(-1, 1)] + [_block(ds, start, stop) for ds in datasets]
+                        if any(b.dtype == object for b in blocks):
+                            table = np.hstack([b.astype(object) for b in blocks])
+                        else:
+                            table = np.hstack(blocks)
+                        # tolist() gives Python floats: the csv module writes their shortest round-trip repr.
+                        writer.writerows(table.tolist())
+                tmp.replace(target)
+            except BaseException as exc:      # a full disk, a signal: no half-written CSV is left
+                tmp.unlink(missing_ok=True)
+                if isinstance(exc, OSError):
+                    raise LogWriteError(target, exc.errno, what="CSV file", strerror=exc.strerror or str(exc)) \
+                        from None
+                raise
             written.append(target)
     return written
