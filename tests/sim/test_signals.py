@@ -11,6 +11,7 @@ a few hundred milliseconds, so the bound asserted is PROMPT_S = 2 s from the sen
 a swallowed signal (the issue's bug) makes the run go on for its whole duration (600 s here).
 """
 
+import functools
 import os
 import re
 import signal
@@ -57,6 +58,12 @@ def _env():
     return env
 
 
+@functools.lru_cache(maxsize=None)
+def before_handlers_s() -> float:
+    """How soon after the start a signal may still meet CPython's own handling, s."""
+    return max(0.3, 3.0 * _bare_start_up_s())
+
+
 def _bare_start_up_s() -> float:
     """Seconds the interpreter takes to start and exit with no dualdome code (worst of 3)."""
     times = []
@@ -66,8 +73,6 @@ def _bare_start_up_s() -> float:
         times.append(time.monotonic() - t0)
     return max(times)
 
-
-BEFORE_HANDLERS_S = max(0.3, 3.0 * _bare_start_up_s())
 
 
 def _before_our_code(rc, stderr, sig) -> bool:
@@ -130,7 +135,7 @@ def _check_interrupted(result, sig, delay, *, report_phase=False):
     what = f"{sig.name} {delay:.3f} s after the start: rc {rc}, stderr {stderr!r}"
     assert ended < PROMPT_S, f"{what}; took {ended:.2f} s to end"
     log_path = out / "log.h5"
-    if delay < BEFORE_HANDLERS_S and not report_phase and _before_our_code(rc, stderr, sig):
+    if delay < before_handlers_s() and not report_phase and _before_our_code(rc, stderr, sig):
         assert not out.exists(), what
         return "before our code"
     assert "Traceback" not in stderr and "Exception ignored" not in stderr, what

@@ -17,7 +17,8 @@ memory), so the report says what the log holds. The page has:
 * the trajectories of both aircraft.
 
 A failed run (stopped on a non-finite value) is reported from the frames its log
-holds, under a "run failed: ..." banner; a figure that cannot be drawn is replaced by
+holds, under a "run failed: ..." banner (an interrupted one under "run interrupted by
+SIGINT at t = ..."); a figure that cannot be drawn is replaced by
 a note. Writing the report never raises on what a log contains.
 
 The peaks are also embedded as JSON (``<script id="dualdome-peaks">``, SI units) so
