@@ -19,7 +19,8 @@ memory), so the report says what the log holds. The page has:
   time, vehicle, kind and message.
 
 A failed run (stopped on a non-finite value) is reported from the frames its log
-holds, under a "run failed: ..." banner; a figure that cannot be drawn is replaced by
+holds, under a "run failed: ..." banner (an interrupted one under "run interrupted by
+SIGINT at t = ..."); a figure that cannot be drawn is replaced by
 a note. Writing the report never raises on what a log contains.
 
 The peaks are also embedded as JSON (``<script id="dualdome-peaks">``, SI units) so
@@ -44,7 +45,8 @@ from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIV
                        SES_ACCELS, SES_ANGLES, SES_RATES, SES_TORQUES, TABLE1_RANGE_RATE,
                        TABLE1_RANGE, TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE, station_path)
 from .events import events_from_log
-from .recorder import failure, is_complete, n_frames, open_log
+from .recorder import failure, interruption, is_complete, n_frames, open_log
+from .runfolder import write_replacing
 
 INCH_PER_DEG = Sphere().inches_per_degree       # 4.19 in on the 40-ft sphere; the paper (Sec. 8.4) says 4 in
 ALPHA_MOVING = 1e-9                              # |alpha_dot| above this, rad/s: fourth gimbal moving
@@ -531,7 +533,8 @@ def _figure(draw, what: str, *args) -> str:
 def write_report(log_path, html_path) -> Path:
     """Write the HTML report of the run log ``log_path`` to ``html_path``; return the path.
 
-    A failed run's log gets a "run failed: <reason>" banner above what it holds.
+    A failed run's log gets a "run failed: <reason>" banner above what it holds, an
+    interrupted one a "run interrupted by SIGINT at t = ..." banner.
     """
     import matplotlib
 
@@ -547,10 +550,14 @@ def write_report(log_path, html_path) -> Path:
         stations = stations_in(log)
         complete = is_complete(log)
         failed = failure(log)
+        stopped = interruption(log)
         parts.append(f"<h1>{html.escape(title)}</h1>")
         if failed is not None:
             parts.append(f"<p class='banner'>run failed: {html.escape(failed)}</p>")
+        if stopped is not None:
+            parts.append(f"<p class='banner'>run {html.escape(stopped)}</p>")
         state = ("complete" if complete else "<b>failed</b>" if failed is not None
+                 else "<b>interrupted</b>" if stopped is not None
                  else "<b>incomplete (run did not finish)</b>")
         parts.append(f"<p>{n} frames, {t[-1] if n else 0.0:.2f} s simulated; log {state}; "
                      f"dualdome {html.escape(str(log.attrs.get('package_version', '')))}.</p>")
@@ -599,10 +606,7 @@ def write_report(log_path, html_path) -> Path:
             f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>"
             + "\n".join(parts)
             + f"<script type='application/json' id='dualdome-peaks'>{data}</script></body></html>")
-    tmp = html_path.with_name(html_path.name + ".part")
-    tmp.write_text(page, encoding="utf-8")
-    tmp.replace(html_path)
-    return html_path
+    return write_replacing(html_path, page, what="report")
 
 
 def read_report_peaks(html_path) -> list[dict]:

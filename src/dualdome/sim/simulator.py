@@ -27,6 +27,10 @@ log is complete: a crash is an outcome of the flight, not a failure of the simul
 ``"continue"`` flies on with the crashed vehicle frozen where it hit (position and attitude
 held, velocities, rates and accelerations 0, phase "on the ground"), no longer stepped (JSBSim
 would integrate on underground), while the other vehicle and both stations carry on.
+A SIGINT or SIGTERM (recorded by :mod:`dualdome.interrupt`) ends the run between two
+frames with :class:`dualdome.interrupt.Interrupted` (``t``: the last frame recorded): the
+loop reads the stop request once per frame (one attribute read) and the handler does not
+raise inside the loop.
 The loop does no I/O of its own: the recorder buffers in memory and writes once per
 flush interval, and the progress callback is called once per simulated second.
 Real-time pacing is a separate concern and lives outside this loop.
@@ -51,6 +55,7 @@ from typing import Callable, Protocol, Sequence
 import numpy as np
 from numba import njit
 
+from .. import interrupt
 from ..errors import DualdomeInputError, NonFiniteError, require_positive
 from ..units import FOOT, POUND_MASS
 from ..vehicle.state import VehicleState
@@ -228,10 +233,16 @@ class Simulator:
 
         Returns the frames recorded and the wall-clock time of the loop. A non-finite
         value stops the run with :class:`NonFiniteError` (frame and last logged time filled
-        in) after the recorder has flushed the frames before it.
+        in) after the recorder has flushed the frames before it. A SIGINT or SIGTERM
+        (with :mod:`dualdome.interrupt`'s handlers installed) stops it between two frames
+        with :class:`~dualdome.interrupt.Interrupted`.
         """
         if self._initial is None:
             self.start()
+        with interrupt.deferred() as stop:
+            return self._loop(recorder, progress, stop)
+
+    def _loop(self, recorder, progress, stop) -> RunStats:
         a, b = self.vehicles
         # (station, own is vehicle a) per station: no name lookups in the loop.
         stations = [(station, own is a) for station, own, _ in self._pairs]
@@ -248,6 +259,8 @@ class Simulator:
         stopped_by = None
         k_last = self.n_steps
         for k in range(1, self.n_steps + 1):
+            if stop.signum is not None:
+                raise interrupt.Interrupted(stop.signum, t=(k - 1) * dt)
             try:
                 sa, sb = va.step(dt, sb), vb.step(dt, sa)
                 check_vehicle_state(sa)

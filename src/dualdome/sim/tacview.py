@@ -24,6 +24,7 @@ from ..frames import euler321_from_quat
 from ..units import FOOT
 from .channels import LOS_BODY, RANGE, station_path
 from .recorder import n_frames, open_log
+from .runfolder import write_replacing
 
 OBJECT_IDS = ("101", "102")
 COLORS = ("Blue", "Red")
@@ -103,8 +104,8 @@ def write_acmi(log_path, acmi_path, *, rate_hz: float = 10.0,
               "0,Author=dualdome", f"0,ReferenceLongitude={lon0:.6f}",
               f"0,ReferenceLatitude={lat0:.6f}"]
     last_phase = {v: None for v in names}
-    tmp = acmi_path.with_name(acmi_path.name + ".part")
-    with open(tmp, "w", encoding="utf-8-sig", newline="\n") as out:
+
+    def write(out) -> None:
         out.write("\n".join(header) + "\n")
         for k in range(len(t)):
             lines = [f"#{t[k]:.3f}"]
@@ -123,8 +124,8 @@ def write_acmi(log_path, acmi_path, *, rate_hz: float = 10.0,
                     lines.append(f"0,Event=Message|{ids[v]}|{_escape(f'{v}: {phase}')}")
                 last_phase[v] = phase
             out.write("\n".join(lines) + "\n")
-    tmp.replace(acmi_path)
-    return acmi_path
+
+    return write_replacing(acmi_path, write, encoding="utf-8-sig", what="replay")
 
 
 def _rows(ds, n: int, stride: int) -> np.ndarray:
