@@ -157,10 +157,13 @@ def test_no_room_for_the_log_itself_ends_with_one_line_not_a_crash(tmp_path, sma
 
 
 def test_no_room_for_the_report_ends_with_one_line_and_no_part_file(tmp_path, small_fs):
-    # A 5 s run's log is about 0.7 MB, its report about 0.45 MB: the log fits, the report does not.
+    # Sized from the same run on a roomy disk: room for the log and half its report.
     scenario = tmp_path / "run.toml"
     scenario.write_text(SCENARIO.format(duration=5.0))
-    fs = small_fs("900k")
+    roomy = tmp_path / "roomy"
+    assert _run([str(scenario), "--out", str(roomy)]).returncode == 0
+    log_bytes, report_bytes = (roomy / "log.h5").stat().st_size, (roomy / "report.html").stat().st_size
+    fs = small_fs(f"{(log_bytes + report_bytes // 2) // 1024 + 8}k")
     out = fs / "run"
     proc = _run([str(scenario), "--out", str(out)])
     assert proc.returncode == 1, (proc.returncode, proc.stderr[-2000:])

@@ -12,7 +12,7 @@ import pytest
 
 from dualdome import __version__
 from dualdome.errors import DualdomeInputError
-from dualdome.sim.recorder import (Channel, Recorder, channel_paths, is_complete, n_frames,
+from dualdome.sim.recorder import (FLUSHES_PER_CHUNK, Channel, Recorder, channel_paths, is_complete, n_frames,
                                    open_log)
 
 CHANNELS = [
@@ -44,7 +44,8 @@ def test_round_trip_with_units_frames_and_metadata(tmp_path):
         assert ds.attrs["unit"] == "rad/s" and ds.attrs["frame"] == "body"
         assert ds.attrs["components"] == "p,q,r"
         np.testing.assert_array_equal(ds.attrs["limit"], [8.0, 3.0, 3.0])
-        assert ds.maxshape[0] is None and ds.chunks[0] == 10
+        # resizable; a chunk holds FLUSHES_PER_CHUNK flushes of 10 frames
+        assert ds.maxshape[0] is None and ds.chunks[0] == 10 * FLUSHES_PER_CHUNK
         assert log["B/vehicle/phase"].attrs["phase_names"] == "x;y"
         assert log.attrs["package_version"] == __version__
         assert log.attrs["scenario_toml"] == "mode = 'x'\n"
