@@ -146,8 +146,8 @@ def test_sigkilled_dualdome_run_leaves_every_channel_up_to_the_last_flush(tmp_pa
                 try:
                     with open_log(log_path) as log:
                         frames = n_frames(log)
-                except OSError:
-                    pass          # the file is still being created
+                except (OSError, DualdomeInputError):
+                    pass          # the file is still being created (open_log: "cannot open")
         assert proc.poll() is None, "the run ended before it could be killed"
     finally:
         proc.send_signal(signal.SIGKILL)

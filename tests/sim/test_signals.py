@@ -30,8 +30,9 @@ from dualdome.sim.recorder import (STATUS_COMPLETE, STATUS_INTERRUPTED, channel_
 PROMPT_S = 2.0
 # Before the interpreter has run dualdome/__main__.py's first lines no handler of ours exists:
 # SIGTERM then kills the process (a shell reports 143) and SIGINT is CPython's own: killed, or
-# (during the import of site and its .pth files) "Fatal Python error: init_import_site" and a
-# KeyboardInterrupt traceback with exit status 1, out of the package's reach. Only a signal
+# (during the import of site and its .pth files, or of runpy for ``-m``) "Fatal Python error:
+# init_import_site" or "Could not import runpy module" and a KeyboardInterrupt traceback with
+# exit status 1, out of the package's reach. Only a signal
 # sent within a few bare interpreter start-ups of the start may end the process that way, and
 # then with nothing written.
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -79,8 +80,12 @@ def _before_our_code(rc, stderr, sig) -> bool:
     """The process ended the way CPython ends it before dualdome's first line ran."""
     if rc == -sig:
         return stderr == ""
-    return (sig == signal.SIGINT and rc == 1 and "init_import_site" in stderr
-            and "dualdome" not in stderr)
+    # CPython's own KeyboardInterrupt while it imports site or runpy ("Fatal Python error:
+    # init_import_site", "Could not import runpy module"): exit status 1, its traceback, none
+    # of dualdome's code on it.
+    return (sig == signal.SIGINT and rc == 1 and "dualdome" not in stderr
+            and ("init_import_site" in stderr or "Could not import runpy module" in stderr)
+            and stderr.rstrip().endswith("KeyboardInterrupt"))
 
 
 def _log_complete(path: Path) -> bool:
