@@ -78,8 +78,12 @@ def _bare_start_up_s() -> float:
 
 def _before_our_code(rc, stderr, sig) -> bool:
     """The process ended the way CPython ends it before dualdome's first line ran."""
+    cpython_traceback = ("dualdome" not in stderr and stderr.startswith("Traceback")
+                         and stderr.rstrip().endswith("KeyboardInterrupt"))
     if rc == -sig:
-        return stderr == ""
+        # Killed by the signal: silently, or (SIGINT inside runpy's import of the package, before
+        # its first line runs) after CPython printed its own traceback of frozen frames.
+        return stderr == "" or (sig == signal.SIGINT and cpython_traceback)
     # CPython's own KeyboardInterrupt while it imports site or runpy ("Fatal Python error:
     # init_import_site", "Could not import runpy module"): exit status 1, its traceback, none
     # of dualdome's code on it.
