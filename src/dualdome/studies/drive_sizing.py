@@ -119,7 +119,7 @@ def _plot(rows, chosen) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .paper import _figure_png
+    from .figures import figure_png
 
     k = [r["gain"] for r in rows]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.8))
@@ -134,11 +134,11 @@ def _plot(rows, chosen) -> bytes:
         if chosen is not None:
             ax.axvline(chosen, color="k", ls="--", lw=0.8)
     fig.tight_layout()
-    return _figure_png(fig)
+    return figure_png(fig)
 
 
 def _html(summary, at, checks, png) -> str:
-    from .paper import img_tag
+    from .figures import img_tag
 
     chosen, shipped = summary["chosen_gain_rad_s"], summary["shipped_gain_rad_s"]
     head = "".join(f"<th>{g}</th>" for g in GIMBAL_NAMES)

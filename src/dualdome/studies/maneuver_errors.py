@@ -259,7 +259,7 @@ def _plot(name: str, stats: dict, phases) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .paper import _figure_png
+    from .figures import figure_png
 
     laws = list(stats)
     fig, axes = plt.subplots(3, len(laws), figsize=(6 * len(laws), 7.5), sharex=True, sharey="row", squeeze=False)
@@ -296,12 +296,12 @@ def _plot(name: str, stats: dict, phases) -> bytes:
     fig.suptitle(f"Projection errors ΔX, ΔY, ΔZ = components of B − V0 (1 deg = {k:g} in. on the screen)",
                  fontsize=10)
     fig.tight_layout()
-    return _figure_png(fig)
+    return figure_png(fig)
 
 
 def maneuver_part(*, quick: bool = False, gains: dict | None = None, progress=None):
     """Run part (b); returns (summary, [(file name, png bytes)], html fragment)."""
-    from .paper import img_tag
+    from .figures import img_tag
 
     gains = gains or {"eq3": 10.0, "eq4": 40.0}
     names = QUICK_PROFILES if quick else PROFILES

@@ -16,9 +16,7 @@ its output folder, and returns the summary.
 
 from __future__ import annotations
 
-import base64
 import html
-import io
 import json
 import math
 import time
@@ -27,25 +25,12 @@ from pathlib import Path
 import numpy as np
 
 from ..gimbal.dynamics import GIMBAL_NAMES
+from .figures import figure_png, img_tag
 from .table2 import DesignCheck, GainSweep, Table2Grid, design_check, sweep_gain
 
 # The original design specification the paper's finding is measured against: a gimbal set
 # away from lock needs no more than the vehicle's own rates, Table 1 (p 8, q and r 3 rad/s).
 TABLE1_MAX_RATE = 8.0  # rad/s
-
-
-def _figure_png(fig) -> bytes:
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    return buf.getvalue()
-
-
-def img_tag(png: bytes) -> str:
-    """An <img> with the PNG embedded, so the page stands alone."""
-    return f'<img src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}">'
 
 
 def _plot_sweeps(sweeps: list[GainSweep]) -> bytes:
@@ -68,7 +53,7 @@ def _plot_sweeps(sweeps: list[GainSweep]) -> bytes:
     ax2.grid(True, which="both", alpha=0.3)
     ax2.legend()
     fig.tight_layout()
-    return _figure_png(fig)
+    return figure_png(fig)
 
 
 def _check_rows(law: str, gain: float, checks: list[DesignCheck]) -> str:
