@@ -7,7 +7,18 @@ rate test cases, rad/sec".
 
 from __future__ import annotations
 
+import math
+
 from .units import FOOT
+
+# The sky-Earth projector's offset four-gimbal (Sec. 1: "the fourth axis is offset at 30°";
+# Sec. 8: "the choice of beta = 30° was made on the basis of minimizing the optical shadows"),
+# and the cone the drive laws keep the middle gimbal in (Sec. 8.1: "within a 60° cone"),
+# 90° - beta. Everything that defaults to the paper's gimbal takes these.
+OFFSET_BETA = math.radians(30.0)        # rad
+DRIVE_CONE = math.radians(60.0)        # rad: 90 deg - beta, written as the paper's 60 deg (the same
+                                       #   number to the last bit as before; 0.5 pi - OFFSET_BETA
+                                       #   differs by 2e-16, which moves a start placed on the cone)
 
 # Table 1, as (lower, upper) bounds. Load factors in g; everything else SI.
 TABLE1_LIMITS: dict[str, tuple[float, float]] = {

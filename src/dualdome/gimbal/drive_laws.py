@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from numba import njit
 
 from ..errors import DualdomeInputError, require_in_range, require_positive
+from ..paper_tables import DRIVE_CONE
 from .kinematics import min_theta_nb
 
 LAW_FROZEN = 0
@@ -126,7 +127,7 @@ class DriveLaw:
     """A fourth-axis drive law: its code, gain K (rad/s) and cone angle (rad)."""
 
     gain: float = 1.0
-    cone: float = math.radians(60.0)
+    cone: float = DRIVE_CONE
     code: int = LAW_FROZEN
     name: str = "frozen"
 
@@ -140,27 +141,27 @@ class DriveLaw:
         return alpha_rate_nb(self.code, self.gain, self.cone, float(theta), float(phi), float(theta_min))
 
 
-def Frozen(gain: float = 0.0, cone: float = math.radians(60.0)) -> DriveLaw:
+def Frozen(gain: float = 0.0, cone: float = DRIVE_CONE) -> DriveLaw:
     """alpha held: the three-gimbal system the fourth axis improves on."""
     return DriveLaw(gain, cone, LAW_FROZEN, "frozen")
 
 
-def Eq2(gain: float, cone: float = math.radians(60.0)) -> DriveLaw:
+def Eq2(gain: float, cone: float = DRIVE_CONE) -> DriveLaw:
     """Eq. (2): ``f = K |sin theta|``."""
     return DriveLaw(gain, cone, LAW_EQ2, "eq2")
 
 
-def Eq2Constrained(gain: float, cone: float = math.radians(60.0)) -> DriveLaw:
+def Eq2Constrained(gain: float, cone: float = DRIVE_CONE) -> DriveLaw:
     """Section 8.1's first fix: Eq. (2) with alpha_dot = 0 where sin theta cannot reach zero."""
     return DriveLaw(gain, cone, LAW_EQ2_CONSTRAINED, "eq2c")
 
 
-def Eq3(gain: float, cone: float = math.radians(60.0)) -> DriveLaw:
+def Eq3(gain: float, cone: float = DRIVE_CONE) -> DriveLaw:
     """Eq. (3): ``f = K H(|theta| - cone)``, a step at the cone."""
     return DriveLaw(gain, cone, LAW_EQ3, "eq3")
 
 
-def Eq4(gain: float, cone: float = math.radians(60.0)) -> DriveLaw:
+def Eq4(gain: float, cone: float = DRIVE_CONE) -> DriveLaw:
     """Eq. (4): ``f = H K sin(|theta| - cone)``."""
     return DriveLaw(gain, cone, LAW_EQ4, "eq4")
 
@@ -168,7 +169,7 @@ def Eq4(gain: float, cone: float = math.radians(60.0)) -> DriveLaw:
 LAWS = {"frozen": Frozen, "eq2": Eq2, "eq2c": Eq2Constrained, "eq3": Eq3, "eq4": Eq4}
 
 
-def make_law(name: str, gain: float, cone: float = math.radians(60.0)) -> DriveLaw:
+def make_law(name: str, gain: float, cone: float = DRIVE_CONE) -> DriveLaw:
     """Law by name (``frozen``, ``eq2``, ``eq2c``, ``eq3``, ``eq4``)."""
     try:
         factory = LAWS[name.lower()]

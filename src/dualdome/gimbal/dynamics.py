@@ -58,6 +58,7 @@ from numba import njit
 
 from ..errors import DualdomeInputError, require_finite, require_in_range, require_positive
 from ..frames import cross3, dcm_x, dcm_y, dcm_z
+from ..paper_tables import OFFSET_BETA
 from .kinematics import four_gimbal_dcm_nb, joint_axes_nb
 
 GIMBAL_NAMES = ("alpha", "phi", "theta", "psi")
@@ -480,7 +481,7 @@ class FourGimbalDynamics:
         Fixed offset of the roll axis from the fourth axis, rad, in (0, pi/2].
     """
 
-    def __init__(self, inertias, beta: float = math.radians(30.0)):
+    def __init__(self, inertias, beta: float = OFFSET_BETA):
         self.inertias = check_inertias(inertias)
         self.beta = require_in_range("beta", beta, 0.0, 0.5 * math.pi, lo_open=True)
 

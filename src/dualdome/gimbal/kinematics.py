@@ -29,6 +29,7 @@ from numba import njit
 
 from ..errors import DualdomeInputError, require_finite, require_in_range, require_rotation
 from ..frames import dcm_x, dcm_y, dcm_z, mat_mul3, mat_mul_t3, mat_t_vec3
+from ..paper_tables import OFFSET_BETA
 
 # cos(theta) below this is treated as gimbal lock: phi and psi are then not separately
 # defined (only psi + sin(theta) * phi is), and the inner Jacobian is singular.
@@ -297,7 +298,7 @@ class OffsetFourGimbal:
         Offset of the roll axis from the fourth axis, rad, in (0, pi/2]. Paper: 30 deg.
     """
 
-    def __init__(self, beta: float = math.radians(30.0)):
+    def __init__(self, beta: float = OFFSET_BETA):
         self.beta = require_in_range("beta", beta, 0.0, 0.5 * math.pi, lo_open=True)
 
     @property

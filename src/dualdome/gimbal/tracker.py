@@ -30,7 +30,7 @@ from numba import njit
 from ..errors import DualdomeInputError, require_finite, require_positive, require_rotation
 from ..frames import (dcm_from_quat, mat_mul_t3, mat_vec3, quat_derivative, quat_from_euler321,
                       quat_normalize)
-from ..paper_tables import TABLE2_RATES
+from ..paper_tables import OFFSET_BETA, TABLE2_RATES
 from .drive_laws import DriveLaw, alpha_rate_for_attitude_nb
 from .kinematics import (
     dcm_transparency_from_mount_nb,
@@ -166,7 +166,7 @@ class TrackResult:
     theta_min: np.ndarray          # (N,) smallest |theta| any alpha could reach, rad
     cos_theta: np.ndarray          # (N,) determinant of the inner Jacobian
     law: DriveLaw = field(default=None)
-    beta: float = math.radians(30.0)
+    beta: float = OFFSET_BETA
 
     def maxima(self, skip_start: bool = False) -> dict[str, float]:
         """Peak |theta| (rad) and peak |rate| and |acceleration| of each gimbal.
@@ -270,7 +270,7 @@ def _wrapped_for_plot(deg: np.ndarray) -> np.ndarray:
 
 def track_body_rates(omega_body_final, duration: float, law: DriveLaw, *, dt: float = DEFAULT_DT,
                      lag: float = DEFAULT_LAG, alpha0: float | None = None, attitude0=(0.0, 0.0, 0.0),
-                     beta: float = math.radians(30.0), dcm_body_from_mount=None,
+                     beta: float = OFFSET_BETA, dcm_body_from_mount=None,
                      dcm_transparency_from_ned=None) -> TrackResult:
     """Track a constant body-rate vector reached through a first-order lag.
 

@@ -52,6 +52,7 @@ from numba import njit
 from ..errors import DualdomeInputError, require_finite, require_in_range, require_positive, require_rotation
 from ..frames import dcm_from_euler321, dot3, mat_mul_t3, mat_vec3
 from ..gimbal.kinematics import four_gimbal_dcm_nb
+from ..paper_tables import OFFSET_BETA
 from ..units import DEG, FOOT, INCH
 from .sphere import (direction_from_azimuth_elevation_nb, direction_from_eye_nb, load_projection_data,
                      require_direction, require_point_inside, screen_point_nb, unit_nb)
@@ -132,7 +133,7 @@ class SkyEarthGeometry:
     gimbal_centre: np.ndarray = field(default_factory=lambda: np.array([-2.0, 0.0, -4.5]) * FOOT)
     dcm_body_from_mount: np.ndarray = field(default_factory=lambda: np.eye(3))
     dcm_t_from_ned: np.ndarray = field(default_factory=lambda: np.eye(3))
-    beta: float = 30.0 * DEG
+    beta: float = OFFSET_BETA
     screen_radius: float = 20.0 * FOOT
     transparency_radius: float = 9.0 * INCH
     separation: float = 5.0 * INCH

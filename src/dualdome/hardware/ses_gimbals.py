@@ -42,6 +42,7 @@ from ..gimbal.dynamics import (
     mass_matrix_bias_nb,
     solve_spd4_into_nb,
 )
+from ..paper_tables import OFFSET_BETA
 from ..units import FOOT, FOOT_POUND, INCH, POUND_MASS, SLUG
 from .data_files import read_inertia_file, read_servo_file
 from .servo import (
@@ -170,7 +171,7 @@ class SesGimbalParams:
     gains: tuple                         # 4 ServoGains
 
     @classmethod
-    def design(cls, inertias=None, beta: float = math.radians(30.0), drives=None,
+    def design(cls, inertias=None, beta: float = OFFSET_BETA, drives=None,
                wn: float | None = None, zeta: float | None = None,
                design_angles=(0.0, 0.0, 0.0, 0.0), *, servo_file: str | Path | None = None,
                inertia_file: str | Path | None = None) -> "SesGimbalParams":

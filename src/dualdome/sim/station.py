@@ -59,6 +59,7 @@ from ..hardware.ses_gimbals import ses_frame_nb, slew_limited_rates_nb
 from ..interface.cockpit import CK_AI, CK_AIRSPEED, CK_BUFFET, CK_G, CK_GSUIT, CK_HEADING
 from ..interface.target import (P_CAMERA_FOCAL_MAX, P_CAMERA_RATIO, P_MAG_MAX, TargetImageChain,
                                 TargetInterface, target_commands_nb)
+from ..paper_tables import OFFSET_BETA
 from ..vehicle.state import VehicleState
 from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, LOS_BODY,
                        RANGE, RANGE_RATE, SES_ACCELS, SES_ANGLES, SES_COMMANDED_ANGLES, SES_COMMANDED_RATES,
@@ -321,7 +322,7 @@ class DomeStation:
         Projection data (default: ``data/projection.toml``).
     """
 
-    def __init__(self, name: str, *, frame_dt: float, beta: float = math.radians(30.0),
+    def __init__(self, name: str, *, frame_dt: float, beta: float = OFFSET_BETA,
                  law: str = "eq4", gain: float = 1.0, servos: str = "model", substeps: int = 8,
                  alpha0: float | None = None, ses_params=None, projection: dict | None = None):
         from ..hardware.ses_gimbals import STATE_SIZE, SesGimbalParams, check_params_array, check_step

@@ -40,6 +40,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..paper_tables import OFFSET_BETA
 from ..sim.channels import (DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, SES_ACCELS, SES_ANGLES,
                             SES_COMMANDED_RATES, SES_RATES, SES_TORQUES, station_path)
 from ..sim.report import _motion_intervals
@@ -235,7 +236,7 @@ def compare_laws(stats: dict) -> dict:
     return {"moved": bool(common.any()), "motion_s": float(common.sum() * dt)}
 
 
-def roll_axis_elevation(quat_body_from_ned: np.ndarray, beta: float = math.radians(30.0)) -> np.ndarray:
+def roll_axis_elevation(quat_body_from_ned: np.ndarray, beta: float = OFFSET_BETA) -> np.ndarray:
     """Elevation (rad, + up) of the roll-gimbal axis at alpha = 0: the body axis ``beta`` above the nose.
 
     With the fourth axis at rest (alpha = 0) the pitch-gimbal angle is minus this elevation
