@@ -27,11 +27,11 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, ValidationError,
+from pydantic import (BaseModel, ConfigDict, Field, ValidationError,
                       model_validator)
 
 from ..errors import DualdomeInputError
-from ..messages import describe
+from ..schema import Number, describe
 from ..textio import load_toml_file
 from ..units import FOOT_POUND, SLUG_FT2
 from .servo import DriveParams
@@ -39,16 +39,8 @@ from .servo import DriveParams
 GIMBALS = ("alpha", "phi", "theta", "psi")   # outer to inner (= dualdome.gimbal.dynamics.GIMBAL_NAMES)
 
 
-def _reject_text_and_bool(value):
-    # pydantic's lax mode would read "5" or true as a number; in a data file that is a mistake.
-    if isinstance(value, (str, bool)):
-        raise ValueError(f"must be a number, got {value!r}")
-    return value
-
-
-Number = Annotated[float, BeforeValidator(_reject_text_and_bool)]
-Positive = Annotated[float, BeforeValidator(_reject_text_and_bool), Field(gt=0.0)]
-NonNegative = Annotated[float, BeforeValidator(_reject_text_and_bool), Field(ge=0.0)]
+Positive = Annotated[Number, Field(gt=0.0)]
+NonNegative = Annotated[Number, Field(ge=0.0)]
 Vector3 = Annotated[list[Number], Field(min_length=3, max_length=3)]
 
 
@@ -63,7 +55,7 @@ class LoopDesign(_Table):
     """The second-order response every sky-Earth servo loop is tuned to."""
 
     natural_frequency_rad_s: Positive
-    damping_ratio: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(gt=0.0, le=2.0)]
+    damping_ratio: Annotated[Number, Field(gt=0.0, le=2.0)]
 
 
 class DriveTable(_Table):
@@ -200,9 +192,9 @@ def triangle_problem(moments) -> str | None:
 
 class SphereTable(_Table):
     diameter_ft: Positive
-    fov_horizontal_deg: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(gt=0.0, le=360.0)]
-    fov_elevation_max_deg: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(ge=-90.0, le=90.0)]
-    fov_elevation_min_deg: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(ge=-90.0, le=90.0)]
+    fov_horizontal_deg: Annotated[Number, Field(gt=0.0, le=360.0)]
+    fov_elevation_max_deg: Annotated[Number, Field(ge=-90.0, le=90.0)]
+    fov_elevation_min_deg: Annotated[Number, Field(ge=-90.0, le=90.0)]
 
     @model_validator(mode="after")
     def _order(self):
@@ -214,7 +206,7 @@ class SphereTable(_Table):
 class SkyEarthTable(_Table):
     gimbal_centre_ft: Vector3
     mount_euler321_deg: Vector3
-    beta_deg: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(gt=0.0, le=90.0)]
+    beta_deg: Annotated[Number, Field(gt=0.0, le=90.0)]
     transparency_diameter_in: Positive
     hemisphere_separation_in: NonNegative
     sun_disk_diameter_deg: Positive
@@ -229,12 +221,12 @@ class TargetImageTable(_Table):
     range_min_ft: Positive
     range_max_ft: Positive
     target_size_ft: Positive
-    camera_zoom_ratio: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(ge=1.0)]
+    camera_zoom_ratio: Annotated[Number, Field(ge=1.0)]
     camera_focal_max_mm: Positive
-    projector_zoom_ratio: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(ge=1.0)]
-    projector_zoom_margin: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(ge=1.0)]
+    projector_zoom_ratio: Annotated[Number, Field(ge=1.0)]
+    projector_zoom_margin: Annotated[Number, Field(ge=1.0)]
     projector_magnification_max: Positive
-    model_gimbal_beta_deg: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(gt=0.0, le=90.0)]
+    model_gimbal_beta_deg: Annotated[Number, Field(gt=0.0, le=90.0)]
 
     @model_validator(mode="after")
     def _range_order(self):
@@ -245,8 +237,8 @@ class TargetImageTable(_Table):
 
 class TargetTable(_Table):
     mirror_centre_ft: Vector3
-    tilt_deg: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(ge=0.0, le=90.0)]
-    tilt_azimuth_deg: Annotated[float, BeforeValidator(_reject_text_and_bool), Field(ge=-360.0, le=360.0)]
+    tilt_deg: Annotated[Number, Field(ge=0.0, le=90.0)]
+    tilt_azimuth_deg: Annotated[Number, Field(ge=-360.0, le=360.0)]
     lens_to_mirror_in: Positive
     projector_body_radius_ft: Positive
     mirror_head_radius_ft: Positive

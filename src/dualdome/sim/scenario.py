@@ -29,7 +29,7 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr
                       StrictStr, ValidationError, field_validator, model_validator)
 
 from ..errors import DualdomeInputError
-from ..messages import describe
+from ..schema import Count, Number, describe
 from ..textio import parse_toml, read_text_file
 
 DEFAULT_SCENARIO_NAME = "default.toml"
@@ -57,16 +57,6 @@ class ScenarioError(DualdomeInputError):
         super().__init__("\n".join(self.problems))
 
 
-def _reject_text_and_bool(value):
-    # pydantic's lax mode would read "5" or true as a number; a scenario that says so
-    # is a mistake, not a number.
-    if isinstance(value, (str, bool)):
-        raise ValueError(f"must be a number, got {value!r}")
-    return value
-
-
-Number = Annotated[float, BeforeValidator(_reject_text_and_bool)]
-Count = Annotated[int, BeforeValidator(_reject_text_and_bool)]
 
 
 class _Model(BaseModel):

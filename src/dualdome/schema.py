@@ -1,11 +1,28 @@
-"""One line per problem: pydantic's validation errors in the words dualdome's messages use.
+"""What every pydantic schema of dualdome shares: strict numbers, and one line per problem.
 
 Scenarios (:mod:`dualdome.sim.scenario`) and hardware data files
-(:mod:`dualdome.hardware.data_files`) are validated by pydantic models; both report each
-problem as ``<field path>: <what is wrong>, got <value>``, worded here once.
+(:mod:`dualdome.hardware.data_files`) are validated by pydantic models. Both take their
+numbers as :data:`Number` / :data:`Count` (text and true/false are not numbers) and report
+each problem as ``<field path>: <what is wrong>, got <value>``, worded here once.
 """
 
 from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import BeforeValidator
+
+
+def _reject_text_and_bool(value):
+    # pydantic's lax mode would read "5" or true as a number; a file that says so is a
+    # mistake, not a number.
+    if isinstance(value, (str, bool)):
+        raise ValueError(f"must be a number, got {value!r}")
+    return value
+
+
+Number = Annotated[float, BeforeValidator(_reject_text_and_bool)]
+Count = Annotated[int, BeforeValidator(_reject_text_and_bool)]
 
 _MESSAGES = {
     "missing": lambda e: "required value missing",
