@@ -453,6 +453,13 @@ def open_log(path) -> h5py.File:
     return log
 
 
+def read_blocks(ds, n: int, rows: int):
+    """``(start, rows start:start+rows of ds)`` up to row ``n``: how a long log is read without
+    holding a whole channel in memory (the report, the replay)."""
+    for start in range(0, n, rows):
+        yield start, np.asarray(ds[start:min(n, start + rows)])
+
+
 def channel_paths(log: h5py.File) -> list[str]:
     """Paths of every recorded channel in ``log`` (not ``time``, ``status`` or ``events``), sorted."""
     found: list[str] = []

@@ -45,7 +45,7 @@ from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIV
                        SES_ACCELS, SES_ANGLES, SES_RATES, SES_TORQUES, TABLE1_RANGE_RATE,
                        TABLE1_RANGE, TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE, station_path)
 from .events import events_from_log
-from .recorder import failure, interruption, is_complete, n_frames, open_log
+from .recorder import failure, interruption, is_complete, n_frames, open_log, read_blocks
 from .runfolder import write_replacing
 
 INCH_PER_DEG = Sphere().inches_per_degree       # 4.19 in on the 40-ft sphere; the paper (Sec. 8.4) says 4 in
@@ -117,8 +117,8 @@ PLOT_POINTS = 4000
 
 def _blocks(ds, n: int, rows: int = BLOCK_ROWS):
     """``(start, block)`` of rows ``start:start+rows`` of ``ds`` as float, up to row ``n``."""
-    for start in range(0, n, rows):
-        yield start, np.asarray(ds[start:min(n, start + rows)], dtype=float)
+    for start, block in read_blocks(ds, n, rows):
+        yield start, block.astype(float, copy=False)
 
 
 def envelope(ds, n: int, time_ds, points: int = PLOT_POINTS) -> list[tuple[np.ndarray, np.ndarray]]:

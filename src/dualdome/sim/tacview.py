@@ -23,7 +23,7 @@ import numpy as np
 from ..frames import euler321_from_quat
 from ..units import FOOT
 from .channels import LOS_BODY, RANGE, station_path
-from .recorder import n_frames, open_log
+from .recorder import n_frames, open_log, read_blocks
 from .runfolder import write_replacing
 
 OBJECT_IDS = ("101", "102")
@@ -134,8 +134,7 @@ def _rows(ds, n: int, stride: int) -> np.ndarray:
         return np.asarray(ds[0:0])
     # Whole blocks read and thinned here: an HDF5 selection of every stride-th row costs memory
     # in proportion to the rows it selects.
-    block = stride * max(1, 16384 // stride)
-    picked = [np.asarray(ds[start:min(n, start + block)])[::stride] for start in range(0, n, block)]
+    picked = [block[::stride] for _, block in read_blocks(ds, n, stride * max(1, 16384 // stride))]
     if (n - 1) % stride:
         picked.append(np.asarray(ds[n - 1:n]))
     return np.concatenate(picked)
