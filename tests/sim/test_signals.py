@@ -78,7 +78,10 @@ def _bare_start_up_s() -> float:
 
 def _before_our_code(rc, stderr, sig) -> bool:
     """The process ended the way CPython ends it before dualdome's first line ran."""
-    cpython_traceback = ("dualdome" not in stderr and stderr.startswith("Traceback")
+    # No frame of dualdome's own code in it (the package's path may appear in CPython's import
+    # machinery's messages, as the module being looked for).
+    ours = re.search(r'File "[^"]*dualdome[^"]*\.py"', stderr) is not None
+    cpython_traceback = (not ours and stderr.startswith("Traceback")
                          and stderr.rstrip().endswith("KeyboardInterrupt"))
     if rc == -sig:
         # Killed by the signal: silently, or (SIGINT inside runpy's import of the package, before
@@ -87,7 +90,7 @@ def _before_our_code(rc, stderr, sig) -> bool:
     # CPython's own KeyboardInterrupt while it imports site or runpy ("Fatal Python error:
     # init_import_site", "Could not import runpy module"): exit status 1, its traceback, none
     # of dualdome's code on it.
-    return (sig == signal.SIGINT and rc == 1 and "dualdome" not in stderr
+    return (sig == signal.SIGINT and rc == 1 and not ours
             and ("init_import_site" in stderr or "Could not import runpy module" in stderr)
             and stderr.rstrip().endswith("KeyboardInterrupt"))
 
