@@ -69,7 +69,7 @@ def main() -> None:
                         "--out", str(folder / "hour"), "--no-progress"], check=True, capture_output=True)
         with h5py.File(folder / "hour" / "log.h5", "r") as log:
             out[f"export_{a.export:g}_s_frames"] = int(log["time"].shape[0])
-        code = ("import json, resource, sys; from dualdome.sim.export import export_csv; "
+        code = ("import json, resource, sys; from dualdome.outputs.export import export_csv; "
                 "export_csv(sys.argv[1], sys.argv[2]); "
                 "print(json.dumps(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))")
         proc = subprocess.run([sys.executable, "-c", code, str(folder / "hour" / "log.h5"), str(folder / "csv")],

@@ -17,8 +17,9 @@ RANK = {
     "hardware": 3,
     "interface": 4,
     "sim": 5,
-    "studies": 6,
-    "cli": 7, "__main__": 8,
+    "outputs": 6,
+    "studies": 7, "job": 7,
+    "cli": 8, "__main__": 9,
 }
 
 

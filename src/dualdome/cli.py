@@ -7,16 +7,12 @@ as one line on stderr and exits with status 2; tracebacks are for bugs only.
 from __future__ import annotations
 
 import argparse
-import importlib
 import math
 import sys
 from pathlib import Path
 
 from . import interrupt
-from .errors import DualdomeInputError, LogWriteError
-
-# Modules that add subcommands through ``register(subparsers)``; absent ones are skipped.
-COMMAND_MODULES = ("dualdome.sim.commands",)
+from .errors import DualdomeInputError, LogWriteError, NonFiniteError
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -202,6 +198,73 @@ def _run_occlusion(args) -> int:
     return 0
 
 
+def _add_run_export(subparsers) -> None:
+    """Add ``run`` and ``export`` to the ``dualdome`` argument parser."""
+    from .job import DEFAULT_OUT
+
+    run = subparsers.add_parser(
+        "run", help="fly a scenario through the dual simulator (default: the embedded one)",
+        description="Fly both aircraft and both stations of a scenario; write the run log, "
+                    "the report and a Tacview replay into a run folder and print a summary.")
+    run.add_argument("scenario", nargs="?", type=Path, default=None, metavar="SCENARIO.toml",
+                     help="scenario file (default: the embedded default scenario)")
+    run.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                     help=f"run folder (default ./{DEFAULT_OUT})")
+    run.add_argument("--force", action="store_true", help="overwrite the outputs of an existing run folder")
+    run.add_argument("--servos", choices=("model", "perfect"), default=None,
+                     help="override every station's servo model")
+    run.add_argument("--duration", type=float, default=None, metavar="S",
+                     help="override the scenario's duration, s; the range of duration_s: (0, 36000], "
+                          "at least one frame")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.set_defaults(func=_run_scenario_command)
+
+    export = subparsers.add_parser("export", help="convert a run log to other formats",
+                                   description="Convert the log of a run folder (or a log file).")
+    export.add_argument("run", type=Path, metavar="RUN", help="run folder or log file")
+    export.add_argument("--csv", action="store_true", required=True,
+                        help="write one CSV per vehicle/station into RUN/csv/")
+    export.set_defaults(func=_export_command)
+
+
+def _run_scenario_command(args) -> int:
+    from .job import format_summary, run_scenario
+    from .sim.scenario import load_scenario, with_overrides
+
+    try:
+        scenario = load_scenario(args.scenario)
+        if args.duration is not None:
+            # Through the scenario's own validation: the same range as duration_s in a file.
+            scenario = with_overrides(scenario, {"duration_s": ("--duration", args.duration)})
+        summary = run_scenario(scenario, args.out, force=args.force, servos=args.servos,
+                               progress=not args.no_progress)
+        interrupt.checkpoint("after the run")
+    except NonFiniteError as exc:
+        print(f"dualdome run: error: {exc}", file=sys.stderr)
+        return 1
+    except interrupt.Interrupted as exc:
+        if not exc.when and exc.t is None:
+            exc.when, exc.note = "during start-up", "nothing written"
+        elif exc.when == "after the run":
+            exc.note = "log, report and replay complete; no summary printed"
+        raise
+    print(format_summary(summary))
+    return 0
+
+
+def _export_command(args) -> int:
+    from .job import CSV_DIR, LOG_NAME
+    from .outputs.export import export_csv
+
+    run = args.run
+    log_path = run / LOG_NAME if run.is_dir() else run
+    if not log_path.is_file():
+        raise DualdomeInputError(f"RUN: no run log at {log_path}")
+    files = export_csv(log_path, log_path.parent / CSV_DIR)
+    print("wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
 def _make_folder(path: Path) -> Path:
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -220,14 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     _add_gimbal(sub)
     _add_study(sub)
-    for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
-            continue
-        module.register(sub)
+    _add_run_export(sub)
     return parser
 
 

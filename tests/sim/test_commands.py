@@ -119,7 +119,7 @@ def test_prescribed_run_uses_the_default_drive_law_and_gain(tmp_path):
     import math
 
     from dualdome.sim.build import station_defaults
-    from dualdome.sim.commands import run_scenario
+    from dualdome.job import run_scenario
     from dualdome.sim.scenario import parse_scenario
 
     run_scenario(parse_scenario(PRESCRIBED), tmp_path / "run", servos="perfect")

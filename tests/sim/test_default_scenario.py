@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from dualdome.sim.commands import run_scenario
+from dualdome.job import run_scenario
 from dualdome.sim.recorder import open_log
-from dualdome.sim.report import read_report_peaks
+from dualdome.outputs.report import read_report_peaks
 from dualdome.sim.scenario import load_scenario
 
 

@@ -269,7 +269,7 @@ def test_report_lists_events_escaped_or_says_none(tmp_path):
     from dualdome.errors import DualdomeInputError
     from dualdome.sim.channels import vehicle_channels
     from dualdome.sim.recorder import Channel
-    from dualdome.sim.report import write_report
+    from dualdome.outputs.report import write_report
 
     with pytest.raises(DualdomeInputError, match="invalid channel path 'events'"):
         Channel("events")

@@ -8,7 +8,7 @@ import h5py
 import numpy as np
 
 from dualdome.paper_tables import TABLE1_LIMITS
-from dualdome.sim.commands import format_summary, run_scenario
+from dualdome.job import format_summary, run_scenario
 from dualdome.sim.scenario import parse_scenario
 from dualdome.units import FOOT, G0
 

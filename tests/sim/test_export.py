@@ -5,7 +5,7 @@ import csv
 import h5py
 import numpy as np
 
-from dualdome.sim.export import export_csv
+from dualdome.outputs.export import export_csv
 
 
 def test_csv_holds_every_channel(standin_log, tmp_path):

@@ -30,7 +30,7 @@ RECORD = textwrap.dedent("""
 
 EXPORT = textwrap.dedent("""
     import json, resource, sys
-    from dualdome.sim.export import export_csv
+    from dualdome.outputs.export import export_csv
     export_csv(sys.argv[1], sys.argv[2])
     print(json.dumps({"maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
 """)

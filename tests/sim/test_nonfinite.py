@@ -19,7 +19,7 @@ from dualdome.hardware.optics import rotation_vector_between_nb
 from dualdome.hardware.sphere import azimuth_elevation_nb
 from dualdome.sim import station as station_module
 from dualdome.sim.recorder import Recorder, failure, is_complete, n_frames, open_log
-from dualdome.sim.report import write_report
+from dualdome.outputs.report import write_report
 from dualdome.sim.station import M_ALPHA
 from standins import SCENARIO_TEXT, ConstantRateVehicle, standin_simulator
 

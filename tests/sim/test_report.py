@@ -7,7 +7,7 @@ import re
 import h5py
 import numpy as np
 
-from dualdome.sim.report import (INCH_PER_DEG, peaks_from_log, phase_intervals, read_report_peaks,
+from dualdome.outputs.report import (INCH_PER_DEG, peaks_from_log, phase_intervals, read_report_peaks,
                                  write_report)
 
 
@@ -66,7 +66,7 @@ def test_inch_scale_of_the_40_ft_sphere():
 def test_plot_envelope_keeps_every_extreme_in_few_points(tmp_path):
     # The figures of an hour-long run draw at most PLOT_POINTS points per line; what they keep
     # must be real samples, in time order, with every bin's minimum and maximum (so every peak).
-    from dualdome.sim.report import PLOT_POINTS, envelope
+    from dualdome.outputs.report import PLOT_POINTS, envelope
 
     rng = np.random.default_rng(3)
     n = 180_001

@@ -280,7 +280,7 @@ def test_an_ignored_sigint_stays_ignored(tmp_path):
 def test_the_loop_stops_between_frames_and_the_log_and_report_say_interrupted(tmp_path):
     from dualdome import interrupt
     from dualdome.sim.recorder import Recorder
-    from dualdome.sim.report import write_report
+    from dualdome.outputs.report import write_report
     from standins import SCENARIO_TEXT, ConstantRateVehicle, standin_simulator
 
     class SignalAt(ConstantRateVehicle):

@@ -48,7 +48,7 @@ tacview = false
 DRIVER = textwrap.dedent("""
     import json, resource, sys
     from pathlib import Path
-    from dualdome.sim.commands import run_scenario
+    from dualdome.job import run_scenario
     from dualdome.sim.scenario import parse_scenario
     run_scenario(parse_scenario(Path(sys.argv[1]).read_text()), Path(sys.argv[2]))
     print(json.dumps({"maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
@@ -110,7 +110,7 @@ DEFAULT_SOAK_S = float(os.environ.get("DUALDOME_DEFAULT_SOAK_S", "480"))
 DEFAULT_DRIVER = textwrap.dedent("""
     import json, resource, sys
     from pathlib import Path
-    from dualdome.sim.commands import run_scenario
+    from dualdome.job import run_scenario
     from dualdome.sim.scenario import default_scenario_text, parse_scenario
     seconds, out = float(sys.argv[1]), Path(sys.argv[2])
     text = default_scenario_text().replace("duration_s = 150.0", f"duration_s = {seconds!r}")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from dualdome.frames import quat_to_scipy
-from dualdome.sim.tacview import write_acmi
+from dualdome.outputs.tacview import write_acmi
 
 # pyacmi (test extra) is the independent, third-party ACMI reader. pyacmi 1.2.4 imports
 # the package "constantly" without declaring it: the test extra must list both.

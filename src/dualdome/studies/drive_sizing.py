@@ -119,7 +119,7 @@ def _plot(rows, chosen) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .figures import figure_png
+    from ..outputs.figures import figure_png
 
     k = [r["gain"] for r in rows]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.8))
@@ -138,7 +138,7 @@ def _plot(rows, chosen) -> bytes:
 
 
 def _html(summary, at, checks, png) -> str:
-    from .figures import img_tag
+    from ..outputs.figures import img_tag
 
     chosen, shipped = summary["chosen_gain_rad_s"], summary["shipped_gain_rad_s"]
     head = "".join(f"<th>{g}</th>" for g in GIMBAL_NAMES)

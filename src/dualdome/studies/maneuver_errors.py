@@ -43,7 +43,7 @@ import numpy as np
 from ..paper_tables import OFFSET_BETA
 from ..sim.channels import (DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, SES_ACCELS, SES_ANGLES,
                             SES_COMMANDED_RATES, SES_RATES, SES_TORQUES, station_path)
-from ..sim.report import _motion_intervals
+from ..outputs.report import _motion_intervals
 from .maneuvers import PROFILE_DIR, load_profile
 
 # The paper, Sec. 8.4: "One degree of angular separation corresponds to 4 in. of separation on
@@ -260,7 +260,7 @@ def _plot(name: str, stats: dict, phases) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .figures import figure_png
+    from ..outputs.figures import figure_png
 
     laws = list(stats)
     fig, axes = plt.subplots(3, len(laws), figsize=(6 * len(laws), 7.5), sharex=True, sharey="row", squeeze=False)
@@ -302,7 +302,7 @@ def _plot(name: str, stats: dict, phases) -> bytes:
 
 def maneuver_part(*, quick: bool = False, gains: dict | None = None, progress=None):
     """Run part (b); returns (summary, [(file name, png bytes)], html fragment)."""
-    from .figures import img_tag
+    from ..outputs.figures import img_tag
 
     gains = gains or {"eq3": 10.0, "eq4": 40.0}
     names = QUICK_PROFILES if quick else PROFILES

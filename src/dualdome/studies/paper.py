@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..gimbal.dynamics import GIMBAL_NAMES
-from .figures import figure_png, img_tag
+from ..outputs.figures import figure_png, img_tag
 from .table2 import DesignCheck, GainSweep, Table2Grid, design_check, sweep_gain
 
 # The original design specification the paper's finding is measured against: a gimbal set

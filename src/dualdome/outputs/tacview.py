@@ -22,9 +22,9 @@ import numpy as np
 
 from ..frames import euler321_from_quat
 from ..units import FOOT
-from .channels import LOS_BODY, RANGE, station_path
-from .recorder import n_frames, open_log, read_blocks
-from .runfolder import write_replacing
+from ..sim.channels import LOS_BODY, RANGE, station_path
+from ..sim.recorder import n_frames, open_log, read_blocks
+from ..sim.runfolder import write_replacing
 
 OBJECT_IDS = ("101", "102")
 COLORS = ("Blue", "Red")

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DualdomeInputError, LogWriteError
-from .recorder import channel_paths, n_frames, open_log
+from ..sim.recorder import channel_paths, n_frames, open_log
 
 
 ROWS_PER_BLOCK = 1000     # frames read and written at a time: memory stays flat in the log's length

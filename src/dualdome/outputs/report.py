@@ -41,12 +41,12 @@ import numpy as np
 
 from ..hardware.sphere import Sphere
 from ..units import FOOT
-from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, PHASE, RANGE, RANGE_RATE,
+from ..sim.channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, PHASE, RANGE, RANGE_RATE,
                        SES_ACCELS, SES_ANGLES, SES_RATES, SES_TORQUES, TABLE1_RANGE_RATE,
                        TABLE1_RANGE, TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE, station_path)
-from .events import events_from_log
-from .recorder import failure, interruption, is_complete, n_frames, open_log, read_blocks
-from .runfolder import write_replacing
+from ..sim.events import events_from_log
+from ..sim.recorder import failure, interruption, is_complete, n_frames, open_log, read_blocks
+from ..sim.runfolder import write_replacing
 
 INCH_PER_DEG = Sphere().inches_per_degree       # 4.19 in on the 40-ft sphere; the paper (Sec. 8.4) says 4 in
 ALPHA_MOVING = 1e-9                              # |alpha_dot| above this, rad/s: fourth gimbal moving
@@ -261,7 +261,7 @@ def _relative_climb_peak(log, vehicles, t, n) -> Peak:
 
 def lock_frames_from_log(log_path) -> dict[str, int]:
     """Per station, the number of logged frames whose commands were within the gimbal-lock margin."""
-    from .station import SES_LOCK_FLAG
+    from ..sim.station import SES_LOCK_FLAG
 
     with open_log(log_path) as log:
         n = n_frames(log)

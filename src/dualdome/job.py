@@ -1,8 +1,4 @@
-"""The ``run`` and ``export`` subcommands of the ``dualdome`` command.
-
-``register(subparsers)`` adds them; :mod:`dualdome.cli` calls it. The paper's study
-(``dualdome study paper``) is registered the same way by the studies layer
-(``dualdome.studies``), beside these.
+"""The run job: fly a scenario and write its run folder (what ``dualdome run`` does).
 
 A run folder holds::
 
@@ -10,6 +6,8 @@ A run folder holds::
     report.html       the self-contained report
     replay.txt.acmi   the Tacview replay
     csv/              after ``dualdome export RUN --csv``
+
+The command line itself (arguments, exit statuses) is :mod:`dualdome.cli`.
 """
 
 from __future__ import annotations
@@ -19,12 +17,12 @@ import sys
 import time
 from pathlib import Path
 
-from .. import interrupt
-from ..errors import DualdomeInputError, LogWriteError, NonFiniteError
-from .channels import DELTA_DIFFERENCES
-from .recorder import Recorder
-from .runfolder import RunFolder
-from .scenario import load_scenario, source_toml, with_overrides
+from . import interrupt
+from .errors import DualdomeInputError, LogWriteError, NonFiniteError
+from .sim.channels import DELTA_DIFFERENCES
+from .sim.recorder import Recorder
+from .sim.runfolder import RunFolder
+from .sim.scenario import source_toml
 
 LOG_NAME = "log.h5"
 REPORT_NAME = "report.html"
@@ -32,36 +30,6 @@ REPLAY_NAME = "replay.txt.acmi"
 CSV_DIR = "csv"
 RUN_OUTPUTS = (LOG_NAME, REPORT_NAME, REPLAY_NAME, CSV_DIR)
 DEFAULT_OUT = Path("dualdome-run")
-
-
-def register(subparsers) -> None:
-    """Add ``run`` and ``export`` to the ``dualdome`` argument parser."""
-    run = subparsers.add_parser(
-        "run", help="fly a scenario through the dual simulator (default: the embedded one)",
-        description="Fly both aircraft and both stations of a scenario; write the run log, "
-                    "the report and a Tacview replay into a run folder and print a summary.")
-    run.add_argument("scenario", nargs="?", type=Path, default=None, metavar="SCENARIO.toml",
-                     help="scenario file (default: the embedded default scenario)")
-    run.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                     help=f"run folder (default ./{DEFAULT_OUT})")
-    run.add_argument("--force", action="store_true", help="overwrite the outputs of an existing run folder")
-    run.add_argument("--servos", choices=("model", "perfect"), default=None,
-                     help="override every station's servo model")
-    run.add_argument("--duration", type=float, default=None, metavar="S",
-                     help="override the scenario's duration, s; the range of duration_s: (0, 36000], "
-                          "at least one frame")
-    run.add_argument("--no-progress", action="store_true", help="no progress bar")
-    run.set_defaults(func=run_command)
-
-    export = subparsers.add_parser("export", help="convert a run log to other formats",
-                                   description="Convert the log of a run folder (or a log file).")
-    export.add_argument("run", type=Path, metavar="RUN", help="run folder or log file")
-    export.add_argument("--csv", action="store_true", required=True,
-                        help="write one CSV per vehicle/station into RUN/csv/")
-    export.set_defaults(func=export_command)
-
-
-# ---------------------------------------------------------------------- run
 
 
 def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None = None,
@@ -80,7 +48,7 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
     and no half-written file. A log that cannot be written (a full disk) raises
     :class:`LogWriteError`, the log readable up to its last flush, no report or replay.
     """
-    from .build import build_simulator
+    from .sim.build import build_simulator
 
     try:
         folder = RunFolder(out, RUN_OUTPUTS, force=force)
@@ -99,8 +67,8 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
 
 
 def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict:
-    from .report import lock_frames_from_log, peaks_from_log, write_report
-    from .tacview import write_acmi
+    from .outputs.report import lock_frames_from_log, peaks_from_log, write_report
+    from .outputs.tacview import write_acmi
 
     log_path = out / LOG_NAME
     attrs = {"scenario_toml": source_toml(scenario), "title": scenario.title,
@@ -156,8 +124,8 @@ def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict
 
 def _logged_events(log_path) -> list:
     """The events as the log holds them (what the report shows too)."""
-    from .events import events_from_log
-    from .recorder import open_log
+    from .sim.events import events_from_log
+    from .sim.recorder import open_log
 
     with open_log(log_path) as log:
         return events_from_log(log)
@@ -193,7 +161,7 @@ def format_summary(summary: dict) -> str:
     for p in peaks:
         if p.channel.endswith(DELTA_DIFFERENCES):
             by_station.setdefault(p.channel.split("/")[0], []).append(p)
-    from .report import INCH_PER_DEG
+    from .outputs.report import INCH_PER_DEG
 
     for s, ps in by_station.items():
         parts = ", ".join(f"|Δ{p.component[1]}| {math.degrees(p.peak):.3g} deg "
@@ -201,11 +169,11 @@ def format_summary(summary: dict) -> str:
         lines.append(f"station {s}: peak component difference B - V0 {parts}")
     for s, n in summary.get("lock_frames", {}).items():
         if n:
-            from ..gimbal.kinematics import LOCK_MARGIN_COS
+            from .gimbal.kinematics import LOCK_MARGIN_COS
 
             lines.append(f"station {s}: {n} frames within the gimbal-lock margin (|cos theta| < "
                          f"{LOCK_MARGIN_COS:g}; rates from the bounded regularised inverse)")
-    from .report import exceedance_lines
+    from .outputs.report import exceedance_lines
 
     # Signed, in the report's units (deg/s^2, ft/s, ...): "-4.95 < -3 g", not "4.95 > 10 g".
     crossed = exceedance_lines(peaks)
@@ -220,40 +188,3 @@ def format_summary(summary: dict) -> str:
                      f"(on_ground_impact = \"stop\"; the log is complete up to that frame)")
     lines.append("wrote " + ", ".join(str(o) for o in summary["outputs"]))
     return "\n".join(lines)
-
-
-def run_command(args) -> int:
-    try:
-        scenario = load_scenario(args.scenario)
-        if args.duration is not None:
-            # Through the scenario's own validation: the same range as duration_s in a file.
-            scenario = with_overrides(scenario, {"duration_s": ("--duration", args.duration)})
-        summary = run_scenario(scenario, args.out, force=args.force, servos=args.servos,
-                               progress=not args.no_progress)
-        interrupt.checkpoint("after the run")
-    except NonFiniteError as exc:
-        print(f"dualdome run: error: {exc}", file=sys.stderr)
-        return 1
-    except interrupt.Interrupted as exc:
-        if not exc.when and exc.t is None:
-            exc.when, exc.note = "during start-up", "nothing written"
-        elif exc.when == "after the run":
-            exc.note = "log, report and replay complete; no summary printed"
-        raise
-    print(format_summary(summary))
-    return 0
-
-
-# ---------------------------------------------------------------------- export
-
-
-def export_command(args) -> int:
-    from .export import export_csv
-
-    run = args.run
-    log_path = run / LOG_NAME if run.is_dir() else run
-    if not log_path.is_file():
-        raise DualdomeInputError(f"RUN: no run log at {log_path}")
-    files = export_csv(log_path, log_path.parent / CSV_DIR)
-    print("wrote " + ", ".join(str(f) for f in files))
-    return 0
