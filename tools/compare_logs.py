@@ -1,0 +1,71 @@
+"""Compare two run logs channel by channel: ``python tools/compare_logs.py BEFORE.h5 AFTER.h5``.
+
+For every channel both logs hold (same path, same shape) it prints the largest difference
+relative to the channel's own scale, max |a - b| / max(|a|, tiny), and exits 1 when any
+exceeds ``--rtol`` (default 1e-12) or a channel is in one log only (listed, not an error
+with ``--allow-missing``). Used to show that a refactoring left the default run's log as it was.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import h5py
+import numpy as np
+
+
+def channels(f: h5py.File) -> dict[str, h5py.Dataset]:
+    out = {}
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Dataset):
+            out[name] = obj
+    f.visititems(visit)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("before")
+    ap.add_argument("after")
+    ap.add_argument("--rtol", type=float, default=1e-12)
+    ap.add_argument("--allow-missing", action="store_true")
+    args = ap.parse_args(argv)
+    with h5py.File(args.before, "r") as fa, h5py.File(args.after, "r") as fb:
+        ca, cb = channels(fa), channels(fb)
+        worst, bad = 0.0, []
+        for name in sorted(set(ca) & set(cb)):
+            a, b = ca[name][()], cb[name][()]
+            if a.dtype.kind not in "fiub":
+                same = np.array_equal(a, b)
+                if not same:
+                    bad.append(f"{name}: differs")
+                continue
+            if a.shape != b.shape:
+                bad.append(f"{name}: shape {a.shape} vs {b.shape}")
+                continue
+            a = a.astype(float)
+            b = b.astype(float)
+            scale = max(float(np.nanmax(np.abs(a))) if a.size else 0.0, 1e-300)
+            both_nan = np.isnan(a) & np.isnan(b)
+            d = np.where(both_nan, 0.0, np.abs(a - b))
+            rel = float(np.nanmax(d)) / scale if d.size else 0.0
+            worst = max(worst, rel)
+            if not rel <= args.rtol:
+                bad.append(f"{name}: max |a - b| / max |a| = {rel:.3g}")
+        only_a = sorted(set(ca) - set(cb))
+        only_b = sorted(set(cb) - set(ca))
+    print(f"{len(set(ca) & set(cb))} channels compared; worst relative difference {worst:.3g}")
+    for line in bad:
+        print("  DIFFERENT " + line)
+    for name in only_a:
+        print(f"  only in {args.before}: {name}")
+    for name in only_b:
+        print(f"  only in {args.after}: {name}")
+    missing = (only_a or only_b) and not args.allow_missing
+    return 1 if bad or missing else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
