@@ -13,6 +13,7 @@ from pathlib import Path
 
 from . import interrupt
 from .errors import DualdomeInputError, LogWriteError, NonFiniteError
+from .hardware.servo_models import SERVO_MODEL_NAMES
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -64,7 +65,7 @@ MAX_STEPS = 1e6
 
 
 def _add_gimbal(sub) -> None:
-    from .gimbal.drive_laws import LAWS
+    from .gimbal.drive_laws import LAWS, default_gain, default_law_name
     from .gimbal.tracker import DEFAULT_DT, DEFAULT_LAG, TABLE2_PRESETS
 
     p = sub.add_parser(
@@ -77,9 +78,11 @@ def _add_gimbal(sub) -> None:
                      help=f"body rates, rad/s, each in [-{MAX_RATE:g}, {MAX_RATE:g}]")
     src.add_argument("--preset", choices=sorted(TABLE2_PRESETS), default=None,
                      help="a Table 2 rate vector (default roll6pitch3 = (6, 3, 0) rad/s)")
-    p.add_argument("--law", default="eq4", choices=sorted(LAWS), help="fourth-axis drive law (default eq4)")
-    p.add_argument("--gain", type=bounded(0.0, MAX_GAIN), default=50.0,
-                   help=range_help("drive-law gain K, rad/s", 0.0, MAX_GAIN))
+    p.add_argument("--law", default=default_law_name(), choices=sorted(LAWS),
+                   help=f"fourth-axis drive law (default {default_law_name()}, the station's)")
+    p.add_argument("--gain", type=bounded(0.0, MAX_GAIN), default=default_gain(),
+                   help=range_help("drive-law gain K, rad/s", 0.0, MAX_GAIN) +
+                   f" (default {default_gain():g}, the station's: data/station_defaults.toml)")
     p.add_argument("--duration", type=bounded(0.0, MAX_DURATION, lo_open=True), default=10.0,
                    help=range_help("seconds", 0.0, MAX_DURATION, lo_open=True) +
                    f"; at most {MAX_STEPS:.0e} steps of --dt")
@@ -211,7 +214,7 @@ def _add_run_export(subparsers) -> None:
     run.add_argument("--out", type=Path, default=DEFAULT_OUT,
                      help=f"run folder (default ./{DEFAULT_OUT})")
     run.add_argument("--force", action="store_true", help="overwrite the outputs of an existing run folder")
-    run.add_argument("--servos", choices=("model", "perfect"), default=None,
+    run.add_argument("--servos", choices=SERVO_MODEL_NAMES, default=None,
                      help="override every station's servo model")
     run.add_argument("--duration", type=float, default=None, metavar="S",
                      help="override the scenario's duration, s; the range of duration_s: (0, 36000], "

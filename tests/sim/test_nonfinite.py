@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from dualdome.errors import NonFiniteError
-from dualdome.gimbal.drive_laws import LAW_EQ2, LAW_EQ3, LAW_EQ4, alpha_rate_nb, drive_direction_nb
+from dualdome.gimbal.drive_laws import LAW_CODES, alpha_rate_nb, drive_direction_nb
 from dualdome.gimbal.kinematics import min_theta_nb
 from dualdome.hardware.optics import rotation_vector_between_nb
 from dualdome.hardware.sphere import azimuth_elevation_nb
@@ -41,7 +41,7 @@ def test_rotation_vector_between_nan_inputs_is_nan_not_zero():
 def test_drive_laws_and_min_theta_return_nan_for_nan():
     assert math.isnan(drive_direction_nb(NAN, 0.3))
     assert math.isnan(drive_direction_nb(0.3, NAN))
-    for law in (LAW_EQ2, LAW_EQ3, LAW_EQ4):
+    for law in (LAW_CODES["eq2"], LAW_CODES["eq3"], LAW_CODES["eq4"]):
         assert math.isnan(alpha_rate_nb(law, 1.0, math.radians(60.0), NAN, 0.2, 0.0))
     c = np.eye(3)
     c[2, 1] = NAN                     # the row min_theta reads (the yaw axis in mount axes)

@@ -1,6 +1,9 @@
-"""Drive laws of the redundant fourth (alpha) axis, paper Section 8.1, Eqs. (2)-(4).
+"""Drive laws of the redundant fourth (alpha) axis, paper Section 8.1, Eqs. (2)-(4): the registry.
 
-Every law commands ``alpha_dot = f(theta) * sgn(sin theta * sin phi)`` (rad/s).
+Every law commands ``alpha_dot = f(theta) * sgn(sin theta * sin phi)`` (rad/s). The
+direction is common to all and lives here; each law's magnitude ``f(theta)`` is one module
+of :mod:`dualdome.gimbal.laws` (``frozen``, ``eq2``, ``eq2c``, ``eq3``, ``eq4``: the paper's
+equations there), found at import and listed in :data:`LAWS`.
 
 Direction. In this package's convention (passive matrices, Eq. 1,
 ``C = [psi]_z [theta]_y [phi]_x [beta]_y [alpha]_x``) the pitch-gimbal angle at fixed
@@ -9,16 +12,24 @@ attitude moves with alpha as ``d theta / d alpha = -sin(beta) sin(phi)`` (derive
 sign factor ``sgn(sin theta sin phi)`` always drives |theta| down. The paper writes
 ``sgn(-sin theta sin phi)`` in its own angle senses; the physics is the same.
 
-Magnitudes ``f(theta)`` (``gain`` K in rad/s, ``cone`` in rad, default 60 deg = 90 deg - beta):
+Dispatch. The numba frame kernels (``sim.station.interface_frame_nb``) call
+:func:`alpha_rate_for_attitude_nb` with the law as an integer ``code`` (its place in
+:data:`LAWS`), so that a station's law rides in its float parameter array and the kernels
+keep one signature whatever the law. The dispatch is built once, at import, as a chain of
+small closures, one per law (``if law == code: return kernel(...)``, else the next link);
+numba inlines the chain and caches each link (a closure's cache key holds its captured
+values, so a new or reordered law gets new code). Measured against the alternative, the
+law's njit function as a first-class argument of the kernels: that would change the
+signature of every kernel between the station and the law (the station's parameter array
+cannot hold a function), numba's first-class function types are still "experimental"
+(a warning at every cold compile), and the frame cost is the same (one call a frame).
+A code no law has gives NaN, never a silent zero (the run then stops naming the channel).
+Like every numba cache, a kernel of another module that calls this dispatch keeps its
+cached copy until its own file changes: clear the cache after adding a law.
 
-* ``Eq2``:            ``f = K |sin theta|`` (limit-cycles about a nonzero minimum of |theta|)
-* ``Eq2Constrained``: Eq. (2), but alpha_dot = 0 where K sin theta cannot be driven to zero
-  (the attitude's reachable minimum of |theta| is above zero) unless |theta| is still
-  outside the cone: the paper's "minimize theta to two different levels, one at 0 deg and
-  the other at 60 deg" (Sec. 8.1)
-* ``Eq3``:            ``f = K H``, H = 1 if |theta| >= cone else 0 (a step at the cone edge)
-* ``Eq4``:            ``f = H K sin(|theta| - cone)`` (continuous at the cone edge)
-* ``Frozen``:         ``f = 0``: a three-gimbal system, for comparison.
+The gain K: the default is the station's (``drive_gain_per_s`` of
+``data/station_defaults.toml``, chosen by the drive-sizing study there), used by
+:func:`make_law` when no gain is given, by the ``gimbal`` command and by the station.
 """
 
 from __future__ import annotations
@@ -28,18 +39,11 @@ from dataclasses import dataclass
 
 from numba import njit
 
+from ..data_files import station_defaults
 from ..errors import DualdomeInputError, require_in_range, require_positive
 from ..paper_tables import DRIVE_CONE
 from .kinematics import min_theta_nb
-
-LAW_FROZEN = 0
-LAW_EQ2 = 2
-LAW_EQ2_CONSTRAINED = 5
-LAW_EQ3 = 3
-LAW_EQ4 = 4
-
-# theta_min below this counts as "theta can be driven to zero" for the constrained Eq. (2).
-REACHABLE_ZERO = 1e-9
+from .laws import GAIN, LawSpec, discover
 
 # |sin phi| at or below this is taken as sin phi = 0 by the direction (the tie-break): phi
 # comes out of an Euler resolution of C whose rounding is ~1e-15 rad, so below this the
@@ -85,23 +89,58 @@ def drive_direction_nb(theta: float, phi: float) -> float:
     return 1.0 if x > 0.0 else -1.0
 
 
+
+# --------------------------------------------------------------------------- the registry and its dispatch
+
+LAWS: dict[str, LawSpec] = {spec.name: spec for spec in discover()}
+LAW_CODES: dict[str, int] = {name: code for code, name in enumerate(LAWS)}
+
+
+@njit(cache=True)
+def _no_law_magnitude_nb(law: int, gain: float, cone: float, theta: float, theta_min: float) -> float:
+    return math.nan           # no law has this code
+
+
+@njit(cache=True)
+def _no_law_needs_min_nb(law: int) -> bool:
+    return False
+
+
+def _link(code: int, spec: LawSpec, rest_magnitude, rest_needs_min):
+    """One link of the dispatch chain: law ``code`` here, every other code passed on."""
+    kernel, needs_min = spec.magnitude_nb, spec.needs_reachable_min
+
+    @njit(cache=True)
+    def magnitude_link_nb(law, gain, cone, theta, theta_min):
+        if law == code:
+            return kernel(gain, cone, theta, theta_min)
+        return rest_magnitude(law, gain, cone, theta, theta_min)
+
+    @njit(cache=True)
+    def needs_min_link_nb(law):
+        if law == code:
+            return needs_min
+        return rest_needs_min(law)
+
+    return magnitude_link_nb, needs_min_link_nb
+
+
+def _build_dispatch():
+    magnitude, needs_min = _no_law_magnitude_nb, _no_law_needs_min_nb
+    for name, code in reversed(LAW_CODES.items()):     # the first law is the first test
+        magnitude, needs_min = _link(code, LAWS[name], magnitude, needs_min)
+    return magnitude, needs_min
+
+
+_magnitude_dispatch_nb, _needs_reachable_min_nb = _build_dispatch()
+
+
 @njit(cache=True)
 def drive_magnitude_nb(law: int, gain: float, cone: float, theta: float, theta_min: float) -> float:
-    """``f(theta)`` of law ``law`` (rad/s); ``theta_min``: the attitude's reachable min |theta| (rad)."""
-    a = abs(theta)
-    if not math.isfinite(a):
-        return math.nan          # the comparisons below would return a finite 0 for NaN
-    if law == LAW_EQ2:
-        return gain * abs(math.sin(theta))
-    if law == LAW_EQ2_CONSTRAINED:
-        if theta_min <= REACHABLE_ZERO or a > cone:
-            return gain * abs(math.sin(theta))
-        return 0.0
-    if law == LAW_EQ3:
-        return gain if a >= cone else 0.0
-    if law == LAW_EQ4:
-        return gain * math.sin(a - cone) if a >= cone else 0.0
-    return 0.0
+    """``f(theta)`` of the law coded ``law`` (rad/s); ``theta_min``: the attitude's reachable min |theta| (rad)."""
+    if not math.isfinite(theta):
+        return math.nan          # a law's comparisons would return a finite 0 for NaN
+    return _magnitude_dispatch_nb(law, gain, cone, theta, theta_min)
 
 
 @njit(cache=True)
@@ -116,19 +155,32 @@ def alpha_rate_for_attitude_nb(law: int, gain: float, cone: float, c, beta: floa
                                theta: float, phi: float) -> float:
     """``alpha_dot`` (rad/s) at attitude C (mount -> transparency) and gimbal angles theta, phi (rad).
 
-    Only the constrained Eq. (2) needs the attitude (its reachable minimum of |theta|).
+    The attitude's reachable minimum of |theta| is searched only for a law that needs it.
     """
-    theta_min = min_theta_nb(c, beta)[0] if law == LAW_EQ2_CONSTRAINED else 0.0
+    theta_min = min_theta_nb(c, beta)[0] if _needs_reachable_min_nb(law) else 0.0
     return alpha_rate_nb(law, gain, cone, theta, phi, theta_min)
+
+
+# --------------------------------------------------------------------------- the checked class
+
+
+def default_gain() -> float:
+    """The default drive-law gain K, rad/s (``drive_gain_per_s`` of ``data/station_defaults.toml``)."""
+    return float(station_defaults().drive_gain_per_s)
+
+
+def default_law_name() -> str:
+    """The default drive law (``drive_law`` of ``data/station_defaults.toml``)."""
+    return station_defaults().drive_law
 
 
 @dataclass(frozen=True)
 class DriveLaw:
-    """A fourth-axis drive law: its code, gain K (rad/s) and cone angle (rad)."""
+    """A fourth-axis drive law with its parameters: gain K (rad/s), cone angle (rad), name and code."""
 
-    gain: float = 1.0
+    gain: float
     cone: float = DRIVE_CONE
-    code: int = LAW_FROZEN
+    code: int = LAW_CODES["frozen"]
     name: str = "frozen"
 
     def __post_init__(self):
@@ -136,43 +188,37 @@ class DriveLaw:
         object.__setattr__(self, "gain", require_positive("gain", self.gain, allow_zero=True))
         object.__setattr__(self, "cone", require_in_range("cone", self.cone, 0.0, 0.5 * math.pi, lo_open=True))
 
+    @property
+    def spec(self) -> LawSpec:
+        """The law's record: equation, formula, parameters, kernel."""
+        return LAWS[self.name]
+
     def __call__(self, theta: float, phi: float, theta_min: float = 0.0) -> float:
         """``alpha_dot`` (rad/s) for gimbal angles theta, phi (rad) and reachable min |theta| (rad)."""
         return alpha_rate_nb(self.code, self.gain, self.cone, float(theta), float(phi), float(theta_min))
 
 
-def Frozen(gain: float = 0.0, cone: float = DRIVE_CONE) -> DriveLaw:
-    """alpha held: the three-gimbal system the fourth axis improves on."""
-    return DriveLaw(gain, cone, LAW_FROZEN, "frozen")
+def make_law(name: str, gain: float | None = None, cone: float = DRIVE_CONE) -> DriveLaw:
+    """The law named ``name`` (a key of :data:`LAWS`) with gain K (rad/s) and cone (rad).
+
+    ``gain`` None: :func:`default_gain` for a law with a gain, 0 for one without (``frozen``).
+    """
+    key = name.lower() if isinstance(name, str) else None
+    if key not in LAWS:
+        raise DualdomeInputError(f"law: unknown drive law {name!r}; choose one of {', '.join(LAWS)}")
+    if gain is None:
+        gain = default_gain() if GAIN in LAWS[key].parameters else 0.0
+    return DriveLaw(gain, cone, LAW_CODES[key], key)
 
 
-def Eq2(gain: float, cone: float = DRIVE_CONE) -> DriveLaw:
-    """Eq. (2): ``f = K |sin theta|``."""
-    return DriveLaw(gain, cone, LAW_EQ2, "eq2")
+def _factory(name: str):
+    def factory(gain: float | None = None, cone: float = DRIVE_CONE) -> DriveLaw:
+        return make_law(name, gain, cone)
+
+    factory.__name__ = factory.__qualname__ = name
+    factory.__doc__ = f"{LAWS[name].equation or name}: {LAWS[name].formula} (gain None: the default K)."
+    return factory
 
 
-def Eq2Constrained(gain: float, cone: float = DRIVE_CONE) -> DriveLaw:
-    """Section 8.1's first fix: Eq. (2) with alpha_dot = 0 where sin theta cannot reach zero."""
-    return DriveLaw(gain, cone, LAW_EQ2_CONSTRAINED, "eq2c")
-
-
-def Eq3(gain: float, cone: float = DRIVE_CONE) -> DriveLaw:
-    """Eq. (3): ``f = K H(|theta| - cone)``, a step at the cone."""
-    return DriveLaw(gain, cone, LAW_EQ3, "eq3")
-
-
-def Eq4(gain: float, cone: float = DRIVE_CONE) -> DriveLaw:
-    """Eq. (4): ``f = H K sin(|theta| - cone)``."""
-    return DriveLaw(gain, cone, LAW_EQ4, "eq4")
-
-
-LAWS = {"frozen": Frozen, "eq2": Eq2, "eq2c": Eq2Constrained, "eq3": Eq3, "eq4": Eq4}
-
-
-def make_law(name: str, gain: float, cone: float = DRIVE_CONE) -> DriveLaw:
-    """Law by name (``frozen``, ``eq2``, ``eq2c``, ``eq3``, ``eq4``)."""
-    try:
-        factory = LAWS[name.lower()]
-    except (KeyError, AttributeError):
-        raise DualdomeInputError(f"law: unknown drive law {name!r}; choose one of {', '.join(LAWS)}") from None
-    return factory(gain, cone)
+# The paper's names, for code that builds a law directly.
+Frozen, Eq2, Eq2Constrained, Eq3, Eq4 = (_factory(n) for n in ("frozen", "eq2", "eq2c", "eq3", "eq4"))

@@ -29,6 +29,8 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr
                       StrictStr, ValidationError, field_validator, model_validator)
 
 from ..errors import DualdomeInputError
+from ..gimbal.drive_laws import LAWS
+from ..hardware.servo_models import SERVO_MODEL_NAMES
 from ..schema import Count, Number, describe
 from ..textio import parse_toml, read_text_file
 
@@ -181,7 +183,7 @@ VehicleConfig = Annotated[Union[JSBSimVehicleConfig, PrescribedVehicleConfig],
 
 # --------------------------------------------------------------------------- stations
 
-DriveLaw = Literal["eq2", "eq2c", "eq3", "eq4", "frozen"]   # names of gimbal.drive_laws.LAWS
+DriveLaw = Literal[tuple(LAWS)]   # the names of the registered drive laws (dualdome.gimbal.laws)
 
 
 def _below_ninety(value):
@@ -202,7 +204,7 @@ class StationConfig(_Model):
     drive_law: DriveLaw | None = None
     drive_gain_per_s: Number | None = Field(None, ge=0.0, le=1000.0)
     alpha0_deg: Number | None = Field(None, ge=-360.0, le=360.0)
-    servos: Literal["model", "perfect"] = "model"
+    servos: Literal[SERVO_MODEL_NAMES] = "model"
     servo_file: StrictStr | None = Field(None, min_length=1)
     inertia_file: StrictStr | None = Field(None, min_length=1)
     projection_file: StrictStr | None = Field(None, min_length=1)
