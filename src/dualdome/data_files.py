@@ -32,7 +32,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, RootModel, ValidationError, model_validator
 
 from .errors import DualdomeInputError
 from .schema import Number, describe
@@ -103,7 +103,7 @@ class StationDefaultsFile(DataTable):
     alpha0_deg: Literal["min_theta"] | Number
 
 
-def station_defaults() -> StationDefaultsFile:
+def station_defaults_file() -> StationDefaultsFile:
     """The packaged ``station_defaults.toml``."""
     return load_packaged(StationDefaultsFile, "station_defaults.toml")
 
@@ -172,3 +172,76 @@ def buffet_file() -> BuffetFile:
 def gsuit_file() -> GSuitFile:
     """The packaged ``gsuit.toml``."""
     return load_packaged(GSuitFile, "gsuit.toml")
+
+
+# --------------------------------------------------------------------------- manoeuvre profiles
+
+
+class ProfileEntry(DataTable):
+    """One shipped body-rate profile: its CSV file and how it was flown."""
+
+    file: Annotated[str, Field(pattern=r"^[A-Za-z0-9_]+\.csv$")]
+    start_altitude_ft: Positive
+    start_mach: Positive
+    load_factor_command_g: Positive
+    roll_rate_command_deg_s: Positive
+    g_onset_g_s: Positive
+    turn_deg: Positive | None = None
+    descent_angle_deg: Annotated[Number, Field(ge=-90.0, le=0.0)] | None = None
+
+
+class ProfileIndexFile(RootModel[dict[str, ProfileEntry]]):
+    """``profiles/index.toml``: one table per shipped profile, named as the profile."""
+
+    model_config = ConfigDict(frozen=True)
+
+    @model_validator(mode="after")
+    def _file_named_as_profile(self):
+        wrong = [f"{name}.file" for name, entry in self.root.items() if entry.file != f"{name}.csv"]
+        if wrong:
+            raise ValueError(f"{', '.join(wrong)}: must be the profile's name with .csv")
+        return self
+
+
+def profile_index() -> dict[str, ProfileEntry]:
+    """The shipped manoeuvre profiles (``profiles/index.toml``): name -> entry."""
+    return load_packaged(ProfileIndexFile, "profiles/index.toml").root
+
+
+# --------------------------------------------------------------------------- aircraft
+
+
+class FlightControlTable(DataTable):
+    """What the pilots need of the aircraft's flight-control system."""
+
+    roll_rate_norm_per_rad_s: Positive
+    elevator_min: Annotated[Number, Field(ge=-1.0, lt=0.0)]
+    elevator_max: Annotated[Number, Field(gt=0.0, le=1.0)]
+    full_aft_stick_load_factor_g: Annotated[Number, Field(gt=1.0)]
+
+
+class PilotLoopsTable(DataTable):
+    """The pilots' outer-loop gains tuned on the aircraft."""
+
+    nz_kp_per_g: NonNegative
+    nz_ki_per_g_s: NonNegative
+    roll_kp_per_s: Positive
+    speed_kp_per_m_s: NonNegative
+    speed_ki_per_m: NonNegative
+    response_lag_s: NonNegative
+
+
+class AircraftFile(DataTable):
+    """``aircraft/<name>.toml``: an aircraft's flight-control system and the pilots' gains on it."""
+
+    fcs: FlightControlTable
+    loops: PilotLoopsTable
+
+
+def aircraft_file(name: str = "f16") -> AircraftFile:
+    """The packaged aircraft file ``aircraft/<name>.toml``."""
+    path = packaged_path(f"aircraft/{name}.toml")
+    if not path.is_file():
+        shipped = sorted(p.stem for p in path.parent.glob("*.toml"))
+        raise DualdomeInputError(f"aircraft: no data file for {name!r}; shipped: {shipped}")
+    return load_packaged(AircraftFile, f"aircraft/{name}.toml")

@@ -104,16 +104,33 @@ def test_bad_beta_and_state_are_refused():
 
 
 def test_hot_loop_kernel_equals_the_readable_one():
-    from dualdome.gimbal.dynamics import forward_dynamics_fast_nb, mass_matrix_bias_into_nb, mass_matrix_bias_nb
+    # The readable versions are the oracles of tests/gimbal/dynamics_oracles.py.
+    from dynamics_oracles import mass_matrix_bias, solve_spd
+
+    from dualdome.gimbal.dynamics import mass_matrix_bias_into_nb
 
     rng = np.random.default_rng(21)
     for _ in range(200):
         q, v, t = rng.uniform(-4, 4, 4), rng.normal(0, 3, 4), rng.normal(0, 5, 4)
         beta = rng.uniform(0.05, 1.5)
         inertias = rng.uniform(0.05, 2.0, (4, 3))
-        mass, bias = mass_matrix_bias_nb(q, v, inertias, beta)
+        mass, bias = mass_matrix_bias(q, v, inertias, beta)
         m2, b2 = np.empty((4, 4)), np.empty(4)
         mass_matrix_bias_into_nb(q, v, inertias, beta, m2, b2, np.empty((4, 3, 3)), np.empty((4, 3)), np.empty((3, 3)))
         assert np.allclose(m2, mass, rtol=1e-13, atol=1e-14) and np.allclose(b2, bias, rtol=1e-12, atol=1e-13)
-        assert np.allclose(forward_dynamics_fast_nb(q, v, t, inertias, beta),
-                           forward_dynamics_nb(q, v, t, inertias, beta), rtol=1e-10, atol=1e-12)
+        assert np.allclose(forward_dynamics_nb(q, v, t, inertias, beta),
+                           solve_spd(mass, t - bias), rtol=1e-10, atol=1e-12)
+
+
+def test_the_spd_solver_against_a_textbook_cholesky_and_lapack():
+    from dynamics_oracles import solve_spd
+
+    from dualdome.gimbal.dynamics import solve_spd4_nb
+
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        r = rng.normal(0, 1, (4, 4))
+        a, b = r @ r.T + 0.1 * np.eye(4), rng.normal(0, 3, 4)
+        x = solve_spd4_nb(a, b)
+        assert np.allclose(x, solve_spd(a, b), rtol=1e-10, atol=1e-12)
+        assert np.allclose(x, np.linalg.solve(a, b), rtol=1e-9, atol=1e-11)

@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from dualdome.data_files import station_defaults
+from dualdome.data_files import station_defaults_file
 from dualdome.errors import DualdomeInputError
 from dualdome.gimbal.drive_laws import LAW_CODES, LAWS, default_gain, drive_magnitude_nb, make_law
 from dualdome.gimbal.laws import GAIN
@@ -44,7 +44,7 @@ def test_a_code_without_a_law_gives_nan_not_zero():
 
 
 def test_the_default_gain_is_the_stations_and_a_law_without_a_gain_gets_zero():
-    assert default_gain() == station_defaults().drive_gain_per_s
+    assert default_gain() == station_defaults_file().drive_gain_per_s
     for name, spec in LAWS.items():
         assert make_law(name).gain == (default_gain() if GAIN in spec.parameters else 0.0)
     assert make_law("EQ4", 3.0).gain == 3.0

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from ..data_files import station_defaults
+from ..data_files import station_defaults_file
 from ..errors import DualdomeInputError, require_in_range, require_positive
 from ..paper_tables import DRIVE_CONE
 from .kinematics import min_theta_nb
@@ -166,12 +166,12 @@ def alpha_rate_for_attitude_nb(law: int, gain: float, cone: float, c, beta: floa
 
 def default_gain() -> float:
     """The default drive-law gain K, rad/s (``drive_gain_per_s`` of ``data/station_defaults.toml``)."""
-    return float(station_defaults().drive_gain_per_s)
+    return float(station_defaults_file().drive_gain_per_s)
 
 
 def default_law_name() -> str:
     """The default drive law (``drive_law`` of ``data/station_defaults.toml``)."""
-    return station_defaults().drive_law
+    return station_defaults_file().drive_law
 
 
 @dataclass(frozen=True)

@@ -116,33 +116,18 @@ def body_kinematics_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarr
 
 
 @njit(cache=True)
-def mass_matrix_bias_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarray, beta: float):
-    """``(M, h)`` of ``M(q) qddot + h(q, qdot) = T``: (4, 4) kg m^2 and (4,) N m."""
-    axes, omega, bias_acc, inertia_t = body_kinematics_nb(angles, rates, inertias, beta)
-    mass = np.zeros((4, 4))
-    bias = np.zeros(4)
-    for k in range(4):
-        ik = inertia_t[k]
-        hdot_bias = ik @ bias_acc[k] + cross3(omega[k], ik @ omega[k])
-        for j in range(k + 1):
-            iu = ik @ axes[j]
-            for i in range(k + 1):
-                mass[i, j] += axes[i, 0] * iu[0] + axes[i, 1] * iu[1] + axes[i, 2] * iu[2]
-        for i in range(k + 1):
-            bias[i] += axes[i, 0] * hdot_bias[0] + axes[i, 1] * hdot_bias[1] + axes[i, 2] * hdot_bias[2]
-    return mass, bias
-
-
-@njit(cache=True)
 def mass_matrix_bias_into_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarray, beta: float,
                              mass: np.ndarray, bias: np.ndarray, r: np.ndarray, u: np.ndarray,
                              it: np.ndarray) -> None:
-    """:func:`mass_matrix_bias_nb` for the hot loop: writes ``mass`` (4, 4) and ``bias`` (4,).
+    """``M(q)`` (4, 4) kg m^2 and ``h(q, qdot)`` (4,) N m of ``M qddot + h = T``, written into
+    ``mass`` and ``bias``: the one implementation of the mass matrix (the hot loops call it).
 
-    Same equations, written with scalar loops into caller-owned scratch arrays ``r``
-    (4, 3, 3), ``u`` (4, 3), ``it`` (3, 3): numba sends ``@`` to BLAS, whose call overhead
-    dominates at 3x3, and small allocations cost as much as the arithmetic. Tested equal
-    to the readable version.
+    Scalar loops into caller-owned scratch arrays ``r`` (4, 3, 3), ``u`` (4, 3), ``it``
+    (3, 3): numba sends ``@`` to BLAS, whose call overhead dominates at 3x3, and small
+    allocations cost as much as the arithmetic. ``M_ij = sum_{k >= max(i,j)} u_i . I_k u_j``
+    and ``h_i = sum_{k >= i} u_i . (I_k c_k + omega_k x I_k omega_k)`` (module docstring);
+    tested against a readable version built from :func:`body_kinematics_nb`
+    (tests/gimbal/dynamics_oracles.py) and against the sympy Lagrange derivation.
     """
     phi, theta, psi = angles[1], angles[2], angles[3]
     cf, sf = math.cos(phi), math.sin(phi)
@@ -225,8 +210,21 @@ def mass_matrix_bias_into_nb(angles: np.ndarray, rates: np.ndarray, inertias: np
 
 
 @njit(cache=True)
+def mass_matrix_bias_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarray, beta: float):
+    """``(M, h)`` of ``M(q) qddot + h(q, qdot) = T``: (4, 4) kg m^2 and (4,) N m, in new arrays
+    (:func:`mass_matrix_bias_into_nb` with its own scratch)."""
+    mass = np.empty((4, 4))
+    bias = np.empty(4)
+    mass_matrix_bias_into_nb(angles, rates, inertias, beta, mass, bias,
+                             np.empty((4, 3, 3)), np.empty((4, 3)), np.empty((3, 3)))
+    return mass, bias
+
+
+@njit(cache=True)
 def solve_spd4_into_nb(a: np.ndarray, b: np.ndarray, low: np.ndarray, x: np.ndarray) -> None:
-    """:func:`solve_spd4_nb` writing the solution into ``x`` (4,), ``low`` (4, 4) as scratch."""
+    """Solve ``a x = b`` for a symmetric positive-definite 4x4 ``a`` by Cholesky (no LAPACK call),
+    writing the solution into ``x`` (4,), with ``low`` (4, 4) as scratch (its lower triangle:
+    the Cholesky factor). The one SPD solver; ``x`` may be ``b`` itself."""
     for i in range(4):
         for j in range(i + 1):
             s = a[i, j]
@@ -249,46 +247,11 @@ def solve_spd4_into_nb(a: np.ndarray, b: np.ndarray, low: np.ndarray, x: np.ndar
 
 
 @njit(cache=True)
-def forward_dynamics_fast_nb(angles: np.ndarray, rates: np.ndarray, torques: np.ndarray,
-                             inertias: np.ndarray, beta: float) -> np.ndarray:
-    """:func:`forward_dynamics_nb` on the allocation-light kernel (the one the hot loops use)."""
-    mass = np.empty((4, 4))
-    bias = np.empty(4)
-    mass_matrix_bias_into_nb(angles, rates, inertias, beta, mass, bias,
-                             np.empty((4, 3, 3)), np.empty((4, 3)), np.empty((3, 3)))
-    for i in range(4):
-        bias[i] = torques[i] - bias[i]
-    out = np.empty(4)
-    solve_spd4_into_nb(mass, bias, np.zeros((4, 4)), out)
-    return out
-
-
-@njit(cache=True)
 def solve_spd4_nb(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve ``a x = b`` for a symmetric positive-definite 4x4 ``a`` by Cholesky (no LAPACK call)."""
-    n = 4
-    low = np.zeros((n, n))
-    for i in range(n):
-        for j in range(i + 1):
-            s = a[i, j]
-            for k in range(j):
-                s -= low[i, k] * low[j, k]
-            if i == j:
-                low[i, i] = math.sqrt(s)
-            else:
-                low[i, j] = s / low[j, j]
-    y = np.empty(n)
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= low[i, k] * y[k]
-        y[i] = s / low[i, i]
-    x = np.empty(n)
-    for i in range(n - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, n):
-            s -= low[k, i] * x[k]
-        x[i] = s / low[i, i]
+    """Solve ``a x = b`` for a symmetric positive-definite 4x4 ``a``: :func:`solve_spd4_into_nb`
+    into a new array."""
+    x = np.empty(4)
+    solve_spd4_into_nb(a, b, np.zeros((4, 4)), x)
     return x
 
 
@@ -297,7 +260,11 @@ def forward_dynamics_nb(angles: np.ndarray, rates: np.ndarray, torques: np.ndarr
                         inertias: np.ndarray, beta: float) -> np.ndarray:
     """Gimbal accelerations (rad/s^2) from angles, rates and the four drive torques (N m)."""
     mass, bias = mass_matrix_bias_nb(angles, rates, inertias, beta)
-    return solve_spd4_nb(mass, torques - bias)
+    for i in range(4):
+        bias[i] = torques[i] - bias[i]
+    out = np.empty(4)
+    solve_spd4_into_nb(mass, bias, np.zeros((4, 4)), out)
+    return out
 
 
 @njit(cache=True)
@@ -365,16 +332,16 @@ def alpha_momentum_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarra
 def rk4_free_step_nb(angles: np.ndarray, rates: np.ndarray, torques: np.ndarray,
                      inertias: np.ndarray, beta: float, dt: float):
     """One classical RK4 step (s) of the chain under constant drive torques; returns (angles, rates)."""
-    k1a = forward_dynamics_fast_nb(angles, rates, torques, inertias, beta)
+    k1a = forward_dynamics_nb(angles, rates, torques, inertias, beta)
     q2 = angles + 0.5 * dt * rates
     v2 = rates + 0.5 * dt * k1a
-    k2a = forward_dynamics_fast_nb(q2, v2, torques, inertias, beta)
+    k2a = forward_dynamics_nb(q2, v2, torques, inertias, beta)
     q3 = angles + 0.5 * dt * v2
     v3 = rates + 0.5 * dt * k2a
-    k3a = forward_dynamics_fast_nb(q3, v3, torques, inertias, beta)
+    k3a = forward_dynamics_nb(q3, v3, torques, inertias, beta)
     q4 = angles + dt * v3
     v4 = rates + dt * k3a
-    k4a = forward_dynamics_fast_nb(q4, v4, torques, inertias, beta)
+    k4a = forward_dynamics_nb(q4, v4, torques, inertias, beta)
     new_angles = angles + dt / 6.0 * (rates + 2.0 * v2 + 2.0 * v3 + v4)
     new_rates = rates + dt / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
     return new_angles, new_rates

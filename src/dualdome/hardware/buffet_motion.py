@@ -34,12 +34,11 @@ each image (docs/projection.md).
 from __future__ import annotations
 
 import math
-import tomllib
-from importlib import resources
 
 import numpy as np
 from numba import njit
 
+from ..data_files import buffet_file
 from ..errors import DualdomeInputError, require_in_range, require_positive
 from ..units import DEG
 from .servo import ideal_discretization
@@ -65,8 +64,7 @@ def buffet_eye_step_nb(state: np.ndarray, accel: float, ad: np.ndarray, b0: np.n
 def _load_mechanism(config: dict | None) -> dict:
     cfg = config
     if cfg is None:
-        with resources.files("dualdome.data").joinpath("buffet.toml").open("rb") as fh:
-            cfg = tomllib.load(fh)
+        cfg = buffet_file().model_dump()
     try:
         return dict(cfg["mechanism"])
     except KeyError:

@@ -1,4 +1,4 @@
-"""The one loader of the hardware data files a station is built from, read in full and validated.
+"""The models of the hardware data files a station is built from (read by :mod:`dualdome.data_files`).
 
 Three files describe one station's hardware (packaged defaults in ``dualdome/data``; a
 scenario may name its own, see :class:`dualdome.sim.scenario.StationConfig`):
@@ -9,7 +9,8 @@ scenario may name its own, see :class:`dualdome.sim.scenario.StationConfig`):
   gimbals (slug ft^2), and optionally the geometry they were estimated from;
 * ``projection.toml`` (``projection_file``): the projection geometry of both projectors.
 
-Each file is validated against a pydantic model whose field names carry the units
+Each file is read by the package's one loader (:func:`dualdome.data_files.load_data_file`)
+and validated against a pydantic model here whose field names carry the units
 (``natural_frequency_rad_s``, ``stall_torque_ft_lb``); a problem is raised as a
 :class:`~dualdome.errors.DualdomeInputError` naming the file and the field::
 
@@ -22,43 +23,32 @@ The models turn the file's units into SI for the rest of the package.
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import (BaseModel, ConfigDict, Field, ValidationError,
-                      model_validator)
+from pydantic import Field, model_validator
 
+from ..data_files import DataTable, NonNegative, Positive, Vector3, load_data_file, packaged_path
 from ..errors import DualdomeInputError
-from ..schema import Number, describe
-from ..textio import load_toml_file
+from ..schema import Number
 from ..units import FOOT_POUND, SLUG_FT2
 from .servo import DriveParams
 
 GIMBALS = ("alpha", "phi", "theta", "psi")   # outer to inner (= dualdome.gimbal.dynamics.GIMBAL_NAMES)
 
 
-Positive = Annotated[Number, Field(gt=0.0)]
-NonNegative = Annotated[Number, Field(ge=0.0)]
-Vector3 = Annotated[list[Number], Field(min_length=3, max_length=3)]
-
-
-class _Table(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
-
-
 # --------------------------------------------------------------------------- servo file
 
 
-class LoopDesign(_Table):
+class LoopDesign(DataTable):
     """The second-order response every sky-Earth servo loop is tuned to."""
 
     natural_frequency_rad_s: Positive
     damping_ratio: Annotated[Number, Field(gt=0.0, le=2.0)]
 
 
-class DriveTable(_Table):
+class DriveTable(DataTable):
     """One gimbal drive, in the file's units (see :class:`dualdome.hardware.servo.DriveParams`)."""
 
     kind: Literal["hydraulic", "torque_motor"]
@@ -79,7 +69,7 @@ class DriveTable(_Table):
                            friction_smoothing_rate=self.friction_smoothing_rate_rad_s)
 
 
-class ServoFile(_Table):
+class ServoFile(DataTable):
     """``ses_servos.toml``: the loop design and the four drives."""
 
     loop: LoopDesign
@@ -106,12 +96,12 @@ class ServoFile(_Table):
 # --------------------------------------------------------------------------- inertia file
 
 
-class Materials(_Table):
+class Materials(DataTable):
     acrylic_density_kg_m3: Positive
     aluminium_density_kg_m3: Positive
 
 
-class YawGimbalGeometry(_Table):
+class YawGimbalGeometry(DataTable):
     hemisphere_outer_diameter_in: Positive
     hemisphere_wall_in: Positive
     hemisphere_separation_in: NonNegative
@@ -126,7 +116,7 @@ class YawGimbalGeometry(_Table):
         return self
 
 
-class RingGimbalGeometry(_Table):
+class RingGimbalGeometry(DataTable):
     ring_mean_radius_in: Positive
     ring_radial_width_in: Positive
     ring_axial_height_in: Positive
@@ -139,7 +129,7 @@ class RingGimbalGeometry(_Table):
         return self
 
 
-class PrincipalMoments(_Table):
+class PrincipalMoments(DataTable):
     """(Ix, Iy, Iz) of each gimbal about its own axes, slug ft^2 (= ft-lb-sec^2, the paper's unit)."""
 
     alpha_slug_ft2: Annotated[list[Positive], Field(min_length=3, max_length=3)]
@@ -157,7 +147,7 @@ class PrincipalMoments(_Table):
         return self
 
 
-class InertiaFile(_Table):
+class InertiaFile(DataTable):
     """``ses_inertias.toml``: the four gimbals' principal moments (and the geometry behind them)."""
 
     materials: Materials | None = None
@@ -190,7 +180,7 @@ def triangle_problem(moments) -> str | None:
 # --------------------------------------------------------------------------- projection file
 
 
-class SphereTable(_Table):
+class SphereTable(DataTable):
     diameter_ft: Positive
     fov_horizontal_deg: Annotated[Number, Field(gt=0.0, le=360.0)]
     fov_elevation_max_deg: Annotated[Number, Field(ge=-90.0, le=90.0)]
@@ -203,7 +193,7 @@ class SphereTable(_Table):
         return self
 
 
-class SkyEarthTable(_Table):
+class SkyEarthTable(DataTable):
     gimbal_centre_ft: Vector3
     mount_euler321_deg: Vector3
     beta_deg: Annotated[Number, Field(gt=0.0, le=90.0)]
@@ -215,7 +205,7 @@ class SkyEarthTable(_Table):
     head_radius_ft: Positive
 
 
-class TargetImageTable(_Table):
+class TargetImageTable(DataTable):
     model_scale: Positive
     perspective_range_ft: Positive
     range_min_ft: Positive
@@ -235,7 +225,7 @@ class TargetImageTable(_Table):
         return self
 
 
-class TargetTable(_Table):
+class TargetTable(DataTable):
     mirror_centre_ft: Vector3
     tilt_deg: Annotated[Number, Field(ge=0.0, le=90.0)]
     tilt_azimuth_deg: Annotated[Number, Field(ge=-360.0, le=360.0)]
@@ -245,7 +235,7 @@ class TargetTable(_Table):
     image: TargetImageTable
 
 
-class ProjectionFile(_Table):
+class ProjectionFile(DataTable):
     """``projection.toml``: sphere, sky-Earth projector and target projector geometry."""
 
     sphere: SphereTable
@@ -255,20 +245,9 @@ class ProjectionFile(_Table):
 
 # --------------------------------------------------------------------------- loading
 
-def _problem(err: dict) -> str:
-    path = ".".join(str(p) for p in err["loc"]) or "file"
-    return f"{path}: {describe(err)}"
-
-
 _DEFAULTS = {"servo_file": "ses_servos.toml", "inertia_file": "ses_inertias.toml",
              "projection_file": "projection.toml"}
 _MODELS = {"servo_file": ServoFile, "inertia_file": InertiaFile, "projection_file": ProjectionFile}
-
-
-def packaged_path(name: str) -> Path:
-    """Path of a packaged data file (``dualdome/data/name``)."""
-    return Path(str(resources.files("dualdome") / "data" / name))
-
 
 def read_data_file(kind: str, path: str | Path | None = None):
     """Read and validate one hardware data file; ``kind`` is ``servo_file``, ``inertia_file`` or
@@ -280,13 +259,7 @@ def read_data_file(kind: str, path: str | Path | None = None):
     if kind not in _MODELS:
         raise DualdomeInputError(f"kind: must be one of {tuple(_MODELS)}, got {kind!r}")
     p = Path(path) if path is not None else packaged_path(_DEFAULTS[kind])
-    where = f"{kind} {p}"
-    data = load_toml_file(p, kind)       # UTF-8 text and TOML, or one line naming the file
-    try:
-        return _MODELS[kind].model_validate(data)
-    except ValidationError as exc:
-        problems = [_problem(e) for e in exc.errors(include_url=False)]
-        raise DualdomeInputError("\n".join(f"{where}: {q}" for q in problems)) from None
+    return load_data_file(_MODELS[kind], p, kind)
 
 
 def read_servo_file(path: str | Path | None = None) -> ServoFile:

@@ -26,24 +26,18 @@ Everything here is interface computing: vehicle state in, commands out (SI; load
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 
 import numpy as np
 from numba import njit
 
+from ..data_files import buffet_file, gsuit_file
 from ..errors import DualdomeInputError, require_positive
 from ..frames import dcm_from_quat, euler321_from_dcm
 from ..units import DEG, G0, PSI
 from ..vehicle.earth import A0, P0, atmosphere_nb
 
 TWO_PI = 2.0 * math.pi
-
-
-def _load_toml(name: str) -> dict:
-    with resources.files("dualdome.data").joinpath(name).open("rb") as fh:
-        return tomllib.load(fh)
 
 
 # ----------------------------------------------------------------------------
@@ -317,7 +311,7 @@ class BuffetModel:
     """
 
     def __init__(self, dt: float, seed: int = 0, config: dict | None = None):
-        cfg = config if config is not None else _load_toml("buffet.toml")
+        cfg = config if config is not None else buffet_file().model_dump()
         try:
             servo, bnd, spec = cfg["servo"], cfg["boundary"], cfg["spectrum"]
             self.max_accel = float(servo["max_accel_g"]) * G0
@@ -394,7 +388,7 @@ class GSuitValve:
 
     @classmethod
     def from_toml(cls, config: dict | None = None) -> "GSuitValve":
-        cfg = config if config is not None else _load_toml("gsuit.toml")
+        cfg = config if config is not None else gsuit_file().model_dump()
         try:
             s = cfg["schedule"]
             return cls(float(s["onset_g"]), float(s["slope_psi_per_g"]) * PSI, float(s["max_psi"]) * PSI)

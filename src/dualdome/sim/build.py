@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..data_files import station_defaults_file
 from ..errors import DualdomeInputError
 from ..units import FOOT, POUND_MASS
 from ..vehicle.state import VehicleState
@@ -171,11 +172,7 @@ def make_prescribed(name: str, config: PrescribedVehicleConfig, scenario: Scenar
 
 def station_defaults() -> dict:
     """The drive-law defaults of ``data/station_defaults.toml``."""
-    import tomllib
-    from importlib import resources
-
-    text = (resources.files("dualdome") / "data" / "station_defaults.toml").read_text("utf-8")
-    return tomllib.loads(text)
+    return station_defaults_file().model_dump()
 
 
 def make_station(name: str, config: StationConfig, scenario: Scenario):

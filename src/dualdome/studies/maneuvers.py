@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..data_files import profile_index
 from ..errors import DualdomeInputError, require_positive
 from ..frames import euler321_from_quat
 from ..units import FOOT
@@ -234,7 +235,7 @@ def load_profile(path) -> ManeuverRecord:
     if not path.suffix and not path.exists():
         path = PROFILE_DIR / f"{path.name}.csv"
     if not path.is_file():
-        shipped = sorted(p.stem for p in PROFILE_DIR.glob("*.csv"))
+        shipped = sorted(profile_index())
         raise DualdomeInputError(f"path: no such profile {str(path)!r}; shipped profiles: {shipped}")
     if path.suffix == ".npz":
         with np.load(path) as d:

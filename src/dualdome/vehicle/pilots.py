@@ -39,15 +39,19 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numba import njit
 
+from ..data_files import aircraft_file
 from ..errors import DualdomeInputError, require_in_range, require_number, require_positive
 from ..frames import cross3, dcm_from_quat, euler321_from_quat
 from ..units import G0
 from .state import VehicleState
 
-# Roll rate the F-16 FCS commands per unit aileron: its roll channel drives
-# p toward aileron / 0.31821 rad/s (f16.xml, fcs/roll-rate-norm).
-ROLL_RATE_PER_AILERON = 1.0 / 0.31821   # rad/s
-ELEVATOR_LIMITS = (-1.0, 0.44)          # the F-16 FCS clips the stick to these (f16.xml)
+# The aircraft the pilots fly: its flight-control system and the outer-loop gains tuned on
+# it come from its data file (data/aircraft/f16.toml: unit and source on every number).
+AIRCRAFT = aircraft_file("f16")
+# Roll rate the FCS commands per unit aileron: its roll channel drives p toward
+# aileron / fcs/roll-rate-norm rad/s.
+ROLL_RATE_PER_AILERON = 1.0 / AIRCRAFT.fcs.roll_rate_norm_per_rad_s   # rad/s
+ELEVATOR_LIMITS = (AIRCRAFT.fcs.elevator_min, AIRCRAFT.fcs.elevator_max)   # the FCS clips the stick to these
 
 
 # Small helpers: the pilots run once per 1/120 s step beside JSBSim (about 10 us a step),
@@ -101,13 +105,15 @@ class Phase:
 
 @dataclass(frozen=True)
 class LoopGains:
-    """Gains of the outer loops shared by all pilots.
+    """Gains of the outer loops shared by all pilots; the defaults are the aircraft file's
+    (:data:`AIRCRAFT`, ``data/aircraft/f16.toml``).
 
     Attributes
     ----------
     nz_feedforward : float
-        Stick per g of load factor above 1 g, 1/g (full aft stick gives about 8 g at
-        Mach 1, 10,000 ft in JSBSim's F-16).
+        Stick per g of load factor above 1 g, 1/g: full aft stick over the load factor it
+        gives above 1 g (``full_aft_stick_load_factor_g``, about 8 g at Mach 1, 10,000 ft
+        in JSBSim's F-16).
     nz_kp, nz_ki : float
         Proportional (1/g) and integral (1/(g s)) gains of the load-factor loop.
     roll_kp : float
@@ -116,12 +122,12 @@ class LoopGains:
         Throttle per m/s of speed error, and per m of its integral.
     """
 
-    nz_feedforward: float = 1.0 / 7.0
-    nz_kp: float = 0.03
-    nz_ki: float = 0.3
-    roll_kp: float = 2.5
-    speed_kp: float = 0.02
-    speed_ki: float = 0.004
+    nz_feedforward: float = 1.0 / (AIRCRAFT.fcs.full_aft_stick_load_factor_g - 1.0)
+    nz_kp: float = AIRCRAFT.loops.nz_kp_per_g
+    nz_ki: float = AIRCRAFT.loops.nz_ki_per_g_s
+    roll_kp: float = AIRCRAFT.loops.roll_kp_per_s
+    speed_kp: float = AIRCRAFT.loops.speed_kp_per_m_s
+    speed_ki: float = AIRCRAFT.loops.speed_ki_per_m
 
 
 @dataclass(frozen=True)
@@ -488,7 +494,7 @@ class Maneuver(Pilot):
                 replace(memory, loops=loops, nz_cmd=nz_cmd, **changes))
 
     LEVEL_BANDWIDTH = 0.25   # rad/s, flight-path return in the entry and exit
-    RESPONSE_LAG = 0.5       # s, load factor behind its command (FCS, pitch dynamics)
+    RESPONSE_LAG = AIRCRAFT.loops.response_lag_s   # s, load factor behind its command (FCS, pitch dynamics)
     LEVEL_TOLERANCE = math.radians(1.0)   # flight-path angle that ends the level exit
 
     def _level(self, state, memory, dt, gamma_cmd: float = 0.0, **changes):
