@@ -16,16 +16,19 @@ Dispatch. The numba frame kernels (``sim.station.interface_frame_nb``) call
 :func:`alpha_rate_for_attitude_nb` with the law as an integer ``code`` (its place in
 :data:`LAWS`), so that a station's law rides in its float parameter array and the kernels
 keep one signature whatever the law. The dispatch is built once, at import, as a chain of
-small closures, one per law (``if law == code: return kernel(...)``, else the next link);
-numba inlines the chain and caches each link (a closure's cache key holds its captured
-values, so a new or reordered law gets new code). Measured against the alternative, the
-law's njit function as a first-class argument of the kernels: that would change the
-signature of every kernel between the station and the law (the station's parameter array
-cannot hold a function), numba's first-class function types are still "experimental"
-(a warning at every cold compile), and the frame cost is the same (one call a frame).
-A code no law has gives NaN, never a silent zero (the run then stops naming the channel).
-Like every numba cache, a kernel of another module that calls this dispatch keeps its
-cached copy until its own file changes: clear the cache after adding a law.
+small closures, one per law (``if law == code: return kernel(...)``, else the next link).
+Why this and not the law's njit function as a first-class argument of the kernels (both
+were tried): the function cannot ride in the station's parameter array, so every kernel
+between the station and the law would change signature and numba would compile the frame
+kernels once per law; numba's first-class function types (a tuple of kernels unrolled with
+``literal_unroll``) work and cache but are "experimental" (a warning at every cold
+compile). The closures are ordinary cached njit functions: numba keys a closure's cache on
+the values it captures, so a new or reordered law gets new code; the default run's log is
+bit-identical to the integer-coded version it replaced and its cold start no slower
+(docs/performance.md has no separate figure: one call a frame and station). A code no law
+has gives NaN, never a silent zero (the run then stops naming the channel). Like every
+numba cache, a kernel of another module that calls this dispatch keeps its cached copy
+until its own file changes: clear the cache after adding a law.
 
 The gain K: the default is the station's (``drive_gain_per_s`` of
 ``data/station_defaults.toml``, chosen by the drive-sizing study there), used by
