@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from . import interrupt
-from .errors import DualdomeInputError, LogWriteError, NonFiniteError
+from .errors import LogWriteError, NonFiniteError
 from .sim.channels import DELTA_DIFFERENCES
 from .sim.recorder import Recorder
 from .sim.runfolder import RunFolder

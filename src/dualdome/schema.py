@@ -1,7 +1,7 @@
 """What every pydantic schema of dualdome shares: strict numbers, and one line per problem.
 
 Scenarios (:mod:`dualdome.sim.scenario`) and hardware data files
-(:mod:`dualdome.hardware.data_files`) are validated by pydantic models. Both take their
+(:mod:`dualdome.data_files`) are validated by pydantic models. Both take their
 numbers as :data:`Number` / :data:`Count` (text and true/false are not numbers) and report
 each problem as ``<field path>: <what is wrong>, got <value>``, worded here once.
 """

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from dualdome.errors import DualdomeInputError
-from dualdome.hardware import data_files as df
+from dualdome import data_files as df
+from dualdome.hardware.servo import drives_from_file
 from dualdome.hardware import ses_gimbals as ses
 from dualdome.units import FOOT_POUND, INCH, POUND_MASS
 
@@ -27,7 +28,7 @@ def test_packaged_servo_file_in_si():
     data = raw("ses_servos.toml")
     assert servo.natural_frequency == data["loop"]["natural_frequency_rad_s"] == 25.0
     assert servo.damping_ratio == data["loop"]["damping_ratio"] == 0.7
-    for drive, g in zip(servo.drives(), ("alpha", "phi", "theta", "psi")):
+    for drive, g in zip(drives_from_file(servo), ("alpha", "phi", "theta", "psi")):
         assert drive.kind == data[g]["kind"]
         assert drive.stall_torque == pytest.approx(data[g]["stall_torque_ft_lb"] * 1.3558179483314004)
         assert drive.viscous_friction == pytest.approx(data[g]["viscous_friction_ft_lb_s"] * FOOT_POUND)

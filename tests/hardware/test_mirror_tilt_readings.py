@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from dualdome.hardware.optics import TargetProjectorGeometry
+from dualdome.facility.projectors import TargetProjectorGeometry
 from dualdome.units import DEG
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dualdome.errors import DualdomeInputError
-from dualdome.hardware.sphere import Sphere, azimuth_elevation_nb, direction_from_azimuth_elevation_nb
+from dualdome.facility.sphere import Sphere, azimuth_elevation_nb, direction_from_azimuth_elevation_nb
 from dualdome.units import DEG, FOOT
 
 

@@ -14,8 +14,9 @@ import pytest
 from dualdome.errors import DualdomeInputError
 from dualdome.frames import dcm_from_quat, quat_exp_step
 from dualdome.gimbal.kinematics import four_gimbal_dcm_nb
-from dualdome.hardware.optics import SkyEarthGeometry, horizon_ray_nb
-from dualdome.hardware.sphere import screen_point_nb
+from dualdome.facility.projectors import SkyEarthGeometry
+from dualdome.hardware.optics import horizon_ray_nb
+from dualdome.facility.sphere import screen_point_nb
 from dualdome.interface.sky_earth import SkyEarthInterface
 from dualdome.units import DEG, FOOT, INCH
 

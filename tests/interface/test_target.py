@@ -15,9 +15,11 @@ import pytest
 from dualdome.errors import DualdomeInputError
 from dualdome.frames import dcm_from_euler321
 from dualdome.gimbal.kinematics import four_gimbal_dcm_nb
-from dualdome.hardware.optics import TargetProjectorGeometry, trace_target_ray_nb
-from dualdome.hardware.sphere import Sphere, direction_from_azimuth_elevation_nb
-from dualdome.interface.target import TargetImageChain, TargetInterface
+from dualdome.facility.projectors import TargetProjectorGeometry
+from dualdome.hardware.optics import trace_target_ray_nb
+from dualdome.facility.sphere import Sphere, direction_from_azimuth_elevation_nb
+from dualdome.facility.lenses import TargetImageChain
+from dualdome.interface.target import TargetInterface
 from dualdome.units import DEG, FOOT
 
 SPHERE = Sphere.from_data()

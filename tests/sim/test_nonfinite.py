@@ -16,7 +16,7 @@ from dualdome.errors import NonFiniteError
 from dualdome.gimbal.drive_laws import LAW_EQ2, LAW_EQ3, LAW_EQ4, alpha_rate_nb, drive_direction_nb
 from dualdome.gimbal.kinematics import min_theta_nb
 from dualdome.hardware.optics import rotation_vector_between_nb
-from dualdome.hardware.sphere import azimuth_elevation_nb
+from dualdome.facility.sphere import azimuth_elevation_nb
 from dualdome.sim import station as station_module
 from dualdome.sim.recorder import Recorder, failure, is_complete, n_frames, open_log
 from dualdome.outputs.report import write_report

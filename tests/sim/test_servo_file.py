@@ -23,7 +23,7 @@ import pytest
 from scipy import optimize, signal
 
 from dualdome.errors import DualdomeInputError
-from dualdome.hardware.data_files import packaged_path
+from dualdome.data_files import packaged_path
 from dualdome.sim.build import build_simulator
 from dualdome.sim.recorder import Recorder, open_log
 from dualdome.sim.scenario import load_scenario

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from dualdome.errors import DualdomeInputError
-from dualdome.hardware.optics import SkyEarthGeometry
+from dualdome.facility.projectors import SkyEarthGeometry
 from dualdome.studies.occlusion import (blocked_nb, pitch_hub_shadow_study, plot_occlusion, projector_reach,
                                         segment_distance_nb)
 from dualdome.units import FOOT

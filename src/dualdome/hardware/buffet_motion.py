@@ -43,7 +43,7 @@ from numba import njit
 from ..errors import DualdomeInputError, require_in_range, require_positive
 from ..units import DEG
 from .servo import ideal_discretization
-from .sphere import direction_from_azimuth_elevation_nb
+from ..facility.sphere import direction_from_azimuth_elevation_nb
 
 
 @njit(cache=True)

@@ -192,6 +192,12 @@ class DriveParams:
         require_positive("viscous_friction", self.viscous_friction, allow_zero=True)
 
 
+def drives_from_file(servo_file) -> list["DriveParams"]:
+    """The four drives (alpha, phi, theta, psi) of a read servo file
+    (:func:`dualdome.data_files.read_servo_file`), SI."""
+    return [DriveParams(**d) for d in servo_file.drives_si()]
+
+
 @dataclass(frozen=True)
 class ServoGains:
     """Gains of one rate-augmented servo and the design point they came from."""

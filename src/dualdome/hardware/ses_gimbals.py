@@ -44,8 +44,9 @@ from ..gimbal.dynamics import (
 )
 from ..paper_tables import OFFSET_BETA
 from ..units import FOOT, FOOT_POUND, INCH, POUND_MASS, SLUG
-from .data_files import read_inertia_file, read_servo_file
+from ..data_files import read_inertia_file, read_servo_file
 from .servo import (
+    drives_from_file,
     P_COULOMB,
     P_EXPONENT,
     P_KP,
@@ -142,7 +143,7 @@ def inertias_from_geometry(geom: dict) -> np.ndarray:
 def load_default_inertias(path: str | Path | None = None) -> np.ndarray:
     """Principal moments (4, 3), kg m^2, of an inertia file (default: ``data/ses_inertias.toml``).
 
-    Read and checked by :func:`dualdome.hardware.data_files.read_inertia_file` (every
+    Read and checked by :func:`dualdome.data_files.read_inertia_file` (every
     body's moments obey the triangle inequality).
     """
     return check_inertias(read_inertia_file(path).principal_moments(), "ses_inertias")
@@ -151,9 +152,9 @@ def load_default_inertias(path: str | Path | None = None) -> np.ndarray:
 def load_default_drives(path: str | Path | None = None) -> tuple[list[DriveParams], dict]:
     """The four drives (SI) of a servo file (default: ``data/ses_servos.toml``), and its ``[loop]``
     table (``natural_frequency_rad_s``, ``damping_ratio``); read and checked by
-    :func:`dualdome.hardware.data_files.read_servo_file`."""
+    :func:`dualdome.data_files.read_servo_file`."""
     servo = read_servo_file(path)
-    return servo.drives(), servo.loop.model_dump()
+    return drives_from_file(servo), servo.loop.model_dump()
 
 
 # ----------------------------------------------------------------------------
@@ -177,7 +178,7 @@ class SesGimbalParams:
                inertia_file: str | Path | None = None) -> "SesGimbalParams":
         """Tune the four servos to ``wn``, ``zeta`` on the inertias seen at ``design_angles``.
 
-        Defaults come from the data files, read in full by :mod:`dualdome.hardware.data_files`:
+        Defaults come from the data files, read in full by :mod:`dualdome.data_files`:
         ``drives``, ``wn`` and ``zeta`` (its ``[loop]`` table) from ``servo_file`` (default
         ``data/ses_servos.toml``: 25 rad/s, 0.7), ``inertias`` from ``inertia_file`` (default
         ``data/ses_inertias.toml``). An explicit argument wins over the file. The design
@@ -190,7 +191,7 @@ class SesGimbalParams:
         beta = require_in_range("beta", beta, 0.0, 0.5 * math.pi, lo_open=True)
         if drives is None or wn is None or zeta is None:
             servo = read_servo_file(servo_file)
-            drives = servo.drives() if drives is None else drives
+            drives = drives_from_file(servo) if drives is None else drives
             wn = servo.natural_frequency if wn is None else wn
             zeta = servo.damping_ratio if zeta is None else zeta
         drives = tuple(drives)

@@ -40,7 +40,7 @@ from numba import njit
 from ..errors import DualdomeInputError, require_finite
 from ..frames import dcm_from_quat, mat_mul_t3, mat_t_vec3, mat_vec3
 from ..gimbal.kinematics import dcm_transparency_from_mount_nb, gimbal_rates_nb, inner_angles_nb
-from ..hardware.optics import SkyEarthGeometry, lamp_offsets_nb, mapping_ratio_nb
+from ..facility.projectors import SkyEarthGeometry, lamp_offsets_nb, mapping_ratio_nb
 
 # Layout of the flat array sky_earth_commands_nb returns.
 ANGLES = slice(0, 4)        # (alpha, phi, theta, psi), rad

@@ -27,19 +27,19 @@ aircraft attitudes:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from ..errors import DualdomeInputError, require_finite, require_in_range, require_positive, require_rotation
+from ..errors import DualdomeInputError, require_finite, require_positive, require_rotation
 from ..gimbal.kinematics import inner_angles_nb, min_theta_nb, wrap_to_pi
 from ..frames import dot3, mat_mul3, mat_mul_t3, mat_t_vec3
-from ..hardware.optics import TargetProjectorGeometry, beam_direction_nb
-from ..hardware.sphere import field_of_view_grid_nb, load_projection_data, require_direction, unit_nb
-from ..units import DEG, FOOT
+from ..facility.lenses import TargetImageChain
+from ..facility.projectors import TargetProjectorGeometry, beam_direction_nb
+from ..facility.sphere import field_of_view_grid_nb, require_direction, unit_nb
+from ..units import DEG
 
-MM = 1e-3
 
 
 @njit(cache=True)
@@ -280,71 +280,6 @@ def target_commands_nb(los: np.ndarray, los_dot: np.ndarray, range_m: float, dcm
         for j in range(3):
             out[16 + 3 * i + j] = dcm_i_from_sphere[i, j]
     return out
-
-
-@dataclass(frozen=True)
-class TargetImageChain:
-    """Camera, model, CRT and projector-lens data of the target image (checked).
-
-    Lengths in m, angles in rad. The camera lens covers ``camera_focal_max / camera_zoom_ratio``
-    to ``camera_focal_max``; the projector lens magnifications (screen image over CRT image)
-    ``projector_magnification_max / (projector_zoom_ratio * projector_zoom_margin)`` to
-    ``projector_magnification_max``.
-    """
-
-    model_scale: float = 120.0
-    perspective_range: float = 800.0 * FOOT
-    range_min: float = 300.0 * FOOT
-    range_max: float = 45000.0 * FOOT
-    target_size: float = 49.0 * FOOT
-    camera_zoom_ratio: float = 15.0
-    camera_focal_max: float = 375.0 * MM
-    projector_zoom_ratio: float = 10.0
-    projector_zoom_margin: float = 1.01
-    projector_magnification_max: float = 40.0
-    model_gimbal_beta: float = 30.0 * DEG
-    dcm_k_from_model_mount: np.ndarray = field(
-        default_factory=lambda: np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]))
-
-    def __post_init__(self):
-        for name in ("model_scale", "perspective_range", "range_min", "target_size", "camera_focal_max",
-                     "projector_magnification_max"):
-            require_positive(name, getattr(self, name))
-        if self.range_max <= self.range_min:
-            raise DualdomeInputError(f"range_max: must exceed range_min, got {self.range_max:g} m")
-        for name in ("camera_zoom_ratio", "projector_zoom_ratio", "projector_zoom_margin"):
-            if require_positive(name, getattr(self, name)) < 1.0:
-                raise DualdomeInputError(f"{name}: must be >= 1, got {getattr(self, name):g}")
-        require_in_range("model_gimbal_beta", self.model_gimbal_beta, 0.0, 0.5 * math.pi, lo_open=True)
-        object.__setattr__(self, "dcm_k_from_model_mount",
-                           require_rotation("dcm_k_from_model_mount", self.dcm_k_from_model_mount))
-
-    @classmethod
-    def from_data(cls, data: dict | None = None, **overrides) -> "TargetImageChain":
-        d = (data or load_projection_data())["target"]["image"]
-        kw = dict(model_scale=d["model_scale"], perspective_range=d["perspective_range_ft"] * FOOT,
-                  range_min=d["range_min_ft"] * FOOT, range_max=d["range_max_ft"] * FOOT,
-                  target_size=d["target_size_ft"] * FOOT, camera_zoom_ratio=d["camera_zoom_ratio"],
-                  camera_focal_max=d["camera_focal_max_mm"] * MM, projector_zoom_ratio=d["projector_zoom_ratio"],
-                  projector_zoom_margin=d["projector_zoom_margin"],
-                  projector_magnification_max=d["projector_magnification_max"],
-                  model_gimbal_beta=d["model_gimbal_beta_deg"] * DEG)
-        kw.update(overrides)
-        return cls(**kw)
-
-    @property
-    def camera_distance(self) -> float:
-        """Camera-to-model distance, m: the perspective range at model scale."""
-        return self.perspective_range / self.model_scale
-
-    @property
-    def projector_magnification_min(self) -> float:
-        """Smallest projector magnification the lens reaches."""
-        return self.projector_magnification_max / (self.projector_zoom_ratio * self.projector_zoom_margin)
-
-    def true_visual_angle(self, range_m: float) -> float:
-        """Angle (rad) a target of ``target_size`` subtends, broadside, at ``range_m``."""
-        return 2.0 * math.atan(0.5 * self.target_size / range_m)
 
 
 @dataclass(frozen=True)

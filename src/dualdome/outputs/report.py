@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..hardware.sphere import Sphere
+from ..facility.sphere import Sphere
 from ..units import FOOT
 from ..sim.channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, PHASE, RANGE, RANGE_RATE,
                        SES_ACCELS, SES_ANGLES, SES_RATES, SES_TORQUES, TABLE1_RANGE_RATE,

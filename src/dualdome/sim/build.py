@@ -182,11 +182,12 @@ def make_station(name: str, config: StationConfig, scenario: Scenario):
     """The station (sphere) of vehicle ``name``; unset fields from the data files.
 
     Every hardware file the station names (``servo_file``, ``inertia_file``,
-    ``projection_file``) is read in full and validated by :mod:`dualdome.hardware.data_files`:
+    ``projection_file``) is read in full and validated by :mod:`dualdome.data_files`:
     the servo file gives the drives AND the loop design (natural frequency, damping) the
     sky-Earth servos are tuned to.
     """
-    from ..hardware.data_files import read_inertia_file, read_projection_file, read_servo_file
+    from ..data_files import read_inertia_file, read_projection_file, read_servo_file
+    from ..hardware.servo import drives_from_file
     from ..hardware.ses_gimbals import SesGimbalParams
 
     defaults = station_defaults()
@@ -205,7 +206,7 @@ def make_station(name: str, config: StationConfig, scenario: Scenario):
         servo = read_servo_file(_named(scenario, config.servo_file))
         if config.projection_file:
             projection = read_projection_file(_named(scenario, config.projection_file))
-        params = SesGimbalParams.design(inertias=inertias, beta=beta, drives=servo.drives(),
+        params = SesGimbalParams.design(inertias=inertias, beta=beta, drives=drives_from_file(servo),
                                         wn=servo.natural_frequency, zeta=servo.damping_ratio)
         return DomeStation(name, frame_dt=scenario.frame_dt, beta=beta, law=law, gain=gain,
                            servos=config.servos, substeps=scenario.hardware_substeps,

@@ -53,12 +53,13 @@ from ..gimbal.kinematics import (LOCK_MARGIN_COS, dcm_transparency_from_mount_nb
                                  inner_angles_nb, min_theta_nb)
 from ..interface.sky_earth import sky_earth_commands_nb
 from ..hardware.buffet_motion import BuffetEyeMotion
-from ..hardware.optics import SkyEarthGeometry, TargetProjectorGeometry, projection_errors_nb
+from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry
+from ..hardware.optics import projection_errors_nb
 from ..hardware.servo import REFERENCE_WN, REFERENCE_ZETA, ideal_discretization, ideal_servo_step_nb
 from ..hardware.ses_gimbals import ses_frame_nb, slew_limited_rates_nb
 from ..interface.cockpit import CK_AI, CK_AIRSPEED, CK_BUFFET, CK_G, CK_GSUIT, CK_HEADING
-from ..interface.target import (P_CAMERA_FOCAL_MAX, P_CAMERA_RATIO, P_MAG_MAX, TargetImageChain,
-                                TargetInterface, target_commands_nb)
+from ..interface.target import P_CAMERA_FOCAL_MAX, P_CAMERA_RATIO, P_MAG_MAX, TargetInterface, target_commands_nb
+from ..facility.lenses import TargetImageChain
 from ..paper_tables import OFFSET_BETA
 from ..vehicle.state import VehicleState
 from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, LOS_BODY,

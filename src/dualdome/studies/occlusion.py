@@ -33,8 +33,8 @@ from ..errors import DualdomeInputError, require_in_range
 from ..frames import dcm_from_quat
 from ..gimbal.kinematics import (dcm_transparency_from_mount_nb, four_gimbal_dcm_nb, inner_angles_nb, joint_axes_nb,
                                  min_theta_nb)
-from ..hardware.optics import SkyEarthGeometry, TargetProjectorGeometry, lamp_offsets_nb
-from ..hardware.sphere import field_of_view_grid_nb, load_projection_data
+from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry, lamp_offsets_nb
+from ..facility.sphere import field_of_view_grid_nb, load_projection_data
 from ..interface.sky_earth import sky_earth_commands_nb
 from ..units import DEG, FOOT, INCH
 

@@ -30,11 +30,10 @@ import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, ValidationError,
                       model_validator)
 
-from ..errors import DualdomeInputError
-from ..schema import Number, describe
-from ..textio import load_toml_file
-from ..units import FOOT_POUND, SLUG_FT2
-from .servo import DriveParams
+from .errors import DualdomeInputError
+from .schema import Number, describe
+from .textio import load_toml_file
+from .units import FOOT_POUND, SLUG_FT2
 
 GIMBALS = ("alpha", "phi", "theta", "psi")   # outer to inner (= dualdome.gimbal.dynamics.GIMBAL_NAMES)
 
@@ -70,13 +69,13 @@ class DriveTable(_Table):
     viscous_friction_ft_lb_s: NonNegative
     friction_smoothing_rate_rad_s: Positive
 
-    def drive(self) -> DriveParams:
-        """The drive in SI."""
-        return DriveParams(kind=self.kind, stall_torque=self.stall_torque_ft_lb * FOOT_POUND,
-                           slew_rate=self.slew_rate_rad_s, torque_speed_exponent=self.torque_speed_exponent,
-                           torque_lag=self.torque_lag_s, coulomb_friction=self.coulomb_friction_ft_lb * FOOT_POUND,
-                           viscous_friction=self.viscous_friction_ft_lb_s * FOOT_POUND,
-                           friction_smoothing_rate=self.friction_smoothing_rate_rad_s)
+    def si(self) -> dict:
+        """The drive in SI, as the keywords of :class:`dualdome.hardware.servo.DriveParams`."""
+        return dict(kind=self.kind, stall_torque=self.stall_torque_ft_lb * FOOT_POUND,
+                    slew_rate=self.slew_rate_rad_s, torque_speed_exponent=self.torque_speed_exponent,
+                    torque_lag=self.torque_lag_s, coulomb_friction=self.coulomb_friction_ft_lb * FOOT_POUND,
+                    viscous_friction=self.viscous_friction_ft_lb_s * FOOT_POUND,
+                    friction_smoothing_rate=self.friction_smoothing_rate_rad_s)
 
 
 class ServoFile(_Table):
@@ -98,9 +97,10 @@ class ServoFile(_Table):
         """Design damping ratio."""
         return self.loop.damping_ratio
 
-    def drives(self) -> list[DriveParams]:
-        """The four drives (alpha, phi, theta, psi), SI."""
-        return [getattr(self, g).drive() for g in GIMBALS]
+    def drives_si(self) -> list[dict]:
+        """The four drives (alpha, phi, theta, psi) in SI (:meth:`DriveTable.si`); the hardware layer
+        makes them :class:`~dualdome.hardware.servo.DriveParams` (:func:`~dualdome.hardware.servo.drives_from_file`)."""
+        return [getattr(self, g).si() for g in GIMBALS]
 
 
 # --------------------------------------------------------------------------- inertia file

@@ -143,8 +143,8 @@ def require_point_inside(name: str, p, radius: float, margin: float = 0.0) -> np
 
 def load_projection_data(path=None) -> dict:
     """A projection file (default: the packaged ``data/projection.toml``) as a dict (units in the
-    key names), read and checked by :func:`dualdome.hardware.data_files.read_projection_file`."""
-    from .data_files import read_projection_file
+    key names), read and checked by :func:`dualdome.data_files.read_projection_file`."""
+    from ..data_files import read_projection_file
 
     return read_projection_file(path)
 
