@@ -1,6 +1,6 @@
 """Compare two run logs channel by channel: ``python tools/compare_logs.py BEFORE.h5 AFTER.h5``.
 
-For every channel both logs hold (same path, same shape) it prints the largest difference
+For every channel both logs hold (same path, same shape, same attributes: unit, frame, ...) it prints the largest difference
 relative to the channel's own scale, max |a - b| / max(|a|, tiny), and exits 1 when any
 exceeds ``--rtol`` (default 1e-12) or a channel is in one log only (listed, not an error
 with ``--allow-missing``). Used to show that a refactoring left the default run's log as it was.
@@ -25,6 +25,21 @@ def channels(f: h5py.File) -> dict[str, h5py.Dataset]:
     return out
 
 
+def _attr_differences(a, b) -> str:
+    """The attribute names whose values differ between two datasets ("" when none)."""
+    keys = sorted(set(a) | set(b))
+    out = []
+    for k in keys:
+        if k not in a or k not in b:
+            out.append(f"{k} (in one only)")
+            continue
+        va, vb = a[k], b[k]
+        same = np.array_equal(np.asarray(va), np.asarray(vb)) if not isinstance(va, (str, bytes)) else va == vb
+        if not same:
+            out.append(f"{k}: {va!r} vs {vb!r}")
+    return "; ".join(out)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("before")
@@ -36,6 +51,9 @@ def main(argv=None) -> int:
         ca, cb = channels(fa), channels(fb)
         worst, bad = 0.0, []
         for name in sorted(set(ca) & set(cb)):
+            attr_diff = _attr_differences(ca[name].attrs, cb[name].attrs)
+            if attr_diff:
+                bad.append(f"{name}: attributes differ: {attr_diff}")
             a, b = ca[name][()], cb[name][()]
             if a.dtype.kind not in "fiub":
                 same = np.array_equal(a, b)
