@@ -63,7 +63,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=30.0, help="simulated seconds per variant")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    from dualdome.sim.build import JSBSIM_MAX_DT
+    from dualdome.vehicle.adapters import JSBSIM_MAX_DT
     from dualdome.sim.scenario import load_scenario
 
     import math

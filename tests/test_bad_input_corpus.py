@@ -104,7 +104,7 @@ RUN_CASES = [
     ("bool-number", _sub(GOOD, "duration_s = 1.0", "duration_s = true").encode(), {}, [],
      "duration_s: must be a number"),
     ("mode", _sub(GOOD, '"noncooperative"', '"friendly"').encode(), {}, [], "mode: must be one of"),
-    ("one-vehicle", GOOD[:GOOD.index("[vehicles.B]")].encode(), {}, [], "vehicles: the dual simulator flies exactly two"),
+    ("one-vehicle", GOOD[:GOOD.index("[vehicles.B]")].encode(), {}, [], "vehicles: a run flies at least two vehicles"),
     ("vehicle-kind", _sub(GOOD, 'kind = "prescribed"', 'kind = "glider"').encode(), {}, [], "vehicles.A: kind must be"),
     ("both-rate-sources", _sub(GOOD, "body_rates_rad_s = [0.0, 1.0, 0.0]",
                                'body_rates_rad_s = [0.0, 1.0, 0.0]\nrates_file = "r.csv"').encode(), {}, [],

@@ -12,6 +12,7 @@ The command line itself (arguments, exit statuses) is :mod:`dualdome.cli`.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -74,7 +75,9 @@ def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict
     attrs = {"scenario_toml": source_toml(scenario), "title": scenario.title,
              "mode": scenario.mode, "frame_rate_hz": scenario.frame_rate_hz,
              "hardware_substeps": scenario.hardware_substeps,
-             "servos_override": servos or ""}
+             "servos_override": servos or "",
+             # Which vehicle each station shows (outputs.report.station_targets_in reads it).
+             "station_targets": json.dumps(sim.station_targets)}
     bar = _progress_bar(sim.n_steps, sim.dt) if progress else None
     failed = None
     rec = None
@@ -118,6 +121,7 @@ def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict
         failed.outputs = outputs
         raise failed
     return {"stats": stats, "peaks": peaks_from_log(log_path), "outputs": outputs,
+            "targets": sim.station_targets,
             "post_s": time.perf_counter() - t0, "lock_frames": lock_frames_from_log(log_path),
             "events": _logged_events(log_path)}
 
@@ -167,6 +171,9 @@ def format_summary(summary: dict) -> str:
         parts = ", ".join(f"|Δ{p.component[1]}| {math.degrees(p.peak):.3g} deg "
                           f"({math.degrees(p.peak) * INCH_PER_DEG:.3g} in.)" for p in ps)
         lines.append(f"station {s}: peak component difference B - V0 {parts}")
+    targets = summary.get("targets", {})
+    if targets:
+        lines.append("targets: " + ", ".join(f"station {s} shows {t}" for s, t in targets.items()))
     for s, n in summary.get("lock_frames", {}).items():
         if n:
             from .gimbal.kinematics import LOCK_MARGIN_COS

@@ -19,7 +19,7 @@ import pytest
 
 from dualdome.cli import main
 from dualdome.frames import dcm_from_quat
-from dualdome.sim.build import make_vehicle
+from dualdome.sim.build import build_vehicle
 from dualdome.sim.events import FUEL_STARVATION, GROUND_IMPACT, Event, events_from_log
 from dualdome.sim.recorder import Recorder, is_complete, n_frames, open_log
 from dualdome.sim.scenario import ScenarioError, parse_scenario
@@ -58,7 +58,7 @@ initial = {{altitude_ft = 10000.0, north_ft = -3000.0, mach = 0.6}}
 def fly(text, path, *, stations=(), prepare=None):
     """Fly a scenario's two vehicles (no stations: short CI runs) into a log at ``path``."""
     sc = parse_scenario(text)
-    vehicles = [make_vehicle(n, c, sc) for n, c in sc.vehicles.items()]
+    vehicles = [build_vehicle(sc, n) for n in sc.vehicles]
     sim = Simulator(vehicles, list(stations), frame_rate_hz=sc.frame_rate_hz, duration_s=sc.duration_s,
                     on_ground_impact=sc.on_ground_impact)
     sim.start()
@@ -275,7 +275,7 @@ def test_report_lists_events_escaped_or_says_none(tmp_path):
         Channel("events")
     sc = parse_scenario(DIVE.format(duration=1.0, policy="stop"))       # 1 s: no impact yet
     for name, events in (("none", []), ("one", [Event(0.5, "A", GROUND_IMPACT, "hit <b>&</b>")])):
-        sim = Simulator([make_vehicle(n, c, sc) for n, c in sc.vehicles.items()], [], frame_rate_hz=50.0,
+        sim = Simulator([build_vehicle(sc, n) for n in sc.vehicles], [], frame_rate_hz=50.0,
                         duration_s=1.0)
         path = tmp_path / f"{name}.h5"
         with Recorder(path, sim.channels(), frame_dt=sim.dt) as rec:

@@ -193,16 +193,16 @@ initial = {north_ft = 3000.0, mach = 0.9}
 DRIVER = """
 import math, sys
 import numpy as np
-import dualdome.sim.build as build
+import dualdome.vehicle.adapters as adapters
 from dualdome.cli import main
 
-real = build.PrescribedMotion.step
+real = adapters.PrescribedMotion.step
 def step(self, dt, other):
     s = real(self, dt, other)
     if self.name == "A" and s.t > {t_bad}:
         s.omega_body = s.omega_body * math.nan
     return s
-build.PrescribedMotion.step = step
+adapters.PrescribedMotion.step = step
 sys.exit(main(["run", sys.argv[1], "--out", sys.argv[2], "--no-progress"]))
 """
 

@@ -103,9 +103,10 @@ def test_cross_checks_vehicle_names():
     assert "vehicles.A.pilot.target: must name the other vehicle (B), got 'Z'" in got
 
 
-def test_exactly_two_vehicles():
+def test_at_least_two_vehicles():
+    # Was "exactly two" before N vehicles; one vehicle is still refused: a station shows another.
     got = problems('mode = "cooperative"\nduration_s = 1\n[vehicles.A]\nkind = "jsbsim"\n')
-    assert got == ["vehicles: the dual simulator flies exactly two vehicles, got 1 (A)"]
+    assert got == ["vehicles: a run flies at least two vehicles (a station shows another vehicle), got 1 (A)"]
 
 
 def test_syntax_error_and_missing_file(tmp_path):
@@ -130,7 +131,7 @@ def test_manoeuvre_load_factor_times_amplitude_is_checked_against_the_pilots_lim
 
 
 def test_level_leg_of_a_sequence_ends():
-    from dualdome.sim.build import make_pilot
+    from dualdome.vehicle.adapters import make_pilot
 
     text = MINIMAL.replace('kind = "jsbsim"', 'kind = "jsbsim"\npilot = {kind = "manoeuvre", '
                            'sequence = ["level", "loop"], level_leg_s = 3.0}')

@@ -10,11 +10,11 @@ memory), so the report says what the log holds. The page has:
   gimbal against its design limit (where the log carries one), and per vehicle the Table 1
   quantities (body rates and accelerations, load factors, rate of climb, range and range
   rate) against Table 1;
-* per station, the gimbal angles, rates, accelerations and torques against their limits,
+* per station, the vehicle it shows (its target), the gimbal angles, rates, accelerations and torques against their limits,
   and Delta X, Y, Z (component differences, with the rotation vector beside them) in
   degrees with an inch scale, manoeuvre phases labelled on the time
   axis and the periods of fourth-gimbal motion shaded (as in Figs. 11-12);
-* the trajectories of both aircraft;
+* the trajectories of every aircraft;
 * the run's events (ground impacts, fuel starvation: :mod:`dualdome.sim.events`), a table of
   time, vehicle, kind and message.
 
@@ -208,6 +208,29 @@ def vehicles_in(log) -> list[str]:
     return [k for k in log if k not in ("time", "status", "events") and f"{k}/vehicle" in log]
 
 
+def station_targets_in(log) -> dict[str, str]:
+    """Station name -> the vehicle it shows, for every station of ``log``.
+
+    From the root attribute ``station_targets`` (JSON, written by the run job); a log without
+    it (written by a bare :class:`~dualdome.sim.recorder.Recorder`, or by dualdome before
+    N vehicles) has two vehicles, each station showing the other; otherwise the station is left out.
+    """
+    try:
+        given = json.loads(str(log.attrs.get("station_targets", "{}")))
+    except json.JSONDecodeError:
+        given = {}
+    given = given if isinstance(given, dict) else {}
+    vehicles = vehicles_in(log)
+    out = {}
+    for s in stations_in(log):
+        target = given.get(s)
+        if target is None and len(vehicles) == 2 and s in vehicles:
+            target = vehicles[1] if s == vehicles[0] else vehicles[0]
+        if isinstance(target, str) and target in vehicles:
+            out[s] = target
+    return out
+
+
 def peaks_from_log(log_path) -> list[Peak]:
     """Every peak the report tabulates, computed from the log file at ``log_path``."""
     with open_log(log_path) as log:
@@ -243,10 +266,17 @@ def peaks_from_log(log_path) -> list[Peak]:
         vs = vehicles_in(log)
         if len(vs) == 2:
             peaks.append(_relative_climb_peak(log, vs, t, n))
+        else:
+            # Table 1's relative rate of climb is a pair's: each station's own vehicle and its target.
+            seen = set()
+            for s, target in station_targets_in(log).items():
+                if frozenset((s, target)) not in seen:
+                    seen.add(frozenset((s, target)))
+                    peaks.append(_relative_climb_peak(log, [s, target], t, n, f"relative rate of climb {s} - {target}"))
     return peaks
 
 
-def _relative_climb_peak(log, vehicles, t, n) -> Peak:
+def _relative_climb_peak(log, vehicles, t, n, label: str = "relative rate of climb") -> Peak:
     # A derived quantity: its "channel" names both datasets, first minus second.
     a, b = (f"{v}/vehicle/rate_of_climb" for v in vehicles)
     diff = np.asarray(log[a][:n] - log[b][:n], dtype=float) if n else np.zeros(1)
@@ -254,7 +284,7 @@ def _relative_climb_peak(log, vehicles, t, n) -> Peak:
     bad = np.isnan(diff)
     k = int(np.argmax(np.where(bad, np.inf, np.abs(diff))))
     k_min, k_max = int(np.argmin(np.where(bad, -np.inf, diff))), int(np.argmax(np.where(bad, np.inf, diff)))
-    return Peak(f"{a}-{b}", "", "relative rate of climb", "m/s", float(abs(diff[k])) if not bad[k] else math.inf,
+    return Peak(f"{a}-{b}", "", label, "m/s", float(abs(diff[k])) if not bad[k] else math.inf,
                 float(t[k]), TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_SOURCE, float(diff[k_min]), float(t[k_min]),
                 float(diff[k_max]), float(t[k_max]), -TABLE1_RELATIVE_RATE_OF_CLIMB, TABLE1_RELATIVE_RATE_OF_CLIMB)
 
@@ -518,6 +548,11 @@ def _events_section(events) -> str:
             f"{rows}</table>")
 
 
+def _shows(targets: dict, s: str) -> str:
+    """" (target C)" for station ``s``, or "" if its target is unknown."""
+    return f" (target {html.escape(targets[s])})" if s in targets else ""
+
+
 def _figure(draw, what: str, *args) -> str:
     """``<img>`` of ``draw(*args)``, or a visible note if it cannot be drawn (the report never raises)."""
     try:
@@ -548,6 +583,7 @@ def write_report(log_path, html_path) -> Path:
         title = str(log.attrs.get("title", "dualdome run"))
         vehicles = vehicles_in(log)
         stations = stations_in(log)
+        targets = station_targets_in(log)
         complete = is_complete(log)
         failed = failure(log)
         stopped = interruption(log)
@@ -569,7 +605,7 @@ def write_report(log_path, html_path) -> Path:
             ext = range_extent(log, s, n)
             if ext:
                 ok = TABLE1_RANGE[0] <= ext[0] and ext[1] <= TABLE1_RANGE[1]
-                parts.append(f"<p>Station {s}: range {ext[0] / FOOT:.0f}–{ext[1] / FOOT:.0f} ft "
+                parts.append(f"<p>Station {s}{_shows(targets, s)}: range {ext[0] / FOOT:.0f}–{ext[1] / FOOT:.0f} ft "
                              f"(Table 1: 300–45,000 ft{'' if ok else ', <b class=over>outside</b>'}).</p>")
         parts.append("<h2>Maxima</h2>" + _table(peaks))
         phases_of = {v: phase_intervals(log, v, n) for v in vehicles}
@@ -583,6 +619,9 @@ def write_report(log_path, html_path) -> Path:
             phases = phases_of.get(s) or next((p for p in phases_of.values() if p), [])
             motion = fourth_gimbal_motion(log, s, n)
             parts.append(f"<h2>Station {s}</h2>")
+            if s in targets:
+                parts.append(f"<p class='target'>Target (the vehicle this sphere shows): "
+                             f"<b>{html.escape(targets[s])}</b>.</p>")
             tb = station_path(s, DRIVE_TIEBREAK)
             if tb in log and n:
                 parts.append(f"<p>Fourth-axis drive: the sin(phi) = 0 tie-break decided the direction on "

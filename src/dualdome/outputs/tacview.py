@@ -1,13 +1,15 @@
-"""Tacview replay: both aircraft of a run log as an ACMI 2.2 text file.
+"""Tacview replay: every aircraft of a run log as an ACMI 2.2 text file.
 
 ACMI 2.2 (https://www.tacview.net/documentation/acmi/en/): a header, global properties
 on object ``0``, then ``#<time>`` frames with one line per object, ``T=`` giving
 longitude | latitude | altitude | roll | pitch | yaw (degrees, metres; longitude and
 latitude relative to ``ReferenceLongitude``/``ReferenceLatitude``).
 
-Each aircraft carries its line of sight to the other: ``LockedTarget`` (Tacview draws
-the line between them) and a ``Label`` with the line of sight in its own body axes
-(azimuth, elevation, deg) and the range (ft, the paper's unit). A manoeuvre phase
+One object per vehicle (ids 101, 102, ... in the log's order). The aircraft of a station
+carries its line of sight to the station's target: ``LockedTarget`` (Tacview draws the line
+between them) and a ``Label`` with the line of sight in its own body axes (azimuth,
+elevation, deg) and the range (ft, the paper's unit); in a two-vehicle log each aircraft
+locks the other, station or not. A manoeuvre phase
 change is an ``Event=Message``. Frames are written at ``rate_hz`` (not every frame of
 the log) to keep the file small.
 """
@@ -22,12 +24,13 @@ import numpy as np
 
 from ..frames import euler321_from_quat
 from ..units import FOOT
+from .report import station_targets_in
 from ..sim.channels import LOS_BODY, RANGE, station_path
 from ..sim.recorder import n_frames, open_log, read_blocks
 from ..sim.runfolder import write_replacing
 
-OBJECT_IDS = ("101", "102")
-COLORS = ("Blue", "Red")
+FIRST_OBJECT_ID = 101                     # the first vehicle's ACMI object id; the next ones count up
+COLORS = ("Blue", "Red", "Green", "Orange", "Violet", "Yellow", "Cyan", "Grey")
 TACVIEW_NAMES = {"f16": "F-16C"}          # names Tacview has 3-D models for
 REFERENCE_TIME = "2026-01-01T12:00:00Z"   # a fixed date: the simulation has no calendar
 
@@ -53,6 +56,15 @@ def _vehicle_names(log) -> list[str]:
         if key not in ("time", "status", "events") and "vehicle" in log[key]:
             names.append(key)
     return names
+
+
+def _locked_targets(log, names: list[str]) -> dict[str, str]:
+    """Vehicle -> the vehicle it locks: its station's target; in a two-vehicle log, the other one."""
+    locked = station_targets_in(log)
+    if len(names) == 2:
+        for j, v in enumerate(names):
+            locked.setdefault(v, names[1 - j])
+    return locked
 
 
 def _aircraft_names(log, names) -> dict[str, str]:
@@ -91,13 +103,14 @@ def write_acmi(log_path, acmi_path, *, rate_hz: float = 10.0,
         t = _rows(time, n, stride)
         data = {v: _read_vehicle(log, v, n, stride) for v in names}
         aircraft = _aircraft_names(log, names)
+        locked = _locked_targets(log, names)
         title = str(log.attrs.get("title", "dualdome run"))
         version = str(log.attrs.get("package_version", ""))
     if reference_lat_lon_deg is None:
         first = data[names[0]]
         reference_lat_lon_deg = (round(first["lat"][0], 1), round(first["lon"][0], 1))
     lat0, lon0 = reference_lat_lon_deg
-    ids = dict(zip(names, OBJECT_IDS))
+    ids = {v: str(FIRST_OBJECT_ID + j) for j, v in enumerate(names)}
     header = ["FileType=text/acmi/tacview", "FileVersion=2.2",
               f"0,ReferenceTime={REFERENCE_TIME}", f"0,RecordingTime={REFERENCE_TIME}",
               f"0,Title={_escape(title)}", f"0,DataRecorder=dualdome {version}",
@@ -111,13 +124,15 @@ def write_acmi(log_path, acmi_path, *, rate_hz: float = 10.0,
             lines = [f"#{t[k]:.3f}"]
             for j, v in enumerate(names):
                 d = data[v]
-                other = names[1 - j]
                 props = [f"T={d['lon'][k] - lon0:.7f}|{d['lat'][k] - lat0:.7f}|{d['alt'][k]:.2f}|"
                          f"{d['roll'][k]:.3f}|{d['pitch'][k]:.3f}|{d['yaw'][k]:.3f}",
-                         f"Label={_escape(_los_label(d, k))}", f"LockedTarget={ids[other]}"]
+                         f"Label={_escape(_los_label(d, k))}"]
+                if v in locked:
+                    props.append(f"LockedTarget={ids[locked[v]]}")
                 if k == 0:
                     props += ["Type=Air+FixedWing", f"Name={_escape(aircraft[v])}",
-                              f"Pilot={v}", f"CallSign=Sphere {v}", f"Color={COLORS[j % 2]}"]
+                              f"Pilot={v}", f"CallSign={'Sphere ' if d['los'] is not None else ''}{v}",
+                              f"Color={COLORS[j % len(COLORS)]}"]
                 lines.append(f"{ids[v]}," + ",".join(props))
                 phase = d["phase"][k]
                 if phase != last_phase[v] and phase:

@@ -1,9 +1,15 @@
-"""Scenarios: what one run of the dual simulator flies, read from TOML and validated.
+"""Scenarios: what one run of the simulator flies, read from TOML and validated.
 
-A scenario names two vehicles (one per sphere), how each one is flown (a JSBSim
+A scenario names its vehicles (two to ``MAX_VEHICLES``), how each one is flown (a JSBSim
 aircraft with a pilot, or prescribed body-rate motion), the mode (cooperative or
-noncooperative), the hardware of each station (defaults from the data files), the
-run's duration, frame rate and hardware substeps, and what to write.
+noncooperative), its stations (spheres: the hardware of each, defaults from the data files,
+and the vehicle each shows, its ``target``), the run's duration, frame rate and hardware
+substeps, and what to write.
+
+Which vehicles have a station: with two vehicles (the dual facility) both do, each showing
+the other, and ``[stations.NAME]`` only sets a station's hardware (or its target). With three
+or more, the stations are the vehicles named under ``[stations]``, and each names its
+``target``.
 
 Units live in the field names (``altitude_ft``, ``duration_s``); the models turn
 them into SI when the simulator is built (see :mod:`dualdome.sim.build`).
@@ -31,15 +37,17 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr
 from ..errors import DualdomeInputError
 from ..schema import Count, Number, describe
 from ..textio import parse_toml, read_text_file
+from ..vehicle.adapters import MAX_BODY_RATE_RAD_S
 
 DEFAULT_SCENARIO_NAME = "default.toml"
 
 # Two aircraft closer than this at the start would overlap (an F-16 is 49.3 ft long, 32.7 ft
 # across); a formation offset shorter than this puts the wingman inside the leader.
 MIN_SEPARATION_FT = 50.0
-# Prescribed body rates: 2.5 times Table 1's largest (p, 8 rad/s); the twice-amplitude replays
-# of the paper's manoeuvres stay below it, and nothing a gimbal servo could follow lies beyond.
-MAX_BODY_RATE_RAD_S = 20.0
+# Vehicles of one run: two spheres' aircraft and their targets; beyond a few dozen the
+# simulator would not run in real time (about 1.5 ms of JSBSim per F-16 and frame).
+MAX_VEHICLES = 16
+# Prescribed body rates: MAX_BODY_RATE_RAD_S (dualdome.vehicle.adapters, which checks a rates file).
 # A trimmed JSBSim start with a bank is a steady coordinated turn at n = 1 / cos(roll):
 # 80 deg is 5.8 g, inside every pilot's 9 g; steeper banks are not steady flight.
 MAX_TRIM_ROLL_DEG = 80.0
@@ -206,6 +214,8 @@ class StationConfig(_Model):
     servo_file: StrictStr | None = Field(None, min_length=1)
     inertia_file: StrictStr | None = Field(None, min_length=1)
     projection_file: StrictStr | None = Field(None, min_length=1)
+    # The vehicle this sphere shows; None: the other vehicle of a two-vehicle scenario.
+    target: StrictStr | None = Field(None, min_length=1)
 
 
 class Origin(_Model):
@@ -226,7 +236,7 @@ class Outputs(_Model):
 
 
 class Scenario(_Model):
-    """One run of the dual simulator."""
+    """One run of the simulator."""
 
     title: StrictStr = Field("dualdome scenario", max_length=200)
     mode: Literal["cooperative", "noncooperative"]
@@ -245,9 +255,11 @@ class Scenario(_Model):
     def _cross_checks(self):
         problems = []
         names = list(self.vehicles)
-        if len(names) != 2:
-            problems.append(f"vehicles: the dual simulator flies exactly two vehicles, got "
-                            f"{len(names)} ({', '.join(names) or 'none'})")
+        if len(names) < 2:
+            problems.append(f"vehicles: a run flies at least two vehicles (a station shows another "
+                            f"vehicle), got {len(names)} ({', '.join(names) or 'none'})")
+        if len(names) > MAX_VEHICLES:
+            problems.append(f"vehicles: at most {MAX_VEHICLES} vehicles, got {len(names)}")
         for name in names:
             if not name.isidentifier() or len(name) > 32:
                 problems.append(f"vehicles.{name[:40]}: a vehicle name must be a plain identifier of at most "
@@ -255,17 +267,8 @@ class Scenario(_Model):
         if self.duration_s * self.frame_rate_hz < 1.0 - 1e-9:
             problems.append(f"duration_s: must hold at least one frame (1 / frame_rate_hz = "
                             f"{1.0 / self.frame_rate_hz:g} s), got {self.duration_s:g}")
-        if len(names) == 2:
-            (na, a), (nb, b) = self.vehicles.items()
-            gap = math.dist((a.initial.north_ft, a.initial.east_ft, a.initial.altitude_ft),
-                            (b.initial.north_ft, b.initial.east_ft, b.initial.altitude_ft))
-            if gap < MIN_SEPARATION_FT:
-                problems.append(f"vehicles.{nb}.initial: must start at least {MIN_SEPARATION_FT:g} ft from "
-                                f"vehicle {na}, got {gap:.3g} ft")
-        for name in self.stations:
-            if name not in self.vehicles:
-                problems.append(f"stations.{name}: no vehicle of that name "
-                                f"(vehicles: {', '.join(names)})")
+        problems += self._separation_problems()
+        problems += self._station_problems()
         for name, vehicle in self.vehicles.items():
             pilot = getattr(vehicle, "pilot", None)
             if isinstance(pilot, ManoeuvrePilot) and pilot.max_load_factor_g * pilot.amplitude_scale > 9.0:
@@ -276,12 +279,50 @@ class Scenario(_Model):
             if other is not None:
                 key = "target" if isinstance(pilot, PursuitPilot) else "leader"
                 if other not in self.vehicles or other == name:
-                    choices = ", ".join(n for n in names if n != name)
-                    problems.append(f"vehicles.{name}.pilot.{key}: must name the other vehicle "
-                                    f"({choices}), got {other!r}")
+                    problems.append(f"vehicles.{name}.pilot.{key}: must name {self._others(name)}, "
+                                    f"got {other!r}")
         if problems:
             raise ScenarioError(problems)
         return self
+
+    def _others(self, name: str) -> str:
+        """"the other vehicle (B)" or "another vehicle (B, C)": what a reference to a vehicle may name."""
+        others = [n for n in self.vehicles if n != name]
+        return f"{'the other' if len(others) == 1 else 'another'} vehicle ({', '.join(others)})"
+
+    def _separation_problems(self) -> list[str]:
+        """Every pair of vehicles must start MIN_SEPARATION_FT apart (the later one is named)."""
+        problems = []
+        items = list(self.vehicles.items())
+        for j, (nb, b) in enumerate(items):
+            for na, a in items[:j]:
+                gap = math.dist((a.initial.north_ft, a.initial.east_ft, a.initial.altitude_ft),
+                                (b.initial.north_ft, b.initial.east_ft, b.initial.altitude_ft))
+                if gap < MIN_SEPARATION_FT:
+                    problems.append(f"vehicles.{nb}.initial: must start at least {MIN_SEPARATION_FT:g} ft from "
+                                    f"vehicle {na}, got {gap:.3g} ft")
+        return problems
+
+    def _station_problems(self) -> list[str]:
+        """Each station belongs to a vehicle and shows another; with 3+ vehicles each names its target."""
+        problems = []
+        names = list(self.vehicles)
+        for name, station in self.stations.items():
+            if name not in self.vehicles:
+                problems.append(f"stations.{name}: no vehicle of that name "
+                                f"(vehicles: {', '.join(names)})")
+            elif station.target is not None:
+                if station.target not in self.vehicles or station.target == name:
+                    problems.append(f"stations.{name}.target: must name {self._others(name)}, "
+                                    f"got {station.target!r}")
+            elif len(names) > 2:
+                problems.append(f"stations.{name}.target: required with {len(names)} vehicles "
+                                f"(the vehicle this sphere shows: one of "
+                                f"{', '.join(n for n in names if n != name)})")
+        if len(names) > 2 and not self.stations:
+            problems.append(f"stations: with {len(names)} vehicles, name each sphere's vehicle "
+                            "([stations.NAME] with its target = \"...\")")
+        return problems
 
     # ---- derived quantities the simulator needs
 
@@ -301,7 +342,24 @@ class Scenario(_Model):
 
     @property
     def vehicle_names(self) -> list[str]:
+        """Every vehicle's name, in the scenario's order."""
         return list(self.vehicles)
+
+    @property
+    def station_names(self) -> list[str]:
+        """The vehicles that have a station (sphere), in the scenario's order: both of a
+        two-vehicle scenario, else those named under ``[stations]``."""
+        if len(self.vehicles) == 2:
+            return list(self.vehicles)
+        return [n for n in self.vehicles if n in self.stations]
+
+    def station_target(self, name: str) -> str:
+        """The vehicle station ``name`` shows: its ``target``, else the other of two vehicles."""
+        target = self.station(name).target
+        if target is None:
+            (other,) = (n for n in self.vehicles if n != name)
+            return other
+        return target
 
 
 # --------------------------------------------------------------------------- loading

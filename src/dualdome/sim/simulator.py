@@ -1,15 +1,22 @@
-"""The dual simulator's batch loop: both vehicles and both stations, frame by frame.
+"""The simulator's batch loop: every vehicle and every station, frame by frame.
 
-One frame (period ``1 / frame_rate_hz``)::
+A run flies two or more vehicles; each station (sphere) belongs to one of them (its *own*
+vehicle, whose name it bears) and shows one other vehicle, its *target*. One frame (period
+``1 / frame_rate_hz``)::
 
-    every vehicle   state_v  = vehicle.step(dt, other's state at the start of the frame)
-    every station   values_s = station.step(own state, other's state, dt)   (hardware
+    every vehicle   state_v  = vehicle.step(dt, state of its reference at the start of the frame)
+    every station   values_s = station.step(own state, target's state, dt)   (hardware
                                substeps happen inside the station, at its finer step)
     recorder.append(t, vehicle values + station values)
 
-Both vehicles see each other's state from the start of the frame, so the order in
-which they are stepped does not matter (dualdome's choice; the paper does not say how its
-CDC 6600 program ordered the two vehicles).
+A vehicle's *reference* is the vehicle its pilot flies against (a pursuit's target, a
+formation's leader: ``vehicle.reference``, a name, or None for a vehicle that needs nobody,
+such as prescribed motion or a manoeuvre pilot, which is then given None). Every vehicle sees
+the others' states from the start of the frame, so the order in which they are stepped does
+not matter (dualdome's choice; the paper does not say how its CDC 6600 program ordered the two
+vehicles). A station's target is given by ``targets`` (station name -> vehicle name); with
+exactly two vehicles it defaults to the other one (the dual facility), with more it must be
+given.
 
 A NaN or infinity in a vehicle state (checked here, one numba pass per vehicle) or in a
 station's commands, hardware state or optics (checked by the station's kernel) stops the
@@ -22,11 +29,12 @@ comparison per vehicle and frame: the first frame a vehicle is on the ground
 (``VehicleState.on_ground``) is its ``ground_impact``, the first frame its fuel is 0 its
 ``fuel_starvation``. Each event goes into the recorder (written with its frame) and into
 :attr:`RunStats.events`. After a ground impact ``on_ground_impact`` decides: ``"stop"``
-(default) records that frame, both stations included, and ends the run there, cleanly (the
+(default) records that frame, every station included, and ends the run there, cleanly (the
 log is complete: a crash is an outcome of the flight, not a failure of the simulator);
 ``"continue"`` flies on with the crashed vehicle frozen where it hit (position and attitude
 held, velocities, rates and accelerations 0, phase "on the ground"), no longer stepped (JSBSim
-would integrate on underground), while the other vehicle and both stations carry on.
+would integrate on underground), while the other vehicles and every station carry on (a
+station whose own vehicle or target crashed shows the wreck).
 A SIGINT or SIGTERM (recorded by :mod:`dualdome.interrupt`) ends the run between two
 frames with :class:`dualdome.interrupt.Interrupted` (``t``: the last frame recorded): the
 loop reads the stop request once per frame (one attribute read) and the handler does not
@@ -38,11 +46,13 @@ Real-time pacing is a separate concern and lives outside this loop.
 The interfaces are small on purpose: anything with these methods can be flown.
 
 * Vehicle: ``name``, ``initialize() -> VehicleState``,
-  ``step(dt, other: VehicleState) -> VehicleState``, ``phase`` (name of the pilot's
-  present manoeuvre phase, "" or None for none).
-* Station: ``name``, ``channels() -> list[Channel]`` (full log paths),
+  ``step(dt, other: VehicleState | None) -> VehicleState`` (``other``: the state of the
+  vehicle named by its ``reference`` at the start of the frame; None without one),
+  ``phase`` (name of the pilot's present manoeuvre phase, "" or None for none), and
+  optionally ``reference`` (str or None; absent means None).
+* Station: ``name`` (its own vehicle's), ``channels() -> list[Channel]`` (full log paths),
   ``initialize(own, other) -> dict`` and ``step(own, other, dt) -> dict`` of values by
-  channel path.
+  channel path, ``other`` being the target's state.
 """
 
 from __future__ import annotations
@@ -69,7 +79,7 @@ class Vehicle(Protocol):
 
     def initialize(self) -> VehicleState: ...
 
-    def step(self, dt: float, other: VehicleState) -> VehicleState: ...
+    def step(self, dt: float, other: VehicleState | None) -> VehicleState: ...
 
     @property
     def phase(self) -> str | None: ...
@@ -161,24 +171,28 @@ class RunStats:
 
 
 class Simulator:
-    """Two vehicles and their two stations, stepped at a fixed frame rate.
+    """Two or more vehicles and their stations, stepped at a fixed frame rate.
 
     Parameters
     ----------
     vehicles : sequence of Vehicle
-        Exactly two; station ``s`` belongs to the vehicle of the same name.
+        At least two, differently named; a vehicle's ``reference`` (if any) names another.
     stations : sequence of Station
-        Zero, one or two stations, each named after its own vehicle.
+        Any number (none included), each named after its own vehicle, at most one per vehicle.
     frame_rate_hz : float
         Frames per simulated second.
     duration_s : float
         Simulated time, s.
     on_ground_impact : {"stop", "continue"}
         What a ground impact does (module docstring).
+    targets : dict of str to str, optional
+        The target vehicle of each station, by station name; a station left out shows the
+        other vehicle of a two-vehicle run (with more vehicles every station needs one).
     """
 
     def __init__(self, vehicles: Sequence[Vehicle], stations: Sequence[Station], *,
-                 frame_rate_hz: float, duration_s: float, on_ground_impact: str = "stop"):
+                 frame_rate_hz: float, duration_s: float, on_ground_impact: str = "stop",
+                 targets: dict[str, str] | None = None):
         if on_ground_impact not in ("stop", "continue"):
             raise DualdomeInputError(f"on_ground_impact: must be \"stop\" or \"continue\", got {on_ground_impact!r}")
         self.on_ground_impact = on_ground_impact
@@ -187,17 +201,46 @@ class Simulator:
         self.vehicles = list(vehicles)
         self.stations = list(stations)
         names = [v.name for v in self.vehicles]
-        if len(names) != 2 or names[0] == names[1]:
-            raise DualdomeInputError(f"vehicles: need two differently named vehicles, got {names}")
+        if len(names) < 2 or len(set(names)) != len(names):
+            raise DualdomeInputError(f"vehicles: need at least two differently named vehicles, got {names}")
+        for v in self.vehicles:
+            ref = getattr(v, "reference", None)
+            if ref is not None and (ref not in names or ref == v.name):
+                raise DualdomeInputError(f"vehicles.{v.name}: its pilot flies against {ref!r}, which is not "
+                                         f"another vehicle of the run ({', '.join(names)})")
+        self.targets = dict(targets or {})
         for s in self.stations:
             if s.name not in names:
                 raise DualdomeInputError(f"stations: station {s.name!r} has no vehicle of its name")
+        if len({s.name for s in self.stations}) != len(self.stations):
+            raise DualdomeInputError(f"stations: one station per vehicle, got {[s.name for s in self.stations]}")
+        for s in self.stations:
+            self.station_target(s.name)           # raises on a missing or wrong target
         self.dt = 1.0 / self.frame_rate_hz
         self.n_steps = int(math.floor(self.duration_s * self.frame_rate_hz + 1e-9))
         self._initial = None
 
+    def station_target(self, station: str) -> str:
+        """The name of the vehicle station ``station`` shows (its target)."""
+        names = [v.name for v in self.vehicles]
+        target = self.targets.get(station)
+        if target is None:
+            if len(names) != 2:
+                raise DualdomeInputError(f"stations.{station}.target: required with {len(names)} vehicles "
+                                         f"(one of {', '.join(n for n in names if n != station)})")
+            target = names[1] if station == names[0] else names[0]
+        if target not in names or target == station:
+            raise DualdomeInputError(f"stations.{station}.target: must name another vehicle "
+                                     f"({', '.join(n for n in names if n != station)}), got {target!r}")
+        return target
+
+    @property
+    def station_targets(self) -> dict[str, str]:
+        """Station name -> the name of its target vehicle, for every station."""
+        return {s.name: self.station_target(s.name) for s in self.stations}
+
     def channels(self) -> list[Channel]:
-        """Every channel one frame records: both vehicles', then both stations'."""
+        """Every channel one frame records: every vehicle's, then every station's."""
         out: list[Channel] = []
         for v in self.vehicles:
             out.extend(vehicle_channels(v.name, fuel=getattr(v, "has_fuel", False)))
@@ -206,23 +249,26 @@ class Simulator:
         return out
 
     def start(self) -> None:
-        """Initialize both vehicles (trim) and stations; :meth:`run` calls it if needed.
+        """Initialize every vehicle (trim) and station; :meth:`run` calls it if needed.
 
         Calling it first lets a caller find a failed trim before it writes anything.
         """
-        a, b = self.vehicles
-        self._pairs = [(s, a if s.name == a.name else b, b if s.name == a.name else a)
-                       for s in self.stations]
-        states = {a.name: a.initialize(), b.name: b.initialize()}
+        index = {v.name: i for i, v in enumerate(self.vehicles)}
+        # Indices, not names, in the loop: (station, own vehicle, target vehicle) and each
+        # vehicle's reference (-1: none).
+        self._pairs = [(s, index[s.name], index[self.station_target(s.name)]) for s in self.stations]
+        refs = (getattr(v, "reference", None) for v in self.vehicles)
+        self._references = [-1 if r is None else index[r] for r in refs]
+        states = [v.initialize() for v in self.vehicles]
         try:
-            for v in (a, b):
-                check_vehicle_state(states[v.name])
+            for state in states:
+                check_vehicle_state(state)
         except NonFiniteError as exc:
             raise exc.locate(0, None) from None
         values: dict = {}
         try:
-            for station, own, other in self._pairs:
-                values.update(station.initialize(states[own.name], states[other.name]))
+            for station, own, target in self._pairs:
+                values.update(station.initialize(states[own], states[target]))
         except NonFiniteError as exc:
             raise exc.locate(0, None) from None
         self._initial = (states, values)
@@ -243,17 +289,16 @@ class Simulator:
             return self._loop(recorder, progress, stop)
 
     def _loop(self, recorder, progress, stop) -> RunStats:
-        a, b = self.vehicles
-        # (station, own is vehicle a) per station: no name lookups in the loop.
-        stations = [(station, own is a) for station, own, _ in self._pairs]
+        names = [v.name for v in self.vehicles]
+        flying = list(self.vehicles)   # a crashed vehicle's wreck takes its place ("continue")
+        steppers = list(zip(flying, self._references))
+        pairs = self._pairs
         dt = self.dt
         wall0 = time.perf_counter()     # the loop only: trims are done in start()
         states, values = self._initial
         self._initial = None
         self._record(recorder, 0.0, states, values)
-        sa, sb = states[a.name], states[b.name]
         frames_per_report = max(1, int(round(self.frame_rate_hz)))
-        va, vb = a, b                  # a crashed vehicle's wreck takes its place ("continue")
         self._reported: set = set()    # (vehicle, kind) already reported
         events: list[Event] = []
         stopped_by = None
@@ -262,34 +307,33 @@ class Simulator:
             if stop.signum is not None:
                 raise interrupt.Interrupted(stop.signum, t=(k - 1) * dt)
             try:
-                sa, sb = va.step(dt, sb), vb.step(dt, sa)
-                check_vehicle_state(sa)
-                check_vehicle_state(sb)
-                if sa.on_ground or sb.on_ground or sa.fuel <= 0.0 or sb.fuel <= 0.0:
-                    new = self._events_of(sa) + self._events_of(sb)
-                    for event in new:
-                        events.append(event)
-                        if recorder is not None:
-                            recorder.add_event(event)
-                        if event.kind == GROUND_IMPACT:
-                            if self.on_ground_impact == "stop":
-                                stopped_by = stopped_by or event
-                            elif event.source == va.name:
-                                va = _Wreck(va.name, sa)
-                            else:
-                                vb = _Wreck(vb.name, sb)
-                for station, own_is_a in stations:
-                    if own_is_a:
-                        values.update(station.step(sa, sb, dt))
-                    else:
-                        values.update(station.step(sb, sa, dt))
+                # Every vehicle from the start-of-frame states (``states`` is replaced, not changed).
+                states = [v.step(dt, states[r] if r >= 0 else None) for v, r in steppers]
+                ended = False
+                for state in states:
+                    check_vehicle_state(state)
+                    ended = ended or state.on_ground or state.fuel <= 0.0
+                if ended:
+                    for i, state in enumerate(states):
+                        for event in self._events_of(state):
+                            events.append(event)
+                            if recorder is not None:
+                                recorder.add_event(event)
+                            if event.kind == GROUND_IMPACT:
+                                if self.on_ground_impact == "stop":
+                                    stopped_by = stopped_by or event
+                                else:
+                                    flying[i] = _Wreck(names[i], state)
+                                    steppers[i] = (flying[i], -1)
+                for station, own, target in pairs:
+                    values.update(station.step(states[own], states[target], dt))
             except NonFiniteError as exc:
                 if recorder is not None:
                     recorder.flush()
                 raise exc.locate(k, (k - 1) * dt if recorder is not None else None) from None
             if recorder is not None:
-                vehicle_values(a.name, sa, va.phase or "", values)
-                vehicle_values(b.name, sb, vb.phase or "", values)
+                for name, v, state in zip(names, flying, states):
+                    vehicle_values(name, state, v.phase or "", values)
                 recorder.append(k * dt, values)
             if progress is not None and k % frames_per_report == 0:
                 progress(k, self.n_steps)
@@ -321,11 +365,11 @@ class Simulator:
                              f"flame out; altitude {state.altitude / FOOT:.0f} ft, Mach {state.mach:.2f}"))
         return out
 
-    def _record(self, recorder, t: float, states: dict, values: dict) -> None:
+    def _record(self, recorder, t: float, states: list, values: dict) -> None:
         if recorder is None:
             return
-        for v in self.vehicles:
-            vehicle_values(v.name, states[v.name], v.phase or "", values)
+        for v, state in zip(self.vehicles, states):
+            vehicle_values(v.name, state, v.phase or "", values)
         recorder.append(t, values)
 
 
@@ -333,6 +377,7 @@ class _Wreck:
     """A vehicle after its ground impact ("continue"): held where it hit, at rest, not stepped."""
 
     phase = "on the ground"
+    reference = None
 
     def __init__(self, name: str, state: VehicleState):
         self.name = name
@@ -345,6 +390,6 @@ class _Wreck:
                               load_factor_normal=float(c[2, 2]), load_factor_lateral=float(-c[1, 2]))
         self._t = state.t
 
-    def step(self, dt: float, other: VehicleState) -> VehicleState:
+    def step(self, dt: float, other: VehicleState | None) -> VehicleState:
         self._t += dt
         return replace(self._state, t=self._t)
