@@ -188,3 +188,64 @@ def test_the_dual_default_stays_two_stations_each_showing_the_other():
     s = load_scenario()
     assert s.station_names == ["A", "B"]
     assert (s.station_target("A"), s.station_target("B")) == ("B", "A")
+
+
+# ---------------------------------------------------------------------- the simulator's wiring
+
+
+def test_each_vehicle_gets_its_references_start_of_frame_state_and_each_station_its_target():
+    from standins import ConstantRateVehicle
+
+    from dualdome.errors import DualdomeInputError
+    from dualdome.sim.simulator import Simulator
+
+    class Watcher(ConstantRateVehicle):
+        """Records the name and time of the state it is handed each frame."""
+
+        def __init__(self, name, reference=None, **kw):
+            super().__init__(name, **kw)
+            self.reference, self.seen = reference, []
+
+        def step(self, dt, other):
+            self.seen.append(None if other is None else (other.name, other.t, self.t))
+            return super().step(dt, other)
+
+    class Probe:
+        """A station that records the (own, target) names and times it is stepped with."""
+
+        def __init__(self, name):
+            self.name, self.seen = name, []
+
+        def channels(self):
+            return []
+
+        def initialize(self, own, other):
+            self.seen.append((own.name, other.name, own.t, other.t))
+            return {}
+
+        def step(self, own, other, dt):
+            self.seen.append((own.name, other.name, own.t, other.t))
+            return {}
+
+    def fleet():
+        return [Watcher("A", "C"), Watcher("B", position_ned=(-900.0, 0.0, -6000.0)),
+                Watcher("C", "A", position_ned=(1800.0, 900.0, -6000.0))]
+
+    vehicles, stations = fleet(), [Probe("A"), Probe("B")]
+    sim = Simulator(vehicles, stations, frame_rate_hz=50.0, duration_s=0.1, targets={"A": "C", "B": "A"})
+    assert sim.station_targets == {"A": "C", "B": "A"}
+    sim.run()
+    a, b, c = vehicles
+    # Every frame: the reference's state from the start of the frame (its time = the own time).
+    assert [s[0] for s in a.seen] == ["C"] * 5 and all(math.isclose(t_o, t_s) for _, t_o, t_s in a.seen)
+    assert [s[0] for s in c.seen] == ["A"] * 5 and all(math.isclose(t_o, t_s) for _, t_o, t_s in c.seen)
+    assert b.seen == [None] * 5
+    assert [s[:2] for s in stations[0].seen] == [("A", "C")] * 6
+    assert [s[:2] for s in stations[1].seen] == [("B", "A")] * 6
+    # With three vehicles a station's target must be given, and be another vehicle.
+    with pytest.raises(DualdomeInputError, match=r"^stations\.B\.target: required with 3 vehicles"):
+        Simulator(fleet(), [Probe("B")], frame_rate_hz=50.0, duration_s=0.1)
+    with pytest.raises(DualdomeInputError, match=r"^stations\.B\.target: must name another vehicle"):
+        Simulator(fleet(), [Probe("B")], frame_rate_hz=50.0, duration_s=0.1, targets={"B": "B"})
+    with pytest.raises(DualdomeInputError, match=r"^vehicles\.A: its pilot flies against 'Z'"):
+        Simulator([Watcher("A", "Z"), Watcher("B")], [], frame_rate_hz=50.0, duration_s=0.1)
