@@ -7,6 +7,8 @@ A; C, prescribed straight flight 6,000 ft ahead of A and 3,000 ft to its right. 
 station B shows A; C has no sphere.
 """
 
+import contextlib
+import io
 import math
 
 import h5py
@@ -55,24 +57,28 @@ def fleet_run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fleet")
     (folder / "fleet.toml").write_text(FLEET)
     out = folder / "run"
-    code = main(["run", str(folder / "fleet.toml"), "--out", str(out), "--no-progress"])
-    return code, out
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main(["run", str(folder / "fleet.toml"), "--out", str(out), "--no-progress"])
+    return code, out, printed.getvalue()
 
 
-def test_three_vehicles_run_end_to_end(fleet_run, capsys):
-    code, out = fleet_run
+def test_three_vehicles_run_end_to_end(fleet_run):
+    code, out, _ = fleet_run
     assert code == 0
-    assert sorted(p.name for p in out.iterdir()) == ["log.h5", "replay.txt.acmi", "report.html"]
+    assert sorted(p.name for p in out.iterdir() if p.name != "csv") == ["log.h5", "replay.txt.acmi", "report.html"]
     with open_log(out / "log.h5") as log:
         assert is_complete(log) and n_frames(log) == 201
         assert {k for k in log if f"{k}/vehicle" in log} == {"A", "B", "C"}
         assert "A/geometry/range" in log and "B/geometry/range" in log and "C/geometry" not in log
+    assert main(["export", str(out), "--csv"]) == 0
+    assert sorted(p.name for p in (out / "csv").iterdir()) == ["A.csv", "B.csv", "C.csv"]
 
 
 def test_station_ranges_are_the_distances_to_their_targets(fleet_run):
     from dualdome.sim.build import build_vehicle
 
-    _, out = fleet_run
+    _, out, _ = fleet_run
     # A's eye relative to its CG (body axes): the F-16 file's eye point, as trimmed at the start.
     eye_a = build_vehicle(parse_scenario(FLEET), "A").initialize().eye_body
     assert 0.5 < np.linalg.norm(eye_a) < 10.0
@@ -93,7 +99,7 @@ def test_station_ranges_are_the_distances_to_their_targets(fleet_run):
 
 
 def test_the_pursuer_chases_its_own_target(fleet_run):
-    _, out = fleet_run
+    _, out, _ = fleet_run
     with h5py.File(out / "log.h5", "r") as log:
         v = log["A/vehicle/velocity_ned"][:]
         los_ned_start = log["C/vehicle/position_ned"][0] - log["A/vehicle/position_ned"][0]
@@ -103,7 +109,7 @@ def test_the_pursuer_chases_its_own_target(fleet_run):
 
 
 def test_replay_holds_one_object_per_vehicle(fleet_run):
-    _, out = fleet_run
+    _, out, _ = fleet_run
     acmi = pyacmi.Acmi()
     acmi.load_acmi(str(out / "replay.txt.acmi"))
     assert len(acmi.objects) == 3
@@ -122,15 +128,13 @@ def test_replay_holds_one_object_per_vehicle(fleet_run):
     assert by_pilot["C"][1].get_value("LockedTarget") is None
 
 
-def test_report_and_summary_name_each_stations_target(fleet_run, tmp_path, capsys):
-    _, out = fleet_run
+def test_report_and_summary_name_each_stations_target(fleet_run):
+    _, out, printed = fleet_run
     page = (out / "report.html").read_text(encoding="utf-8")
     a, b = page.index("<h2>Station A</h2>"), page.index("<h2>Station B</h2>")
     assert "Target (the vehicle this sphere shows): <b>C</b>" in page[a:b]
     assert "Target (the vehicle this sphere shows): <b>A</b>" in page[b:]
     assert "relative rate of climb A - C" in page and "relative rate of climb B - A" in page
-    assert main(["run", str(out.parent / "fleet.toml"), "--out", str(tmp_path / "again"), "--no-progress"]) == 0
-    printed = capsys.readouterr().out
     assert "targets: station A shows C, station B shows A" in printed
 
 
