@@ -77,7 +77,7 @@ def dcm_z(angle: float) -> np.ndarray:
 
 @njit(cache=True)
 def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrix: ``skew(a) @ b == cross(a, b)``."""
+    """Cross-product matrix of the 3-vector ``v`` (any unit): ``skew(v) @ b == cross(v, b)``."""
     out = np.zeros((3, 3))
     out[0, 1] = -v[2]
     out[0, 2] = v[1]
@@ -94,7 +94,7 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a x b`` for 3-vectors."""
+    """``a`` x ``b`` for 3-vectors (any units; the result carries their product)."""
     out = np.empty(3)
     out[0] = a[1] * b[2] - a[2] * b[1]
     out[1] = a[2] * b[0] - a[0] * b[2]
@@ -104,13 +104,13 @@ def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def dot3(a: np.ndarray, b: np.ndarray) -> float:
-    """``a . b`` for 3-vectors."""
+    """``a`` . ``b`` for 3-vectors (any units; the result carries their product)."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 @njit(cache=True)
 def mat_vec3(c: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``c @ v`` for a 3x3 matrix and a 3-vector."""
+    """``c`` @ ``v`` for a 3x3 matrix and a 3-vector (any units; a DCM ``c`` keeps the unit of ``v``)."""
     out = np.empty(3)
     for i in range(3):
         out[i] = c[i, 0] * v[0] + c[i, 1] * v[1] + c[i, 2] * v[2]
@@ -119,7 +119,7 @@ def mat_vec3(c: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def mat_t_vec3(c: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``c.T @ v`` for a 3x3 matrix and a 3-vector."""
+    """``c``.T @ ``v`` for a 3x3 matrix and a 3-vector (any units; a DCM ``c`` keeps the unit of ``v``)."""
     out = np.empty(3)
     for i in range(3):
         out[i] = c[0, i] * v[0] + c[1, i] * v[1] + c[2, i] * v[2]
@@ -128,7 +128,7 @@ def mat_t_vec3(c: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def mat_mul3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` for 3x3 matrices."""
+    """``a`` @ ``b`` for 3x3 matrices (any units; DCMs in, a DCM out)."""
     out = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
@@ -138,7 +138,7 @@ def mat_mul3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def mat_mul_t3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b.T`` for 3x3 matrices."""
+    """``a`` @ ``b``.T for 3x3 matrices (any units; DCMs in, a DCM out)."""
     out = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
@@ -148,7 +148,7 @@ def mat_mul_t3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def mat_t_mul3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a.T @ b`` for 3x3 matrices."""
+    """``a``.T @ ``b`` for 3x3 matrices (any units; DCMs in, a DCM out)."""
     out = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
@@ -163,7 +163,7 @@ def mat_t_mul3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a (x) b``; ``q_c_from_a = q_b_from_a (x) q_c_from_b``."""
+    """Hamilton product ``a`` (x) ``b`` of two quaternions; ``q_c_from_a = q_b_from_a (x) q_c_from_b``."""
     out = np.empty(4)
     out[0] = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3]
     out[1] = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2]
@@ -174,7 +174,7 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
-    """Conjugate (the inverse of a unit quaternion): ``q_a_from_b`` from ``q_b_from_a``."""
+    """Conjugate of the quaternion ``q`` (the inverse of a unit quaternion): ``q_a_from_b`` from ``q_b_from_a``."""
     out = np.empty(4)
     out[0] = q[0]
     out[1] = -q[1]
@@ -185,7 +185,7 @@ def quat_conjugate(q: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_normalize(q: np.ndarray) -> np.ndarray:
-    """Unit quaternion along ``q`` with a non-negative scalar part."""
+    """Unit quaternion along ``q`` (a nonzero quaternion, scalar first) with a non-negative scalar part."""
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     sign = -1.0 if q[0] < 0.0 else 1.0
     return q * (sign / n)
@@ -193,7 +193,7 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def dcm_from_quat(q: np.ndarray) -> np.ndarray:
-    """Passive DCM of a unit quaternion: ``dcm_b_from_a`` from ``q_b_from_a``."""
+    """Passive DCM of the unit quaternion ``q``: ``dcm_b_from_a`` from ``q_b_from_a``."""
     w, x, y, z = q[0], q[1], q[2], q[3]
     out = np.empty((3, 3))
     out[0, 0] = w * w + x * x - y * y - z * z
@@ -210,7 +210,7 @@ def dcm_from_quat(q: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_from_dcm(c: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w >= 0) of a passive DCM, by Shepperd's method (no loss near any angle)."""
+    """Unit quaternion (w >= 0) of the passive DCM ``c``, by Shepperd's method (no loss near any angle)."""
     tr = c[0, 0] + c[1, 1] + c[2, 2]
     q = np.empty(4)
     # Pick the largest of the four squared components to divide by: never near zero.
@@ -249,7 +249,8 @@ def quat_from_dcm(c: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_derivative(q: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """``q_dot`` of ``q_b_from_a`` when frame b turns at ``omega`` (rad/s, b components) relative to a."""
+    """``q_dot`` (1/s) of the unit quaternion ``q`` = ``q_b_from_a`` when frame b turns at ``omega``
+    (rad/s, b components) relative to a."""
     w = np.empty(4)
     w[0] = 0.0
     w[1] = omega[0]
@@ -260,7 +261,8 @@ def quat_derivative(q: np.ndarray, omega: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_exp_step(q: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
-    """Exact update of ``q_b_from_a`` over ``dt`` (s) at constant body rate ``omega`` (rad/s, b)."""
+    """Exact update of the unit quaternion ``q`` = ``q_b_from_a`` over ``dt`` (s) at constant body rate
+    ``omega`` (rad/s, b components)."""
     rate = math.sqrt(omega[0] ** 2 + omega[1] ** 2 + omega[2] ** 2)
     half = 0.5 * rate * dt
     d = np.empty(4)
@@ -283,13 +285,15 @@ def quat_exp_step(q: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
 
 @njit(cache=True)
 def dcm_from_euler321(phi: float, theta: float, psi: float) -> np.ndarray:
-    """``dcm_body_from_ned = dcm_x(phi) @ dcm_y(theta) @ dcm_z(psi)``, angles in rad."""
+    """``dcm_body_from_ned = dcm_x(phi) @ dcm_y(theta) @ dcm_z(psi)``: roll ``phi``, pitch ``theta`` and
+    yaw ``psi`` (rad)."""
     return mat_mul3(dcm_x(phi), mat_mul3(dcm_y(theta), dcm_z(psi)))
 
 
 @njit(cache=True)
 def euler321_from_dcm(c: np.ndarray) -> np.ndarray:
-    """``(phi, theta, psi)`` in rad from ``dcm_body_from_ned``; theta in [-pi/2, pi/2], psi in (-pi, pi].
+    """``(phi, theta, psi)`` in rad from the DCM ``c`` = ``dcm_body_from_ned``; theta in [-pi/2, pi/2],
+    psi in (-pi, pi].
 
     At theta = +-90 deg only psi -+ phi is defined; phi is then returned as 0.
     """
@@ -309,7 +313,7 @@ def euler321_from_dcm(c: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_from_euler321(phi: float, theta: float, psi: float) -> np.ndarray:
-    """``q_body_from_ned`` from 3-2-1 Euler angles in rad."""
+    """``q_body_from_ned`` from the 3-2-1 Euler angles roll ``phi``, pitch ``theta`` and yaw ``psi`` (rad)."""
     cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
     cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
     cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
@@ -323,7 +327,7 @@ def quat_from_euler321(phi: float, theta: float, psi: float) -> np.ndarray:
 
 @njit(cache=True)
 def euler321_from_quat(q: np.ndarray) -> np.ndarray:
-    """``(phi, theta, psi)`` in rad from ``q_body_from_ned``."""
+    """``(phi, theta, psi)`` in rad from the unit quaternion ``q`` = ``q_body_from_ned``."""
     return euler321_from_dcm(dcm_from_quat(q))
 
 
@@ -333,7 +337,8 @@ def euler321_from_quat(q: np.ndarray) -> np.ndarray:
 
 
 def quat_to_scipy(q):
-    """scipy ``Rotation`` of ``q_b_from_a``; as an active rotation it maps b components to a components."""
+    """scipy ``Rotation`` of the unit quaternion ``q`` = ``q_b_from_a`` (scalar first); as an active
+    rotation it maps b components to a components."""
     from scipy.spatial.transform import Rotation
 
     q = np.asarray(q, dtype=float)
@@ -341,6 +346,7 @@ def quat_to_scipy(q):
 
 
 def quat_from_scipy(rotation) -> np.ndarray:
-    """Inverse of :func:`quat_to_scipy`: our scalar-first ``q_b_from_a``, w >= 0."""
+    """Inverse of :func:`quat_to_scipy`: our scalar-first ``q_b_from_a``, w >= 0, of the scipy
+    ``rotation``."""
     x, y, z, w = rotation.as_quat()
     return quat_normalize(np.array([w, x, y, z], dtype=float))
