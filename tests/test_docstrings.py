@@ -91,7 +91,7 @@ UNIT_WORDS = (
 )
 DIMENSIONLESS_WORDS = (
     r"dimensionless|unitless|non-?dimensional|counts?|index|indices|flag|ratio|fraction|names?"
-    r"|labels?|seed|Mach|number of|per unit|quaternions?|DCMs?|unit vectors?|direction cosines?"
+    r"|labels?|seed|Mach|number of|per unit|codes?|exit status|quaternions?|DCMs?|unit vectors?|direction cosines?"
     r"|any units?|same units?|units? of"
 )
 _UNIT_RE = re.compile(rf"(?<![\w'’.\-])(?:{UNIT_WORDS}|{DIMENSIONLESS_WORDS})(?![\w'’])")
@@ -190,12 +190,12 @@ def mention_clauses(doc: str, name: str) -> list[str]:
     end = re.compile(r";|\.(?:\s|$)|\n\s*\n|``")
     for m in mark.finditer(doc):
         before = doc[:m.start()]
-        starts = [before.rfind(x) for x in (";", ". ", ".\n", "\n\n", "``")]
-        start = max(starts)
-        clause = before[start + 1:] if start >= 0 else before
+        start = max(before.rfind(x) + len(x) if x in before else 0
+                    for x in (";", ". ", ".\n", "\n\n", "``"))
         after = run.match(doc, m.end()).end()
         stop = end.search(doc, after)
-        clauses.append(clause + " " + doc[after:stop.start() if stop else len(doc)])
+        clause = before[start:] + " " + doc[m.end():stop.start() if stop else len(doc)]
+        clauses.append(" ".join(clause.split()))
     return clauses
 
 

@@ -19,13 +19,16 @@ class OneLineParser(argparse.ArgumentParser):
     """argparse that reports a usage error as one line and exits with status 2."""
 
     def error(self, message):
+        """Print ``message`` (what argparse found wrong) as one line and exit with status 2."""
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def bounded(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False, unit: str = ""):
-    """An argparse ``type``: a finite float in [lo, hi] (an end open with ``lo_open``/``hi_open``).
+    """An argparse ``type``: a finite float in [``lo``, ``hi``] (the option's own unit, any unit; an
+    end open with ``lo_open``/``hi_open``).
 
-    A value outside is a usage error naming the option, one line, exit status 2.
+    A value outside is a usage error naming the option, one line, exit status 2; ``unit`` is the
+    unit's text shown after the interval in that message (e.g. ``" s"``).
     """
     interval = _interval(lo, hi, lo_open, hi_open) + unit
 
@@ -49,7 +52,9 @@ def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
 
 def range_help(text: str, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False,
                unit: str = "") -> str:
-    """``text`` followed by the option's range and default, as ``--help`` shows them."""
+    """``text`` followed by the option's range [``lo``, ``hi``] (the option's unit, any unit; an end
+    open with ``lo_open``/``hi_open``, ``unit`` the unit's text after it) and default, as ``--help``
+    shows them."""
     return f"{text}; {_interval(lo, hi, lo_open, hi_open)}{unit}, default %(default)s"
 
 

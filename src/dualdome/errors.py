@@ -21,7 +21,7 @@ class NonFiniteError(RuntimeError):
 
     ``channel``: the log path (or state name) that held it; ``frame``: the frame index
     (0 = the initial frame), None until the simulator knows it; ``t``: simulated time, s;
-    ``readable_to_t``: time of the last frame the log holds (None: no frame), set by the
+    ``readable_to_t``: time of the last frame the log holds, s (None: no frame), set by the
     simulator. Not a :class:`DualdomeInputError`: the CLI exits 1, not 2.
     """
 
@@ -43,7 +43,8 @@ class NonFiniteError(RuntimeError):
         return f"non-finite value in {self.channel} at frame {frame}, t = {self.t:g} s; {tail}"
 
     def locate(self, frame: int, readable_to_t: float | None) -> "NonFiniteError":
-        """Fill in the frame and the last logged time (the simulator knows them); returns self."""
+        """Fill in the ``frame`` index and ``readable_to_t``, the time of the last logged frame, s
+        (None: no frame): the simulator knows them. Returns self."""
         self.frame = frame
         self.readable_to_t = readable_to_t
         self.args = (self.message(),)
@@ -53,8 +54,9 @@ class NonFiniteError(RuntimeError):
 class LogWriteError(RuntimeError):
     """An output of a run could not be written (a full disk, a quota, an I/O error).
 
-    ``path``: the file being written; ``errno``: the OS error number (``errno.ENOSPC`` for
-    a full disk); ``what``: "log", "report", "replay" ...; ``readable_to_t``: time of the last
+    ``path``: the file being written; ``errno_``: the OS error code, kept as ``errno``
+    (``errno.ENOSPC`` for a full disk; None: not an OS error); ``what``: "log", "report",
+    "replay" ...; ``strerror``: the OS's words for the error; ``readable_to_t``: time of the last
     frame the log holds readable, s (None: no frame); ``note``: what else was not written.
     Not a :class:`DualdomeInputError`: the CLI exits 1. ``str()`` is the one line it prints,
     e.g. ``no space left on /mnt/runs (tmpfs), writing /mnt/runs/a/log.h5; log readable up to
@@ -72,6 +74,7 @@ class LogWriteError(RuntimeError):
         super().__init__(self.message())
 
     def message(self) -> str:
+        """The one line the CLI prints (also ``str()``)."""
         import errno as _errno
 
         if self.errno == _errno.ENOSPC:
@@ -108,7 +111,8 @@ def _device_of(path) -> str:
 
 
 def require_finite(name: str, value) -> np.ndarray:
-    """Return ``value`` as a float array, or raise if any element is NaN or infinite."""
+    """Return ``value`` (numbers in any unit) as a float array, or raise naming ``name`` (the argument
+    or field, as the message starts) if any element is NaN or infinite."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -143,7 +147,8 @@ def require_number(name: str, value) -> float:
 
 
 def require_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float; raise unless it is finite and > 0 (>= 0 with ``allow_zero``)."""
+    """Return ``value`` (any unit) as a float; raise naming ``name`` unless it is finite and > 0
+    (>= 0 with ``allow_zero``)."""
     x = require_number(name, value)
     if x < 0.0 or (x == 0.0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
@@ -153,7 +158,9 @@ def require_positive(name: str, value: float, *, allow_zero: bool = False) -> fl
 
 def require_in_range(name: str, value: float, lo: float, hi: float, *,
                      lo_open: bool = False, hi_open: bool = False, unit: str = "") -> float:
-    """Return ``value`` as a float; raise unless it lies in the interval [lo, hi] (ends open on request)."""
+    """Return ``value`` as a float; raise naming ``name`` unless it lies in [``lo``, ``hi``] (the same
+    unit as ``value``, any unit), an end open with ``lo_open``/``hi_open``. ``unit`` is the unit's
+    text in the message (e.g. ``" deg"``)."""
     x = require_number(name, value)
     below = x <= lo if lo_open else x < lo
     above = x >= hi if hi_open else x > hi
@@ -165,9 +172,10 @@ def require_in_range(name: str, value: float, lo: float, hi: float, *,
 
 
 def require_rotation(name: str, matrix, tol: float = 1e-6) -> np.ndarray:
-    """Return ``matrix`` as a 3x3 float array; raise unless it is a proper rotation.
+    """Return ``matrix`` (a DCM) as a 3x3 float array; raise naming ``name`` unless it is a proper rotation.
 
-    A proper rotation has ``||C^T C - I|| <= tol`` (Frobenius) and ``det C = +1``.
+    A proper rotation has ``||C^T C - I||`` (Frobenius norm) at most ``tol`` (dimensionless) and
+    ``det C = +1``.
     """
     c = require_finite(name, matrix)
     if c.shape != (3, 3):

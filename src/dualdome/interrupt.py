@@ -39,9 +39,9 @@ REDELIVER_S = 0.005      # delay of a re-delivered signal: the swallowing callba
 class Interrupted(KeyboardInterrupt):
     """A run ended by SIGINT or SIGTERM.
 
-    ``signum``: the signal; ``when``: where it landed ("during start-up", "" for the frame
+    ``signum``: the signal number (a code: ``signal.SIGINT``, ``signal.SIGTERM``); ``when``: where it landed ("during start-up", "" for the frame
     loop); ``t``: simulated time the run had reached, s (None: no frame); ``readable_to_t``:
-    time of the last frame in the log (None: not known or no log); ``note``: what was not
+    time of the last frame in the log, s (None: not known or no log); ``note``: what was not
     written. ``str()`` is the one line the CLI prints.
     """
 
@@ -55,6 +55,7 @@ class Interrupted(KeyboardInterrupt):
 
     @property
     def signal_name(self) -> str:
+        """The signal's name ("SIGINT", "SIGTERM"), or "signal N" for a number Python does not name."""
         try:
             return signal.Signals(self.signum).name
         except ValueError:
@@ -66,6 +67,7 @@ class Interrupted(KeyboardInterrupt):
         return 128 + self.signum
 
     def message(self) -> str:
+        """The one line the CLI prints (also ``str()``)."""
         head = f"interrupted by {self.signal_name}"
         if self.when:
             head += f" {self.when}"
@@ -152,7 +154,8 @@ def install():
 
 
 def checkpoint(when: str = "") -> None:
-    """Raise :class:`Interrupted` if a signal was recorded (and no deferred region is open).
+    """Raise :class:`Interrupted` if a signal was recorded (and no deferred region is open), with
+    ``when`` saying where ("during start-up", "" for the frame loop).
 
     Catches a signal whose exception something swallowed; a no-op (one attribute read)
     otherwise.

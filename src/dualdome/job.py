@@ -36,6 +36,10 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
                  progress: bool = False) -> dict:
     """Fly ``scenario`` and write its run folder ``out``; return the summary dict.
 
+    ``force`` lets the run replace the outputs of an earlier run in ``out``; ``servos``
+    ("model" or "perfect", None: each station's own setting) overrides every station's servos;
+    ``progress`` shows a progress bar on stderr.
+
     Everything that can fail on the user's input (scenario, aircraft, trims, the folder)
     is checked before the first file is written. A run stopped by a non-finite value
     still gets its report (of the frames logged, with a "run failed" banner) and replay;
@@ -152,7 +156,7 @@ class _progress_bar:
 
 
 def format_summary(summary: dict) -> str:
-    """The few lines ``dualdome run`` prints."""
+    """The few lines ``dualdome run`` prints, from the ``summary`` dict :func:`run_scenario` returns."""
     stats, peaks = summary["stats"], summary["peaks"]
     lines = [f"simulated {stats.simulated_s:.1f} s in {stats.wall_s:.1f} s "
              f"({stats.real_time_factor:.1f}x real time); report and replay "

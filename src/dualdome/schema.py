@@ -55,7 +55,7 @@ _NO_VALUE = ("missing", "union_tag_not_found", "extra_forbidden")   # nothing wo
 
 
 def describe(err: dict) -> str:
-    """What is wrong, for one entry of ``ValidationError.errors()``: ``"must be > 0, got -1.0"``.
+    """What is wrong, for one entry ``err`` of ``ValidationError.errors()``: ``"must be > 0, got -1.0"``.
 
     A value the user wrote is quoted back (cut to 40 characters) unless the message already
     quotes it; a validator's own ``ValueError`` text is used as it is.

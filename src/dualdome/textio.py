@@ -68,5 +68,6 @@ def parse_toml(text: str, what: str) -> dict:
 
 
 def load_toml_file(path: str | Path, what: str) -> dict:
-    """Read and parse the TOML file ``path`` (see :func:`read_text_file`, :func:`parse_toml`)."""
+    """Read and parse the TOML file ``path``; a failure is one line naming ``what`` (the field that
+    named the file) and the file (see :func:`read_text_file`, :func:`parse_toml`)."""
     return parse_toml(read_text_file(path, what), f"{what}: {Path(path)}")

@@ -18,5 +18,5 @@ def figure_png(fig) -> bytes:
 
 
 def img_tag(png: bytes) -> str:
-    """An <img> with the PNG embedded, so the page stands alone."""
+    """An <img> with the PNG bytes ``png`` embedded, so the page stands alone."""
     return f'<img src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}">'

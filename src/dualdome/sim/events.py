@@ -68,7 +68,7 @@ def _cut(text: str, n: int) -> bytes:
 
 
 def to_records(events) -> np.ndarray:
-    """Events as rows of :data:`EVENT_DTYPE`."""
+    """The :class:`Event` list ``events`` as rows of :data:`EVENT_DTYPE`."""
     rows = np.zeros(len(events), dtype=EVENT_DTYPE)
     for i, e in enumerate(events):
         rows[i] = (e.t, _cut(e.source, SOURCE_LEN), _cut(e.kind, KIND_LEN), _cut(e.message, MESSAGE_LEN))
@@ -76,7 +76,7 @@ def to_records(events) -> np.ndarray:
 
 
 def events_from_log(log) -> list[Event]:
-    """The events stored in an open run log (``[]`` for a log written before events existed)."""
+    """The events stored in the open run ``log`` (``[]`` for a log written before events existed)."""
     ds = log.get(EVENTS_DATASET)
     if ds is None:
         return []

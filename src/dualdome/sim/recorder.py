@@ -423,7 +423,7 @@ def _append_rows(ds: h5py.Dataset, rows: np.ndarray, start: int) -> None:
 
 
 def open_log(path) -> h5py.File:
-    """Open a run log read-only, including one left by a killed run (SWMR flag still set)."""
+    """Open the run log at ``path`` read-only, including one left by a killed run (SWMR flag still set)."""
     path = Path(path)
     if not path.is_file():
         raise DualdomeInputError(f"log: no such file {path}")
@@ -454,8 +454,9 @@ def open_log(path) -> h5py.File:
 
 
 def read_blocks(ds, n: int, rows: int):
-    """``(start, rows start:start+rows of ds)`` up to row ``n``: how a long log is read without
-    holding a whole channel in memory (the report, the replay)."""
+    """``(start, rows start:start+rows of ds)`` for the dataset ``ds``, blocks of ``rows`` rows
+    (a count) up to row ``n`` (an index, exclusive): how a long log is read without holding a
+    whole channel in memory (the report, the replay)."""
     for start in range(0, n, rows):
         yield start, np.asarray(ds[start:min(n, start + rows)])
 
@@ -483,14 +484,14 @@ def is_complete(log: h5py.File) -> bool:
 
 
 def interruption(log: h5py.File) -> str | None:
-    """Why an interrupted run stopped ("interrupted by SIGINT at t = ..."), or None."""
+    """Why the interrupted run of the open ``log`` stopped ("interrupted by SIGINT at t = ..."), or None."""
     if log["status"][0] != STATUS_INTERRUPTED:
         return None
     return str(log.attrs.get("interruption", "interrupted (no reason recorded)"))
 
 
 def failure(log: h5py.File) -> str | None:
-    """The reason a failed run stopped (one line), or None if the run did not fail."""
+    """The reason the failed run of the open ``log`` stopped (one line), or None if it did not fail."""
     if log["status"][0] != STATUS_FAILED:
         return None
     return str(log.attrs.get("failure", "run failed (no reason recorded)"))

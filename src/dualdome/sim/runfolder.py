@@ -32,7 +32,8 @@ LOCK_NAME = ".dualdome-run.lock"
 
 
 class RunFolder:
-    """The output folder ``path`` of one run; ``outputs`` are the names a run replaces."""
+    """The output folder ``path`` of one run; ``outputs`` are the names a run replaces, which an
+    earlier run's files may only be replaced with ``force``."""
 
     def __init__(self, path: Path, outputs: tuple[str, ...], *, force: bool = False):
         self.path = Path(path)
@@ -144,7 +145,7 @@ def write_replacing(path: Path, content, *, encoding: str = "utf-8", what: str =
     ``content`` is the text, or a function that writes it to the open text file it is given
     (for a file written as it is made). Whatever stops the write (a full disk, a signal)
     removes the ``.part``: a reader finds the whole file or none. A failed write raises
-    :class:`LogWriteError` naming ``what``.
+    :class:`LogWriteError` naming ``what``. ``encoding`` is the text's (UTF-8 by default).
     """
     path = Path(path)
     tmp = path.with_name(path.name + ".part")

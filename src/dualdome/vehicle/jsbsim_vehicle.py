@@ -172,7 +172,8 @@ _CONTACT_REACH_M = 100.0
 
 
 def available_aircraft(root_dir: str | None = None) -> list[str]:
-    """Names of the aircraft bundled with JSBSim (``<root>/aircraft/<name>/<name>.xml``)."""
+    """Names of the aircraft bundled with JSBSim (``<root>/aircraft/<name>/<name>.xml``), ``<root>``
+    being ``root_dir`` (None: JSBSim's own root folder)."""
     import jsbsim
 
     root = root_dir or jsbsim.get_default_root_dir()
@@ -286,7 +287,7 @@ class JSBSimVehicle:
     dt : float
         Frame step of :meth:`step`, s (1/120 s by default).
     substeps : int
-        JSBSim steps per frame (1 by default): JSBSim integrates at ``dt / substeps`` while the
+        JSBSim steps per frame, a count (1 by default): JSBSim integrates at ``dt / substeps`` while the
         state is built once a frame, which divides the adapter's cost per JSBSim step by
         ``substeps`` (the controls are held over the frame).
     origin_lat, origin_lon : float
