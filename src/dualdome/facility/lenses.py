@@ -27,6 +27,36 @@ class TargetImageChain:
     to ``camera_focal_max``; the projector lens magnifications (screen image over CRT image)
     ``projector_magnification_max / (projector_zoom_ratio * projector_zoom_margin)`` to
     ``projector_magnification_max``.
+
+    Attributes
+    ----------
+    model_scale : float
+        Scale of the target model: full size over model size, dimensionless (120 for the
+        paper's 120:1 model, Sec. 2.3).
+    perspective_range : float
+        Range at which the camera's perspective of the model is correct, m (800 ft): the camera
+        sits ``perspective_range / model_scale`` from the model.
+    range_min, range_max : float
+        Shortest and longest target range the chain shows, m (300 ft and 45,000 ft, Table 1).
+    target_size : float
+        Size of the target aircraft, m (49 ft, an F-16's length), for the visual-angle check.
+    camera_zoom_ratio : float
+        Longest over shortest focal length of the TV camera's zoom lens, a ratio >= 1 (15).
+    camera_focal_max : float
+        Longest focal length of the camera's zoom lens, m (375 mm).
+    projector_zoom_ratio : float
+        Largest over smallest magnification of the projector's zoom lens, a ratio >= 1 (10).
+    projector_zoom_margin : float
+        Magnification travel beyond ``projector_zoom_ratio`` for the oblique incidence on the
+        screen, a ratio >= 1 (1.01).
+    projector_magnification_max : float
+        Largest magnification of the projector lens, screen image over CRT image, a ratio (40,
+        at the shortest range; it sets the raster scale).
+    model_gimbal_beta : float
+        Offset angle of the model's offset four-axis gimbal, rad, in (0, pi/2] (30 deg).
+    dcm_k_from_model_mount : ndarray (3, 3)
+        Passive DCM, model gimbal mount axes -> camera axes k (the image frame the model's
+        attitude is taken in): how the model gimbal stands in front of the camera.
     """
 
     model_scale: float = 120.0
@@ -58,6 +88,7 @@ class TargetImageChain:
 
     @classmethod
     def from_data(cls, data: dict | None = None, **overrides) -> "TargetImageChain":
+        """The chain in ``data`` (default: the packaged projection.toml); keywords override fields."""
         d = (data or load_projection_data())["target"]["image"]
         kw = dict(model_scale=d["model_scale"], perspective_range=d["perspective_range_ft"] * FOOT,
                   range_min=d["range_min_ft"] * FOOT, range_max=d["range_max_ft"] * FOOT,
@@ -76,7 +107,7 @@ class TargetImageChain:
 
     @property
     def projector_magnification_min(self) -> float:
-        """Smallest projector magnification the lens reaches."""
+        """Smallest projector magnification the lens reaches, a ratio (screen image over CRT image)."""
         return self.projector_magnification_max / (self.projector_zoom_ratio * self.projector_zoom_margin)
 
     def true_visual_angle(self, range_m: float) -> float:

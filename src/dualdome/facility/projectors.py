@@ -35,7 +35,8 @@ from .sphere import direction_from_azimuth_elevation_nb, load_projection_data, r
 
 @njit(cache=True)
 def mapping_ratio_nb(screen_radius: float, transparency_radius: float) -> float:
-    """Homothety ratio of correct mapping, ``k = R / (R - r)`` (docs/projection.md)."""
+    """Homothety ratio of correct mapping, ``k = R / (R - r)`` (dimensionless, docs/projection.md), with
+    ``R`` = ``screen_radius`` and ``r`` = ``transparency_radius`` (m)."""
     return screen_radius / (screen_radius - transparency_radius)
 
 
@@ -44,7 +45,9 @@ def lamp_offsets_nb(screen_radius: float, transparency_radius: float, separation
     """Sky (row 0) and Earth (row 1) lamps on the drive carriage, transparency axes, m.
 
     The hemisphere centres are at ``-+s/2`` on z_T (sky toward -z_T = up); their lamps
-    are rigidly mounted at ``-+k s/2`` so that one carriage serves both.
+    are rigidly mounted at ``-+k s/2`` so that one carriage serves both. ``screen_radius`` (R),
+    ``transparency_radius`` (r) and ``separation`` (s, of the hemisphere centres): m;
+    ``k = R / (R - r)``.
     """
     k = mapping_ratio_nb(screen_radius, transparency_radius)
     out = np.zeros((2, 3))
@@ -60,8 +63,8 @@ class SkyEarthGeometry:
     Parameters
     ----------
     gimbal_centre : (3,) m, sphere axes, from the sphere centre (where all four gimbal axes meet).
-    dcm_body_from_mount : (3, 3) fixed orientation of the gimbal mount in the sphere.
-    dcm_t_from_ned : (3, 3) which transparency axes stand for NED (identity: z_T = down).
+    dcm_body_from_mount : (3, 3) DCM, the fixed orientation of the gimbal mount in the sphere.
+    dcm_t_from_ned : (3, 3) DCM, which transparency axes stand for NED (identity: z_T = down).
     beta : rad, offset of the roll axis from the fourth axis, in (0, pi/2].
     screen_radius, transparency_radius, separation : m (R; r; s, hemisphere-centre separation).
     sun_disk_diameter : rad, angular diameter of the sun spot seen from the eye.
@@ -152,7 +155,9 @@ def mirror_axes_from_tilt(tilt: float, tilt_azimuth: float) -> np.ndarray:
 
 @njit(cache=True)
 def beam_direction_nb(azimuth: float, elevation: float, dcm_sphere_from_q: np.ndarray) -> np.ndarray:
-    """Unit beam direction after the mirror, ``cos E n(A) + sin E a``, sphere axes."""
+    """Unit beam direction after the mirror, ``cos E n(A) + sin E a``, sphere axes, for the drive
+    angles ``azimuth`` (A) and ``elevation`` (E), rad, and the mirror system's axes
+    ``dcm_sphere_from_q`` (columns x_Q, y_Q, a; a DCM)."""
     ce = math.cos(elevation)
     out = np.empty(3)
     for i in range(3):
@@ -168,7 +173,7 @@ class TargetProjectorGeometry:
     Parameters
     ----------
     mirror_centre : (3,) m, sphere axes: the mirror point on both drive axes.
-    dcm_sphere_from_q : (3, 3) columns x_Q, y_Q and the azimuth axis a (beam into the mirror).
+    dcm_sphere_from_q : (3, 3) DCM, columns x_Q, y_Q and the azimuth axis a (beam into the mirror).
     lens_to_mirror : m, projector lens exit pupil to mirror centre along a.
     screen_radius : m.
     """

@@ -83,7 +83,8 @@ def meridian_radii_nb(lat: float) -> tuple:
 
 @njit(cache=True)
 def ned_from_geodetic_nb(lat: float, lon: float, alt: float, lat0: float, lon0: float) -> np.ndarray:
-    """Scenario NED position (m) of a geodetic point (rad, rad, m) about the origin (lat0, lon0)."""
+    """Scenario NED position (m) of the geodetic point ``lat``, ``lon`` (rad), ``alt`` (m above mean
+    sea level) about the scenario origin ``lat0``, ``lon0`` (rad)."""
     r_m0, r_n0 = meridian_radii_nb(lat0)
     # Wrap the longitude difference so that a scenario across the antimeridian stays local.
     dlon = (lon - lon0 + math.pi) % (2.0 * math.pi) - math.pi
@@ -95,7 +96,8 @@ def ned_from_geodetic_nb(lat: float, lon: float, alt: float, lat0: float, lon0: 
 
 
 def geodetic_from_ned(position_ned, lat0: float, lon0: float) -> tuple[float, float, float]:
-    """Inverse of :func:`ned_from_geodetic_nb`: (lat, lon, alt) in rad, rad, m."""
+    """Inverse of :func:`ned_from_geodetic_nb`: (lat, lon, alt) in rad, rad, m of the scenario NED
+    position ``position_ned`` (m) about the origin ``lat0``, ``lon0`` (rad)."""
     north, east, down = (float(x) for x in position_ned)
     alt = -down
     r_m0, r_n0 = meridian_radii_nb(lat0)
@@ -106,7 +108,7 @@ def geodetic_from_ned(position_ned, lat0: float, lon0: float) -> tuple[float, fl
 
 @njit(cache=True)
 def ecef_from_geodetic_nb(lat: float, lon: float, h: float) -> np.ndarray:
-    """ECEF position (m) of the geodetic point (lat, lon rad; h m above the WGS-84 ellipsoid)."""
+    """ECEF position (m) of the geodetic point ``lat``, ``lon`` (rad), ``h`` (m above the WGS-84 ellipsoid)."""
     s, c = math.sin(lat), math.cos(lat)
     n = WGS84_A / math.sqrt(1.0 - WGS84_E2 * s * s)
     out = np.empty(3)
@@ -163,7 +165,8 @@ def geodetic_from_ecef_nb(r: np.ndarray) -> tuple:
 
 @njit(cache=True)
 def dcm_ned_from_sincos_nb(sl: float, cl: float, so: float, co: float) -> np.ndarray:
-    """Passive DCM ECEF -> local NED from sin/cos of the geodetic latitude and the longitude."""
+    """Passive DCM ECEF -> local NED from sines and cosines (dimensionless): ``sl``, ``cl`` (1) of the
+    geodetic latitude and ``so``, ``co`` (1) of the longitude."""
     out = np.empty((3, 3))
     out[0, 0] = -sl * co
     out[0, 1] = -sl * so
@@ -179,13 +182,14 @@ def dcm_ned_from_sincos_nb(sl: float, cl: float, so: float, co: float) -> np.nda
 
 @njit(cache=True)
 def dcm_ned_from_ecef_nb(lat: float, lon: float) -> np.ndarray:
-    """Passive DCM ECEF -> local NED at geodetic (lat, lon) (rad): rows north, east, down in ECEF."""
+    """Passive DCM ECEF -> local NED at geodetic ``lat``, ``lon`` (rad): rows north, east, down in ECEF."""
     return dcm_ned_from_sincos_nb(math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon))
 
 
 @njit(cache=True)
 def geodetic_rates_nb(lat: float, h: float, v_ned: np.ndarray) -> tuple:
-    """(lat_dot, lon_dot, h_dot) in rad/s, rad/s, m/s of a point moving at ``v_ned`` (m/s, local NED).
+    """(lat_dot, lon_dot, h_dot) in rad/s, rad/s, m/s of a point at geodetic latitude ``lat`` (rad)
+    and height ``h`` (m) moving at ``v_ned`` (m/s, local NED).
 
     lat_dot = v_N / (R_M + h), lon_dot = v_E / ((R_N + h) cos lat), h_dot = -v_D.
     """
@@ -197,7 +201,7 @@ def geodetic_rates_nb(lat: float, h: float, v_ned: np.ndarray) -> tuple:
 def transport_rate_ned_nb(lat: float, h: float, v_ned: np.ndarray) -> np.ndarray:
     """Angular velocity of the local NED frame relative to the Earth (rad/s, NED components).
 
-    For a point moving at ``v_ned`` (m/s) at geodetic latitude ``lat`` and height ``h``:
+    For a point moving at ``v_ned`` (m/s) at geodetic latitude ``lat`` (rad) and height ``h`` (m):
     ``(v_E / (R_N + h), -v_N / (R_M + h), -v_E tan(lat) / (R_N + h))`` (about 5e-5 rad/s at Mach 1).
     """
     r_m, r_n = meridian_radii_nb(lat)
@@ -229,7 +233,7 @@ def atmosphere_nb(altitude: float) -> tuple:
 
 
 def atmosphere(altitude: float) -> tuple[float, float, float, float]:
-    """Checked :func:`atmosphere_nb`: (T K, p Pa, rho kg/m^3, a m/s) at geometric altitude (m)."""
+    """Checked :func:`atmosphere_nb`: (T K, p Pa, rho kg/m^3, a m/s) at geometric ``altitude`` (m)."""
     h = float(altitude)
     if not (-1000.0 <= h <= 32000.0):
         raise DualdomeInputError(f"altitude: standard atmosphere covers [-1000, 32000] m, got {altitude!r}")
