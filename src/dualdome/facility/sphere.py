@@ -30,7 +30,7 @@ MIN_DIRECTION_NORM = 1e-12
 
 @njit(cache=True)
 def ray_exit_distance_nb(origin: np.ndarray, direction: np.ndarray, radius: float) -> float:
-    """Distance (m) along the unit ``direction`` from ``origin`` (inside) to the sphere of ``radius``.
+    """Distance (m) along the unit ``direction`` from ``origin`` (m, inside) to the sphere of ``radius`` (m).
 
     Solves ``|o + t d| = R`` for the positive root; ``o`` must be inside (``|o| < R``).
     """
@@ -46,26 +46,27 @@ def ray_exit_distance_nb(origin: np.ndarray, direction: np.ndarray, radius: floa
 
 @njit(cache=True)
 def screen_point_nb(origin: np.ndarray, direction: np.ndarray, radius: float) -> np.ndarray:
-    """Screen point (m, sphere axes) hit by the ray from ``origin`` along unit ``direction``."""
+    """Screen point (m, sphere axes) hit by the ray from ``origin`` (m) along ``direction`` (a unit
+    vector) on the screen of ``radius`` (m)."""
     t = ray_exit_distance_nb(origin, direction, radius)
     return origin + t * direction
 
 
 @njit(cache=True)
 def unit_nb(v: np.ndarray) -> np.ndarray:
-    """``v / |v|`` (caller guarantees |v| > 0)."""
+    """``v`` / |``v``| (any unit; the caller guarantees |v| > 0)."""
     return v / math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
 
 
 @njit(cache=True)
 def direction_from_eye_nb(eye: np.ndarray, point: np.ndarray) -> np.ndarray:
-    """Unit direction (sphere axes) from ``eye`` to ``point``."""
+    """Unit direction (sphere axes) from ``eye`` to ``point`` (m, sphere axes)."""
     return unit_nb(point - eye)
 
 
 @njit(cache=True)
 def azimuth_elevation_nb(direction: np.ndarray) -> np.ndarray:
-    """``(azimuth, elevation)`` (rad) of a unit direction: atan2(y, x), asin(-z)."""
+    """``(azimuth, elevation)`` (rad) of ``direction`` (a unit vector, sphere axes): atan2(y, x), asin(-z)."""
     out = np.empty(2)
     out[0] = math.atan2(direction[1], direction[0])
     z = -direction[2]
@@ -87,7 +88,8 @@ def direction_from_azimuth_elevation_nb(azimuth: float, elevation: float) -> np.
 
 @njit(cache=True)
 def in_field_of_view_nb(direction: np.ndarray, azimuth_half_width: float, elevation_min: float) -> bool:
-    """True when the unit direction lies in the field of view (|az| <= half width, el >= el_min)."""
+    """True when ``direction`` (a unit vector, sphere axes) lies in the field of view: |azimuth| at
+    most ``azimuth_half_width`` (rad), elevation at least ``elevation_min`` (rad)."""
     ae = azimuth_elevation_nb(direction)
     if ae[1] < elevation_min:
         return False
@@ -101,7 +103,9 @@ def field_of_view_grid_nb(n_az: int, n_el: int, azimuth_half_width: float, eleva
                           elevation_max: float) -> np.ndarray:
     """Directions (N, 3) on an equal-area grid over the field of view, rows are unit vectors.
 
-    Elevation is sampled uniformly in sin(el) so every row stands for the same solid angle.
+    ``n_az`` azimuths (a count) across +-``azimuth_half_width`` (rad) and ``n_el`` elevations (a
+    count) from ``elevation_min`` to ``elevation_max`` (rad), N = n_az n_el. Elevation is sampled
+    uniformly in sin(el) so every row stands for the same solid angle.
     """
     out = np.empty((n_az * n_el, 3))
     s_lo = math.sin(elevation_min)
@@ -129,7 +133,8 @@ def require_direction(name: str, v) -> np.ndarray:
 
 
 def require_point_inside(name: str, p, radius: float, margin: float = 0.0) -> np.ndarray:
-    """Return ``p`` (m, sphere axes) as a 3-vector; raise unless ``|p| + margin < radius``."""
+    """Return ``p`` (m, sphere axes) as a 3-vector; raise naming ``name`` unless |p| + ``margin`` (m)
+    stays below ``radius`` (m), the screen's."""
     arr = require_finite(name, p).reshape(-1)
     if arr.size != 3:
         raise DualdomeInputError(f"{name}: must be a 3-vector, got {arr.size} values")
@@ -142,8 +147,8 @@ def require_point_inside(name: str, p, radius: float, margin: float = 0.0) -> np
 
 
 def load_projection_data(path=None) -> dict:
-    """A projection file (default: the packaged ``data/projection.toml``) as a dict (units in the
-    key names), read and checked by :func:`dualdome.data_files.read_projection_file`."""
+    """The projection file ``path`` (None: the packaged ``data/projection.toml``) as a dict (units in
+    the key names), read and checked by :func:`dualdome.data_files.read_projection_file`."""
     from ..data_files import read_projection_file
 
     return read_projection_file(path)
@@ -194,7 +199,7 @@ class Sphere:
         return np.asarray(require_finite("length_in", length_in)) / self.inches_per_degree
 
     def in_field_of_view(self, direction) -> bool:
-        """Whether the direction (sphere axes, any length > 0) is inside the pilot's field of view."""
+        """Whether ``direction`` (sphere axes, any length > 0) is inside the pilot's field of view."""
         d = require_direction("direction", direction)
         return bool(in_field_of_view_nb(d, 0.5 * self.fov_horizontal, self.elevation_min))
 
@@ -213,7 +218,8 @@ class Sphere:
         return require_direction("point - eye", p - e)
 
     def field_of_view_grid(self, n_az: int = 68, n_el: int = 30) -> np.ndarray:
-        """Equal-area sample directions (N, 3) over the field of view."""
+        """Equal-area sample directions (N, 3) over the field of view: ``n_az`` azimuths by ``n_el``
+        elevations (counts), as :func:`field_of_view_grid_nb`."""
         if int(n_az) < 1 or int(n_el) < 1:
             raise DualdomeInputError(f"n_az, n_el: must be >= 1, got {n_az}, {n_el}")
         return field_of_view_grid_nb(int(n_az), int(n_el), 0.5 * self.fov_horizontal,
