@@ -45,14 +45,20 @@ SIZING_MARGIN = 2.0
 
 
 def choose_gain(rows: list[dict], bound_deg: float = THETA_BOUND_DEG) -> float | None:
-    """The smallest gain whose row keeps every input's peak |theta| at or below ``bound_deg``."""
+    """The smallest gain (rad/s) of the :func:`sweep_eq4` ``rows`` that keeps every input's peak
+    |theta| at or below ``bound_deg``; None if none does."""
     ok = [r["gain"] for r in rows if r["peak_theta_deg"] <= bound_deg]
     return min(ok) if ok else None
 
 
 def sweep_eq4(names=MOVING, gains=GAINS, *, duration: float | None = None, progress=None) -> list[dict]:
     """Eq. (4) over ``names`` for each gain: per gain the worst peak |theta|, the worst peak error during
-    fourth-gimbal motion, and per drive the peak rate, acceleration, torque over the inputs (SI)."""
+    fourth-gimbal motion, and per drive the peak rate, acceleration, torque over the inputs (SI).
+
+    ``names``: manoeuvre inputs (names of :data:`dualdome.studies.maneuver_errors.CASES`); ``gains``:
+    the drive gains K, rad/s; ``duration``: each run's length, s (None: the whole profile);
+    ``progress``: None or a function called with one line of text as the work goes on.
+    """
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -83,14 +89,19 @@ def sweep_eq4(names=MOVING, gains=GAINS, *, duration: float | None = None, progr
 
 
 def table2_at(gain: float, grid, progress=None) -> list:
-    """Design check (:func:`dualdome.studies.table2.design_check`) of each Table 2 case's worst run at ``gain``."""
+    """Design check (:func:`dualdome.studies.table2.design_check`) of each Table 2 case's worst run at
+    ``gain`` (rad/s) over the Table 2 ``grid``; ``progress`` is not used (the signature of the parts)."""
     from .table2 import design_check, run_case
 
     return [design_check(run_case(c, "eq4", gain, grid)) for c in grid.cases]
 
 
 def sizing_part(grid, *, quick: bool = False, progress=None) -> tuple[dict, list, str]:
-    """Run part (c); returns (summary, [(file name, png bytes)], html fragment)."""
+    """Run part (c); returns (summary, [(file name, png bytes)], html fragment).
+
+    ``grid``: the Table 2 grid of the design check; ``quick``: one input and three gains (a smoke
+    test); ``progress``: None or a function called with one line of text as the work goes on.
+    """
     from ..sim.build import station_defaults
 
     names = ("split_s_4g",) if quick else MOVING

@@ -78,7 +78,10 @@ GIMBALS = GIMBAL_NAMES
 
 
 def table2_part(grid: Table2Grid, progress=None) -> tuple[dict, list[tuple[str, bytes]], str]:
-    """Run part (a); returns (summary, [(file name, png bytes)], html fragment)."""
+    """Run part (a) over the Table 2 ``grid``; returns (summary, [(file name, png bytes)], html fragment).
+
+    ``progress``: None or a function called with one line of text as the work goes on.
+    """
     sweeps = [sweep_gain(law, grid, progress) for law in ("eq3", "eq4")]
     checks = {s.law: [design_check(r) for r in s.best] for s in sweeps}
     summary = {"grid": {"cases": list(grid.cases), "alpha0_deg": list(grid.alpha0_deg),
@@ -133,7 +136,10 @@ p.note{{font-size:85%;color:#555}}img{{max-width:100%}}</style></head><body>
 
 
 def run_paper_study(out: Path, *, quick: bool = False, progress=None) -> dict:
-    """Run the study, write ``out/index.html``, ``out/summary.json`` and the plots; return the summary."""
+    """Run the study, write ``out/index.html``, ``out/summary.json`` and the plots into the folder
+    ``out``; return the summary. ``quick``: a small grid and fewer gains (a smoke test, minutes);
+    ``progress``: None or a function called with one line of text as the work goes on.
+    """
     from .. import __version__
 
     t0 = time.perf_counter()
