@@ -36,7 +36,23 @@ LOCK_START = math.radians(85.0)  # starts this close to lock are left out (degen
 
 @dataclass(frozen=True)
 class Table2Grid:
-    """The study grid. Angles in degrees (a user-facing table), times in s, gains in rad/s."""
+    """The study grid. Angles in degrees (a user-facing table), times in s, gains in rad/s.
+
+    Attributes
+    ----------
+    cases : tuple of str
+        Names of the Table 2 rate vectors (keys of :data:`dualdome.gimbal.tracker.TABLE2_PRESETS`).
+    alpha0_deg, pitch0_deg : tuple of float
+        Initial fourth-axis angles and aircraft pitch attitudes of the starts, deg (every pair).
+    duration : float
+        Length of each run, s.
+    dt : float
+        Integration step of the tracker, s.
+    lag : float
+        Time constant of the first-order lag through which the body rates are reached, s.
+    gains : tuple of float
+        The gains K swept, rad/s.
+    """
 
     cases: tuple = tuple(sorted(TABLE2_PRESETS))
     alpha0_deg: tuple = tuple(range(-180, 180, 45))
@@ -53,7 +69,7 @@ class Table2Grid:
                    gains=(2.5, 5.0, 10.0, 20.0, 40.0, 80.0, 160.0))
 
     def starts(self) -> list[tuple[float, float]]:
-        """(alpha0, pitch0) in rad, less those that start within 5 deg of gimbal lock."""
+        """(alpha0, pitch0) in rad of every start, less those within 5 deg of gimbal lock."""
         g = OffsetFourGimbal()
         out = []
         for a in self.alpha0_deg:
@@ -66,18 +82,34 @@ class Table2Grid:
 
 @dataclass
 class CaseResult:
-    """Worst run of one Table 2 case at one law and gain."""
+    """Worst run of one Table 2 case at one law and gain.
+
+    Attributes
+    ----------
+    case : str
+        Name of the Table 2 case.
+    alpha0, pitch0 : float
+        Initial fourth-axis angle and aircraft pitch attitude of the worst run (by J), rad.
+    maxima : dict
+        Per quantity of :meth:`TrackResult.maxima`, its maximum over every start of the grid (SI).
+    worst : TrackResult
+        The worst run.
+    tiebreak_frames : int
+        Samples, a count over every start, on which the law's sin(phi) = 0 tie-break decided.
+    """
 
     case: str
-    alpha0: float            # rad, start of the worst run (by J)
-    pitch0: float            # rad
-    maxima: dict             # TrackResult.maxima() of the worst run, per quantity the max over the grid
+    alpha0: float
+    pitch0: float
+    maxima: dict
     worst: TrackResult = field(repr=False)
-    tiebreak_frames: int = 0  # samples, over every start, on which the law's sin(phi) = 0 tie-break decided
+    tiebreak_frames: int = 0
 
 
 def run_case(case: str, law_name: str, gain: float, grid: Table2Grid) -> CaseResult:
-    """Every start of ``grid`` for one case; the max of each quantity and the run with the largest J."""
+    """Every start of ``grid`` for one ``case`` (a name of ``TABLE2_PRESETS``), the drive law
+    ``law_name`` (a name of :data:`dualdome.gimbal.drive_laws.LAWS`) at ``gain`` (rad/s): the max of
+    each quantity and the run with the largest J."""
     rates = TABLE2_PRESETS[case]
     law = make_law(law_name, gain)
     maxima: dict[str, float] = {}
@@ -97,24 +129,41 @@ def run_case(case: str, law_name: str, gain: float, grid: Table2Grid) -> CaseRes
 
 
 def criterion(results: list[CaseResult]) -> float:
-    """J: the peak inner-gimbal (phi or psi) rate over all cases, rad/s."""
+    """J: the peak inner-gimbal (phi or psi) rate over all cases ``results``, rad/s."""
     return max(max(r.maxima["phi_rate"], r.maxima["psi_rate"]) for r in results)
 
 
 @dataclass
 class GainSweep:
-    """J(K) over the gain grid for one law, and the optimum."""
+    """J(K) over the gain grid for one law, and the optimum.
+
+    Attributes
+    ----------
+    law : str
+        Name of the drive law.
+    gains : ndarray
+        The gains K, rad/s.
+    j : ndarray
+        J at each gain, rad/s.
+    max_theta : ndarray
+        Peak |theta| over the grid at each gain, rad.
+    best_gain : float
+        The optimum K, rad/s.
+    best : list of CaseResult
+        One per case, at the best gain.
+    """
 
     law: str
-    gains: np.ndarray        # rad/s
-    j: np.ndarray            # rad/s
-    max_theta: np.ndarray    # rad, peak |theta| over the grid
+    gains: np.ndarray
+    j: np.ndarray
+    max_theta: np.ndarray
     best_gain: float
-    best: list               # CaseResult per case at the best gain
+    best: list
 
 
 def sweep_gain(law_name: str, grid: Table2Grid, progress=None) -> GainSweep:
-    """Sweep K over ``grid.gains``; the optimum minimises J (ties: the smaller K).
+    """Sweep K over the gains of ``grid`` (a :class:`Table2Grid`) for the drive law ``law_name``; the
+    optimum minimises J (ties: the smaller K).
 
     ``progress``: called with one line of text after each gain.
     """
@@ -135,19 +184,43 @@ def sweep_gain(law_name: str, grid: Table2Grid, progress=None) -> GainSweep:
 
 @dataclass
 class DesignCheck:
-    """Peaks of one run against the drive limits, per gimbal (alpha, phi, theta, psi). SI."""
+    """Peaks of one run against the drive limits, per gimbal (alpha, phi, theta, psi). SI.
+
+    Attributes
+    ----------
+    case : str
+        Name of the Table 2 case.
+    kinematic_rate, kinematic_accel : ndarray (4,)
+        Peak commanded rates, rad/s, and accelerations, rad/s^2.
+    inverse_torque : ndarray (4,)
+        Peak torques to follow the commands exactly (inverse dynamics), N m.
+    servo_torque : ndarray (4,)
+        Peak drive torques of the servo model, N m.
+    servo_rate : ndarray (4,)
+        Peak rates of the servo model, rad/s.
+    servo_error : ndarray (4,)
+        Peak tracking errors of the servo model, rad.
+    stall_frames : ndarray (4,)
+        Frames at the stall-torque limit, a count.
+    slew_frames : ndarray (4,)
+        Frames on the slew (torque-speed) limit, a count.
+    slew_limit : ndarray (4,)
+        Each drive's slew rate, rad/s.
+    stall_limit : ndarray (4,)
+        Each drive's stall torque, N m.
+    """
 
     case: str
-    kinematic_rate: np.ndarray     # rad/s, commanded
-    kinematic_accel: np.ndarray    # rad/s^2, commanded
-    inverse_torque: np.ndarray     # N m, to follow the commands exactly
-    servo_torque: np.ndarray       # N m, the servo model's drive torque
-    servo_rate: np.ndarray         # rad/s
-    servo_error: np.ndarray        # rad, peak tracking error
-    stall_frames: np.ndarray       # frames at the stall-torque limit
-    slew_frames: np.ndarray        # frames on the slew (torque-speed) limit
-    slew_limit: np.ndarray         # rad/s
-    stall_limit: np.ndarray        # N m
+    kinematic_rate: np.ndarray
+    kinematic_accel: np.ndarray
+    inverse_torque: np.ndarray
+    servo_torque: np.ndarray
+    servo_rate: np.ndarray
+    servo_error: np.ndarray
+    stall_frames: np.ndarray
+    slew_frames: np.ndarray
+    slew_limit: np.ndarray
+    stall_limit: np.ndarray
 
     def exceeded(self) -> list[str]:
         """Human-readable list of the limits the commands exceed."""
@@ -161,7 +234,8 @@ class DesignCheck:
 
 
 def design_check(result: CaseResult, hardware_dt: float = 0.001) -> DesignCheck:
-    """Check the worst run of a case against the default drives; fly it through the servo model."""
+    """Check the worst run of a case (``result``) against the default drives; fly it through the
+    servo model at a step of at most ``hardware_dt`` (s, a whole fraction of the frame)."""
     from ..hardware.ses_gimbals import SesGimbalParams, SesGimbals
 
     run = result.worst
