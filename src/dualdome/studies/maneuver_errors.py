@@ -53,12 +53,24 @@ PAPER_INCHES_PER_DEGREE = 4.0
 
 @dataclass(frozen=True)
 class ProfileCase:
-    """One manoeuvre input of part (b): a shipped profile, replayed with its rates x ``scale``."""
+    """One manoeuvre input of part (b): a shipped profile, replayed with its rates x ``scale``.
+
+    Attributes
+    ----------
+    name : str
+        The case's name (a key of :data:`CASES`).
+    profile : str
+        The shipped profile it replays (``data/profiles/<profile>.csv``).
+    scale : float
+        Factor on the profile's body rates and accelerations, dimensionless.
+    how : str
+        What it is, for the page.
+    """
 
     name: str
-    profile: str        # shipped profile (data/profiles/<profile>.csv)
-    scale: float        # body rates and accelerations multiplied by this
-    how: str            # what it is, for the page
+    profile: str
+    scale: float
+    how: str
 
 
 STUDY_ALPHA0_DEG = 0.0    # deg: the study's explicit fourth-gimbal start (see scenario_for)
@@ -89,7 +101,8 @@ SETTLE_S = 0.5
 
 
 def rates_file_for(case: ProfileCase | str, work_dir: Path | None = None) -> Path:
-    """The body-rate file a case replays: the shipped profile, or its rates x scale written to ``work_dir``."""
+    """The body-rate file ``case`` (a :class:`ProfileCase` or its name) replays: the shipped profile,
+    or its rates x scale written to ``work_dir``."""
     from ..vehicle.prescribed import save_rate_history
 
     case = CASES[case] if isinstance(case, str) else case
@@ -106,10 +119,13 @@ def rates_file_for(case: ProfileCase | str, work_dir: Path | None = None) -> Pat
 def scenario_for(profile: str, law: str, gain: float, *, duration: float | None = None,
                  frame_rate_hz: float = 50.0, substeps: int = 8, servos: str = "model",
                  work_dir: Path | None = None):
-    """The dual-simulator scenario of one case (a name of :data:`CASES` or a shipped profile) and law.
+    """The dual-simulator scenario of one case ``profile`` (a name of :data:`CASES` or a shipped
+    profile) and drive law ``law`` (a name of :data:`dualdome.gimbal.drive_laws.LAWS`) at ``gain``
+    (rad/s).
 
-    A replays the case's rates, B the same from ahead. ``work_dir``: where a scaled case's rate
-    file is written.
+    A replays the case's rates, B the same from ahead. ``duration``: the run's length, s (None: the
+    profile's); ``frame_rate_hz``: the frame rate; ``substeps``: hardware steps per frame, a count;
+    ``servos``: "model" or "perfect"; ``work_dir``: where a scaled case's rate file is written.
     """
     from ..sim.scenario import Scenario
 
@@ -150,7 +166,8 @@ def _euler(q):
 
 
 def fly(scenario, log_path: Path) -> None:
-    """Fly a scenario into ``log_path`` (no report, no replay)."""
+    """Fly ``scenario`` (a :class:`~dualdome.sim.scenario.Scenario`) into the log ``log_path`` (no
+    report, no replay)."""
     from ..sim.build import build_simulator
     from ..sim.recorder import Recorder
 
@@ -161,7 +178,8 @@ def fly(scenario, log_path: Path) -> None:
 
 
 def motion_periods(intervals: list[tuple[float, float]], t_end: float) -> list[tuple[float, float]]:
-    """Join alpha on/off intervals (s) less than MERGE_GAP_S apart and extend each by SETTLE_S."""
+    """Join the alpha on/off ``intervals`` (s) less than MERGE_GAP_S apart and extend each by
+    SETTLE_S, up to ``t_end`` (s) at most."""
     out: list[list[float]] = []
     for t0, t1 in intervals:
         if out and t0 - out[-1][1] < MERGE_GAP_S:
@@ -172,7 +190,8 @@ def motion_periods(intervals: list[tuple[float, float]], t_end: float) -> list[t
 
 
 def error_statistics(log_path: Path, station: str = "A") -> dict:
-    """The projection errors of one run and what the drives did.
+    """The projection errors of one run (the log ``log_path``, station ``station``) and what the
+    drives did.
 
     Returns a dict: ``t`` (s); ``delta_deg`` (N, 3): the paper's Delta X, Y, Z, the component
     differences B - V0 read as angles, deg; ``rotation_deg`` (N, 3): the rotation vector
@@ -237,7 +256,8 @@ def compare_laws(stats: dict) -> dict:
 
 
 def roll_axis_elevation(quat_body_from_ned: np.ndarray, beta: float = OFFSET_BETA) -> np.ndarray:
-    """Elevation (rad, + up) of the roll-gimbal axis at alpha = 0: the body axis ``beta`` above the nose.
+    """Elevation (rad, + up) of the roll-gimbal axis at alpha = 0: the body axis ``beta`` (rad) above
+    the nose, for the attitudes ``quat_body_from_ned`` (unit quaternions, (4,) or (N, 4)).
 
     With the fourth axis at rest (alpha = 0) the pitch-gimbal angle is minus this elevation
     (sin theta = -(sin theta_a cos beta + cos theta_a cos phi_a sin beta) for aircraft pitch
@@ -301,7 +321,11 @@ def _plot(name: str, stats: dict, phases) -> bytes:
 
 
 def maneuver_part(*, quick: bool = False, gains: dict | None = None, progress=None):
-    """Run part (b); returns (summary, [(file name, png bytes)], html fragment)."""
+    """Run part (b); returns (summary, [(file name, png bytes)], html fragment).
+
+    ``quick``: one profile, 20 s (a smoke test); ``gains``: law name -> gain K, rad/s (None: Eq. (3)
+    10 rad/s, Eq. (4) 40 rad/s); ``progress``: None or a function called with one line of text as the work goes on.
+    """
     from ..outputs.figures import img_tag
 
     gains = gains or {"eq3": 10.0, "eq4": 40.0}
