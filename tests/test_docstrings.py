@@ -186,7 +186,7 @@ def mention_clauses(doc: str, name: str) -> list[str]:
     """
     clauses = []
     mark = re.compile(rf"``\*{{0,2}}{re.escape(name)}(?:\s*=[^`]*)?``")
-    run = re.compile(r"(?:[\s,/=@.()]*(?:[A-Za-z.-]+[\s,/=@.()]+){0,2}``[^`]+``)*")
+    run = re.compile(r"(?:[\s,/=@.()-]*(?:[A-Za-z.-]+[\s,/=@.()-]+){0,2}``[^`]+``)*")
     end = re.compile(r";|\.(?:\s|$)|\n\s*\n|``")
     for m in mark.finditer(doc):
         before = doc[:m.start()]

@@ -41,7 +41,8 @@ from ..units import DEG, FOOT, INCH
 
 @njit(cache=True)
 def segment_distance_nb(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> float:
-    """Shortest distance (m) between segments p0-p1 and q0-q1 (q0 == q1 for a point)."""
+    """Shortest distance (m) between the segments ``p0``-``p1`` and ``q0``-``q1`` (end points, m; q0 == q1
+    for a point)."""
     d1 = p1 - p0
     d2 = q1 - q0
     r = p0 - q0
@@ -69,7 +70,8 @@ def segment_distance_nb(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.n
 
 @njit(cache=True)
 def static_alpha_nb(c: np.ndarray, beta: float) -> float:
-    """Fourth-axis angle a drive law of Eq. (3) settles to for a held attitude C.
+    """Fourth-axis angle (rad) a drive law of Eq. (3) settles to for a held attitude ``c`` (the DCM
+    mount -> transparency) with the gimbal offset ``beta`` (rad).
 
     alpha stays at 0 while |theta| is inside the cone ``pi/2 - beta`` and otherwise goes to
     the angle of smallest |theta| (for beta = 90 deg the cone is empty: Wilson's theta -> 0).
@@ -87,7 +89,15 @@ def pitch_hub_sweep_nb(quats: np.ndarray, directions: np.ndarray, beta: float, g
                        transparency_radius: float, separation: float, hub_radius: float,
                        hub_distance: float) -> np.ndarray:
     """Per attitude (rows): FoV fraction shadowed by the pitch hubs, the hub axis's angle from
-    the fourth axis (rad, 0..pi/2), and |theta| (rad)."""
+    the fourth axis (rad, 0..pi/2), and |theta| (rad).
+
+    ``quats`` (N, 4): the attitudes ``q_body_from_ned`` (unit quaternions); ``directions`` (M, 3):
+    the field-of-view sample directions (unit vectors, sphere axes); ``beta``: the gimbal offset,
+    rad; ``gimbal_centre`` (m), ``dcm_body_from_mount`` (DCM), ``dcm_t_from_ned`` (DCM),
+    ``screen_radius``, ``transparency_radius`` and ``separation`` (m): as in
+    :class:`~dualdome.facility.projectors.SkyEarthGeometry`; ``hub_radius`` (m): each hub's
+    radius; ``hub_distance`` (m): its centre's distance from the gimbal centre along the pitch axis.
+    """
     n = quats.shape[0]
     out = np.empty((n, 3))
     alpha_axis = dcm_body_from_mount[:, 0]
@@ -127,8 +137,10 @@ def pitch_hub_sweep_nb(quats: np.ndarray, directions: np.ndarray, beta: float, g
 @njit(cache=True)
 def blocked_nb(sources: np.ndarray, directions: np.ndarray, screen_radius: float,
                capsules: np.ndarray) -> np.ndarray:
-    """For each direction (row): whether the segment from its source (row of ``sources``) to the
-    screen point passes through any capsule (rows ``(x0, y0, z0, x1, y1, z1, radius)``)."""
+    """For each of the ``directions`` (rows, unit vectors, sphere axes): whether the segment from its
+    light source (the row of ``sources``, m, sphere axes) to its point on the screen of
+    ``screen_radius`` (m) passes through any of the ``capsules`` (rows ``(x0, y0, z0, x1, y1, z1,
+    radius)``, m)."""
     out = np.zeros(directions.shape[0], dtype=np.bool_)
     for j in range(directions.shape[0]):
         screen = screen_radius * directions[j]
@@ -141,7 +153,21 @@ def blocked_nb(sources: np.ndarray, directions: np.ndarray, screen_radius: float
 
 @dataclass(frozen=True)
 class ShadowSolids:
-    """Sizes of the solids of the study (m)."""
+    """Sizes of the solids of the study (m).
+
+    Attributes
+    ----------
+    pitch_hub_radius : float
+        Radius of each pitch-gimbal hub (a sphere), m.
+    pitch_hub_distance : float
+        Distance of each hub's centre from the gimbal centre along the pitch axis, m.
+    ses_head_radius : float
+        Radius of the sky-Earth projector head (a sphere about the gimbal centre), m.
+    projector_body_radius : float
+        Radius of the target projector's capsule from the lens to the mirror, m.
+    mirror_head_radius : float
+        Radius of the target projector's mirror head (a sphere), m.
+    """
 
     pitch_hub_radius: float = 3.0 * INCH
     pitch_hub_distance: float = 14.0 * INCH
@@ -151,6 +177,7 @@ class ShadowSolids:
 
     @classmethod
     def from_data(cls, data: dict | None = None) -> "ShadowSolids":
+        """The solids of ``data`` (default: the packaged projection.toml)."""
         d = data or load_projection_data()
         se, t = d["sky_earth"], d["target"]
         return cls(se["pitch_hub_radius_in"] * INCH, se["pitch_hub_distance_in"] * INCH,
@@ -160,15 +187,34 @@ class ShadowSolids:
 
 @dataclass(frozen=True)
 class PitchHubStudy:
-    """Results of :func:`pitch_hub_shadow_study`, one entry per beta."""
+    """Results of :func:`pitch_hub_shadow_study`, one entry per beta.
+
+    Attributes
+    ----------
+    beta_deg : ndarray
+        The gimbal offsets beta of the study.
+    clear_cone_deg : ndarray
+        Smallest angle of the hub axis from the fourth axis over the sweep.
+    clear_cone_bound_deg : ndarray
+        90 deg - beta: the analytic bound of the clear cone.
+    mean_shadow_fraction : ndarray
+        Fraction of the field of view in the pitch hubs' shadow, mean over the sweep (a
+        solid-angle fraction).
+    forward_hit_fraction : ndarray
+        Fraction of the attitudes whose hub axis is within 30 deg of the fourth axis.
+    max_theta_deg : ndarray
+        Largest |theta| over the sweep.
+    rate_amplification : ndarray
+        1 / cos(max theta): the gimbal-rate price, a ratio.
+    """
 
     beta_deg: np.ndarray
-    clear_cone_deg: np.ndarray          # smallest hub-axis angle from the fourth axis over the sweep
-    clear_cone_bound_deg: np.ndarray    # 90 - beta: the analytic bound
-    mean_shadow_fraction: np.ndarray    # FoV fraction in the pitch hubs' shadow, mean over the sweep
-    forward_hit_fraction: np.ndarray    # attitudes whose hub axis is within 30 deg of the fourth axis
-    max_theta_deg: np.ndarray           # largest |theta| over the sweep
-    rate_amplification: np.ndarray      # 1 / cos(max theta): the gimbal-rate price
+    clear_cone_deg: np.ndarray
+    clear_cone_bound_deg: np.ndarray
+    mean_shadow_fraction: np.ndarray
+    forward_hit_fraction: np.ndarray
+    max_theta_deg: np.ndarray
+    rate_amplification: np.ndarray
 
     def table(self) -> str:
         """Plain-text table of the study."""
@@ -182,7 +228,8 @@ class PitchHubStudy:
 
 
 def random_attitudes(n: int, seed: int) -> np.ndarray:
-    """(n, 4) uniformly distributed unit quaternions (scalar first)."""
+    """(``n``, 4) uniformly distributed unit quaternions (scalar first); ``n`` a count, ``seed`` the
+    random generator's seed."""
     q = np.random.default_rng(seed).normal(size=(n, 4))
     return q / np.linalg.norm(q, axis=1)[:, None]
 
@@ -190,7 +237,13 @@ def random_attitudes(n: int, seed: int) -> np.ndarray:
 def pitch_hub_shadow_study(betas_deg=(10, 20, 30, 45, 60, 75, 90), n_attitudes: int = 300, seed: int = 0,
                            geometry: SkyEarthGeometry | None = None, solids: ShadowSolids | None = None,
                            fov_grid=(72, 24)) -> PitchHubStudy:
-    """Shadow of the pitch-gimbal hubs over an attitude sweep, for each beta (deg, in (0, 90])."""
+    """Shadow of the pitch-gimbal hubs over an attitude sweep, for each beta of ``betas_deg`` (in (0, 90]).
+
+    ``n_attitudes`` random attitudes (a count, :func:`random_attitudes`); ``seed``: the random
+    generator's seed; ``geometry``
+    and ``solids``: the projector and the solids (None: the packaged projection.toml);
+    ``fov_grid``: (azimuths, elevations), counts of the equal-area field-of-view grid.
+    """
     betas = np.asarray([require_in_range("betas_deg", b, 0.0, 90.0, lo_open=True) for b in betas_deg])
     if int(n_attitudes) < 1:
         raise DualdomeInputError(f"n_attitudes: must be >= 1, got {n_attitudes}")
@@ -214,21 +267,35 @@ def pitch_hub_shadow_study(betas_deg=(10, 20, 30, 45, 60, 75, 90), n_attitudes: 
 
 @dataclass(frozen=True)
 class ReachMaps:
-    """Field-of-view directions (N, 3) and, for each, whether each projector's light is blocked."""
+    """Field-of-view directions (N, 3) and, for each, whether each projector's light is blocked.
+
+    Attributes
+    ----------
+    directions : ndarray (N, 3)
+        Field-of-view directions, unit vectors, sphere axes.
+    sky_earth_blocked, target_blocked : ndarray (N,) of bool
+        Whether the sky-Earth projector's light, and the target projector's, is blocked in each
+        direction (a flag).
+    sky_earth, target, solids
+        The projector geometries and the solids the maps were computed with.
+    """
 
     directions: np.ndarray
     sky_earth_blocked: np.ndarray
     target_blocked: np.ndarray
-    sky_earth: SkyEarthGeometry | None = None     # the geometry and solids it was computed with
+    sky_earth: SkyEarthGeometry | None = None
     target: TargetProjectorGeometry | None = None
     solids: ShadowSolids | None = None
 
     @property
     def sky_earth_blocked_fraction(self) -> float:
+        """Fraction of the directions the sky-Earth light cannot reach (of the field of view's solid
+        angle on the equal-area grid)."""
         return float(self.sky_earth_blocked.mean())
 
     @property
     def target_blocked_fraction(self) -> float:
+        """Fraction of the directions the target projector's light cannot reach."""
         return float(self.target_blocked.mean())
 
 
@@ -240,6 +307,10 @@ def projector_reach(sky_earth: SkyEarthGeometry | None = None, target: TargetPro
     The sky-Earth lamps sit within a few inches of the gimbal centre, so the attitude
     matters little; it is taken level (identity) by default. ``directions`` (N, 3) replaces
     the equal-area grid (whose fractions are solid-angle fractions of the field of view).
+
+    ``sky_earth``, ``target`` and ``solids``: the projectors and the solids (None: the packaged
+    projection.toml); ``quat_body_from_ned``: the attitude, a quaternion (normalised here);
+    ``fov_grid``: (azimuths, elevations), counts of the equal-area grid.
     """
     se = sky_earth or SkyEarthGeometry.from_data()
     tp = target or TargetProjectorGeometry.from_data()
@@ -270,7 +341,9 @@ def projector_reach(sky_earth: SkyEarthGeometry | None = None, target: TargetPro
 
 
 def plot_occlusion(study: PitchHubStudy | None = None, reach: ReachMaps | None = None):
-    """Figure: the two projectors' unreachable regions (azimuth-elevation) and the beta trade-off."""
+    """Figure: the two projectors' unreachable regions (azimuth-elevation) and the beta trade-off,
+    from ``study`` (:func:`pitch_hub_shadow_study`) and ``reach`` (:func:`projector_reach`); each
+    computed with its defaults when None."""
     import matplotlib
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
