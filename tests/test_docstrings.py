@@ -237,9 +237,22 @@ def _signature_parameters(func) -> list[tuple[str, object, object]]:
     return out
 
 
+def own_doc(obj) -> str:
+    """The docstring ``obj`` itself has, cleaned: not one inherited from a base class or an overridden
+    method (what ``inspect.getdoc`` would fall back to), nor the signature a dataclass writes in
+    place of a missing one."""
+    if inspect.isclass(obj):
+        doc = obj.__dict__.get("__doc__")
+        if dataclasses.is_dataclass(obj) and doc and doc.startswith(obj.__name__ + "("):
+            doc = None
+    else:
+        doc = getattr(obj, "__doc__", None)
+    return inspect.cleandoc(doc) if isinstance(doc, str) else ""
+
+
 def _class_parameters(cls) -> tuple[list[tuple[str, object, object]], str]:
     """The parameters of class ``cls`` and the docstring text that may document them."""
-    doc = inspect.getdoc(cls) if cls.__doc__ else ""
+    doc = own_doc(cls)
     fields = getattr(cls, "model_fields", None)
     if isinstance(fields, dict) and fields:                                   # pydantic
         params = [(n, f.annotation, f.default) for n, f in fields.items() if not n.startswith("_")]
@@ -252,7 +265,7 @@ def _class_parameters(cls) -> tuple[list[tuple[str, object, object]], str]:
     if init is not None and inspect.isfunction(init):
         if not params:
             params = _signature_parameters(init)
-        doc += "\n\n" + (inspect.getdoc(init) or "")
+        doc += "\n\n" + own_doc(init)
     return params, doc
 
 
@@ -273,14 +286,14 @@ def _check_parameters(where: str, params, doc: str) -> list[str]:
 
 
 def _check_function(where: str, func) -> list[str]:
-    doc = inspect.getdoc(func)
-    if not doc:
+    doc = own_doc(func)
+    if not doc.strip():
         return [f"{where}: no docstring"]
     return _check_parameters(where, _signature_parameters(func), doc)
 
 
 def _check_class(where: str, cls) -> list[str]:
-    problems = [] if cls.__doc__ and cls.__doc__.strip() else [f"{where}: no docstring"]
+    problems = [] if own_doc(cls).strip() else [f"{where}: no docstring"]
     params, doc = _class_parameters(cls)
     if doc.strip():
         problems += _check_parameters(where, params, doc)
@@ -288,7 +301,7 @@ def _check_class(where: str, cls) -> list[str]:
         if name.startswith("_"):
             continue
         if isinstance(attr, property):
-            if not (attr.fget and attr.fget.__doc__):
+            if not (attr.fget and own_doc(attr.fget).strip()):
                 problems.append(f"{where}.{name}: no docstring")
             continue
         func = _function(attr)
@@ -299,7 +312,7 @@ def _check_class(where: str, cls) -> list[str]:
 
 def check_module(module) -> list[str]:
     """Every problem of ``module`` and its public members, one line each naming module.qualname."""
-    problems = [] if module.__doc__ and module.__doc__.strip() else [f"{module.__name__}: no docstring"]
+    problems = [] if own_doc(module).strip() else [f"{module.__name__}: no docstring"]
     for name, obj in _members(module):
         where = f"{module.__name__}.{name}"
         if inspect.isclass(obj):
@@ -405,6 +418,20 @@ class Plain:
 
     def __init__(self, gain: float, label: str = ""):
         """``label`` names it."""
+
+
+def euler(phi: float, theta: float, psi: float, c: np.ndarray):
+    """Fine: roll ``phi``, pitch ``theta`` and yaw ``psi`` (rad) share a unit; the DCM ``c``."""
+
+
+@dataclass
+class Bare:
+    x_m: float
+
+
+class Child(Record):
+    def scaled(self, factor: float) -> float:
+        return 3 * factor * self.height
 '''
 
 
@@ -430,6 +457,9 @@ def test_the_check_catches_what_it_should(tmp_path, monkeypatch):
         "fabricated_docs.Record.twice: no docstring",
         "fabricated_docs.Table: numeric parameter 'mass' has no unit (name suffix or description)",
         "fabricated_docs.Plain: parameter 'gain' not named in the docstring",
+        "fabricated_docs.Bare: no docstring",                # not the signature dataclass writes
+        "fabricated_docs.Child: no docstring",               # not its base class's
+        "fabricated_docs.Child.scaled: no docstring",        # not the overridden method's
     ])
     assert found == expected
 
@@ -438,8 +468,9 @@ def test_the_check_catches_what_it_should(tmp_path, monkeypatch):
     ("Simulation time, s.", True), ("body rates, rad/s", True), ("inertia, kg m^2", True),
     ("torque (N m)", True), ("pressure, Pa", True), ("load factor in g", True),
     ("damping ratio, 1", True), ("gain (-)", True), ("the number of frames", True),
-    ("scalar-first unit quaternion", True), ("the pilot's seat", False), ("e.g. the lag", False), ("vehicle A or B", False),
-    ("3-vectors, any unit", True), ("the loop gain", False), ("1 or 2 of them", False),
+    ("scalar-first unit quaternion", True), ("3-vectors, any unit", True),
+    ("the pilot's seat", False), ("e.g. the lag", False), ("vehicle A or B", False),
+    ("the loop gain", False), ("1 or 2 of them", False),
 ])
 def test_unit_words(text, unit):
     assert names_a_unit(text) is unit
