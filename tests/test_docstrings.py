@@ -91,7 +91,8 @@ UNIT_WORDS = (
 )
 DIMENSIONLESS_WORDS = (
     r"dimensionless|unitless|non-?dimensional|counts?|index|indices|flag|ratio|fraction|names?"
-    r"|labels?|seed|Mach|number of|per unit|codes?|exit status|quaternions?|DCMs?|unit vectors?|direction cosines?"
+    r"|labels?|seed|Mach|number of|per unit|codes?|exit status"
+    r"|quaternions?|DCMs?|unit vectors?|direction cosines?"
     r"|any units?|same units?|units? of"
 )
 _UNIT_RE = re.compile(rf"(?<![\w'’.\-])(?:{UNIT_WORDS}|{DIMENSIONLESS_WORDS})(?![\w'’])")

@@ -174,7 +174,8 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
-    """Conjugate of the quaternion ``q`` (the inverse of a unit quaternion): ``q_a_from_b`` from ``q_b_from_a``."""
+    """Conjugate of the quaternion ``q`` (the inverse of a unit quaternion): ``q_a_from_b`` from
+    ``q_b_from_a``."""
     out = np.empty(4)
     out[0] = q[0]
     out[1] = -q[1]

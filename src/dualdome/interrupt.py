@@ -39,10 +39,11 @@ REDELIVER_S = 0.005      # delay of a re-delivered signal: the swallowing callba
 class Interrupted(KeyboardInterrupt):
     """A run ended by SIGINT or SIGTERM.
 
-    ``signum``: the signal number (a code: ``signal.SIGINT``, ``signal.SIGTERM``); ``when``: where it landed ("during start-up", "" for the frame
-    loop); ``t``: simulated time the run had reached, s (None: no frame); ``readable_to_t``:
-    time of the last frame in the log, s (None: not known or no log); ``note``: what was not
-    written. ``str()`` is the one line the CLI prints.
+    ``signum``: the signal number (a code: ``signal.SIGINT``, ``signal.SIGTERM``); ``when``:
+    where it landed ("during start-up", "" for the frame loop); ``t``: simulated time the run
+    had reached, s (None: no frame); ``readable_to_t``: time of the last frame in the log, s
+    (None: not known or no log); ``note``: what was not written. ``str()`` is the one line the
+    CLI prints.
     """
 
     def __init__(self, signum: int, when: str = "", t: float | None = None):

@@ -324,7 +324,8 @@ def maneuver_part(*, quick: bool = False, gains: dict | None = None, progress=No
     """Run part (b); returns (summary, [(file name, png bytes)], html fragment).
 
     ``quick``: one profile, 20 s (a smoke test); ``gains``: law name -> gain K, rad/s (None: Eq. (3)
-    10 rad/s, Eq. (4) 40 rad/s); ``progress``: None or a function called with one line of text as the work goes on.
+    10 rad/s, Eq. (4) 40 rad/s); ``progress``: None or a function called with one line of text as
+    the work goes on.
     """
     from ..outputs.figures import img_tag
 
