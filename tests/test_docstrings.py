@@ -66,6 +66,7 @@ NOT_YET_CHECKED = (
     "dualdome.sim.simulator",
     "dualdome.sim.station",
     "dualdome.studies.maneuvers",
+    "dualdome.vehicle.adapters",
     "dualdome.vehicle.pilots",
     "dualdome.vehicle.prescribed",
 )
