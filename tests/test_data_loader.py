@@ -13,7 +13,6 @@ import pytest
 
 from dualdome import data_files as df
 from dualdome.errors import DualdomeInputError
-from dualdome.hardware import data_files as hw
 
 DATA = df.packaged_path("")
 
@@ -24,9 +23,9 @@ READERS = {
     "gsuit.toml": df.gsuit_file,
     "profiles/index.toml": df.profile_index,
     "aircraft/f16.toml": df.aircraft_file,
-    "ses_servos.toml": hw.read_servo_file,
-    "ses_inertias.toml": hw.read_inertia_file,
-    "projection.toml": hw.read_projection_file,
+    "ses_servos.toml": df.read_servo_file,
+    "ses_inertias.toml": df.read_inertia_file,
+    "projection.toml": df.read_projection_file,
 }
 
 

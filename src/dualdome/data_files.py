@@ -1,28 +1,38 @@
 """The one loader of dualdome's data files: every file read in full and validated by a pydantic model.
 
 Every data file (packaged defaults in ``dualdome/data``; a scenario may name its own hardware
-files) is a TOML file with a unit in the name of every number (``drive_gain_per_s``,
-``max_psi``) and its source beside it (``[paper]``, ``[estimate]``, ... : checked by
-``tests/test_data_citations.py``). :func:`load_data_file` reads one (UTF-8 text and TOML, or
-one line naming the file: :mod:`dualdome.textio`) and validates it against its model; a
-problem is raised as a :class:`~dualdome.errors.DualdomeInputError` naming the file and the
-field, one line per problem::
+files, see :class:`dualdome.sim.scenario.StationConfig`) is a TOML file with a unit in the
+name of every number (``natural_frequency_rad_s``, ``drive_gain_per_s``, ``max_psi``) and its
+source beside it (``[paper]``, ``[estimate]``, ...: ``tests/test_data_citations.py`` checks
+the paper's). :func:`load_data_file` reads one (UTF-8 text and TOML, or one line naming the
+file: :mod:`dualdome.textio`) and validates it against its model; a problem is raised as a
+:class:`~dualdome.errors.DualdomeInputError` naming the file and the field, one line per
+problem::
 
     servo_file /x/y.toml: psi.stall_torque_ft_lb: must be > 0, got -1.0
 
-This module is layer 0 so that every layer reads its files the same way. The models of the
-files read by the layers above live here too, except the hardware files' models
-(:mod:`dualdome.hardware.data_files`), whose conversions build hardware classes:
+This module is layer 0 so that every layer reads its files the same way:
 
-=====================================  ==================================  =============================
-file                                   model                               read by
-=====================================  ==================================  =============================
-``station_defaults.toml``              :class:`StationDefaultsFile`        gimbal drive laws, sim.build
-``buffet.toml``                        :class:`BuffetFile`                 interface.cockpit, hardware.buffet_motion
+=====================================  ==================================  ==========================
+file                                   model, reader                       read by
+=====================================  ==================================  ==========================
+``ses_servos.toml`` (``servo_file``)   :class:`ServoFile`                  sim.build (the loop design
+                                                                           ``[loop]`` and the four
+                                                                           sky-Earth drives)
+``ses_inertias.toml``                  :class:`InertiaFile`                sim.build, hardware
+``projection.toml``                    :class:`ProjectionFile`             sim.build, facility
+``station_defaults.toml``              :class:`StationDefaultsFile`        gimbal.drive_laws, sim.build
+``buffet.toml``                        :class:`BuffetFile`                 interface.cockpit,
+                                                                           hardware.buffet_motion
 ``gsuit.toml``                         :class:`GSuitFile`                  interface.cockpit
+``profiles/index.toml``                :class:`ProfileIndexFile`           studies.maneuvers
 ``aircraft/f16.toml``                  :class:`AircraftFile`               vehicle.pilots
-``ses_servos.toml`` and the others     :mod:`dualdome.hardware.data_files` sim.build
-=====================================  ==================================  =============================
+=====================================  ==================================  ==========================
+
+Physical checks beyond single fields (each body's principal moments satisfy the triangle
+inequality ``I_a <= I_b + I_c``; a buffet boundary's Mach numbers increase) are made here,
+on load, naming the field. The hardware models give their numbers in SI for the layers above
+(:meth:`ServoFile.drives_si`, :meth:`InertiaFile.principal_moments`).
 """
 
 from __future__ import annotations
@@ -32,11 +42,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, TypeVar
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, RootModel, ValidationError, model_validator
 
 from .errors import DualdomeInputError
 from .schema import Number, describe
 from .textio import load_toml_file
+from .units import FOOT_POUND, SLUG_FT2
 
 Positive = Annotated[Number, Field(gt=0.0)]
 NonNegative = Annotated[Number, Field(ge=0.0)]
@@ -90,6 +102,251 @@ def load_packaged(model: type[Model], name: str) -> Model:
     """The packaged data file ``dualdome/data/<name>`` validated as ``model`` (read once a process:
     the models are immutable)."""
     return load_data_file(model, packaged_path(name), name)
+
+
+GIMBALS = ("alpha", "phi", "theta", "psi")   # outer to inner (= dualdome.gimbal.dynamics.GIMBAL_NAMES)
+
+
+# --------------------------------------------------------------------------- servo file
+
+
+class LoopDesign(DataTable):
+    """The second-order response every sky-Earth servo loop is tuned to."""
+
+    natural_frequency_rad_s: Positive
+    damping_ratio: Annotated[Number, Field(gt=0.0, le=2.0)]
+
+
+class DriveTable(DataTable):
+    """One gimbal drive, in the file's units (see :class:`dualdome.hardware.servo.DriveParams`)."""
+
+    kind: Literal["hydraulic", "torque_motor"]
+    stall_torque_ft_lb: Positive
+    slew_rate_rad_s: Positive
+    torque_speed_exponent: Positive
+    torque_lag_s: Positive
+    coulomb_friction_ft_lb: NonNegative
+    viscous_friction_ft_lb_s: NonNegative
+    friction_smoothing_rate_rad_s: Positive
+
+    def si(self) -> dict:
+        """The drive in SI, as the keywords of :class:`dualdome.hardware.servo.DriveParams`."""
+        return dict(kind=self.kind, stall_torque=self.stall_torque_ft_lb * FOOT_POUND,
+                    slew_rate=self.slew_rate_rad_s, torque_speed_exponent=self.torque_speed_exponent,
+                    torque_lag=self.torque_lag_s, coulomb_friction=self.coulomb_friction_ft_lb * FOOT_POUND,
+                    viscous_friction=self.viscous_friction_ft_lb_s * FOOT_POUND,
+                    friction_smoothing_rate=self.friction_smoothing_rate_rad_s)
+
+
+class ServoFile(DataTable):
+    """``ses_servos.toml``: the loop design and the four drives."""
+
+    loop: LoopDesign
+    alpha: DriveTable
+    phi: DriveTable
+    theta: DriveTable
+    psi: DriveTable
+
+    @property
+    def natural_frequency(self) -> float:
+        """Design natural frequency, rad/s."""
+        return self.loop.natural_frequency_rad_s
+
+    @property
+    def damping_ratio(self) -> float:
+        """Design damping ratio."""
+        return self.loop.damping_ratio
+
+    def drives_si(self) -> list[dict]:
+        """The four drives (alpha, phi, theta, psi) in SI (:meth:`DriveTable.si`); the hardware layer
+        makes them :class:`~dualdome.hardware.servo.DriveParams` (:func:`~dualdome.hardware.servo.drives_from_file`)."""
+        return [getattr(self, g).si() for g in GIMBALS]
+
+
+# --------------------------------------------------------------------------- inertia file
+
+
+class Materials(DataTable):
+    acrylic_density_kg_m3: Positive
+    aluminium_density_kg_m3: Positive
+
+
+class YawGimbalGeometry(DataTable):
+    hemisphere_outer_diameter_in: Positive
+    hemisphere_wall_in: Positive
+    hemisphere_separation_in: NonNegative
+    flange_mean_radius_in: Positive
+    flange_radial_width_in: Positive
+    flange_axial_height_in: Positive
+
+    @model_validator(mode="after")
+    def _wall_inside(self):
+        if self.hemisphere_wall_in >= 0.5 * self.hemisphere_outer_diameter_in:
+            raise ValueError("hemisphere_wall_in: must be less than the dome's outer radius")
+        return self
+
+
+class RingGimbalGeometry(DataTable):
+    ring_mean_radius_in: Positive
+    ring_radial_width_in: Positive
+    ring_axial_height_in: Positive
+    hub_mass_lb: NonNegative
+
+    @model_validator(mode="after")
+    def _width_inside(self):
+        if self.ring_radial_width_in >= 2.0 * self.ring_mean_radius_in:
+            raise ValueError("ring_radial_width_in: must be less than twice ring_mean_radius_in")
+        return self
+
+
+class PrincipalMoments(DataTable):
+    """(Ix, Iy, Iz) of each gimbal about its own axes, slug ft^2 (= ft-lb-sec^2, the paper's unit)."""
+
+    alpha_slug_ft2: Annotated[list[Positive], Field(min_length=3, max_length=3)]
+    phi_slug_ft2: Annotated[list[Positive], Field(min_length=3, max_length=3)]
+    theta_slug_ft2: Annotated[list[Positive], Field(min_length=3, max_length=3)]
+    psi_slug_ft2: Annotated[list[Positive], Field(min_length=3, max_length=3)]
+
+    @model_validator(mode="after")
+    def _physical(self):
+        # Named by body: "alpha_slug_ft2: principal moments (...) break the triangle inequality ..."
+        problems = [f"{g}_slug_ft2: {p}" for g in GIMBALS
+                    if (p := triangle_problem(getattr(self, f"{g}_slug_ft2"))) is not None]
+        if problems:
+            raise ValueError("; ".join(problems))
+        return self
+
+
+class InertiaFile(DataTable):
+    """``ses_inertias.toml``: the four gimbals' principal moments (and the geometry behind them)."""
+
+    materials: Materials | None = None
+    yaw_gimbal: YawGimbalGeometry | None = None
+    pitch_gimbal: RingGimbalGeometry | None = None
+    roll_gimbal: RingGimbalGeometry | None = None
+    alpha_gimbal: RingGimbalGeometry | None = None
+    inertias: PrincipalMoments
+
+    def principal_moments(self) -> np.ndarray:
+        """(4, 3) principal moments, kg m^2, rows alpha, phi, theta, psi."""
+        return np.array([getattr(self.inertias, f"{g}_slug_ft2") for g in GIMBALS]) * SLUG_FT2
+
+
+def triangle_problem(moments) -> str | None:
+    """None, or what is wrong when principal moments break ``I_a <= I_b + I_c``.
+
+    A rigid body's moments obey it (``I_x + I_y - I_z = 2 int z^2 dm >= 0``); only a body with
+    no extent along one axis reaches equality, and no real gimbal is one. Only rounding
+    (1e-9 relative) is allowed.
+    """
+    a, b, c = (float(x) for x in moments)
+    for name, lhs, rhs in (("Ix", a, b + c), ("Iy", b, a + c), ("Iz", c, a + b)):
+        if lhs > rhs * (1.0 + 1e-9):
+            return (f"principal moments ({a:.6g}, {b:.6g}, {c:.6g}) break the triangle inequality: "
+                    f"{name} = {lhs:.6g} > {rhs:.6g}, the sum of the other two (not a rigid body)")
+    return None
+
+
+# --------------------------------------------------------------------------- projection file
+
+
+class SphereTable(DataTable):
+    diameter_ft: Positive
+    fov_horizontal_deg: Annotated[Number, Field(gt=0.0, le=360.0)]
+    fov_elevation_max_deg: Annotated[Number, Field(ge=-90.0, le=90.0)]
+    fov_elevation_min_deg: Annotated[Number, Field(ge=-90.0, le=90.0)]
+
+    @model_validator(mode="after")
+    def _order(self):
+        if self.fov_elevation_min_deg >= self.fov_elevation_max_deg:
+            raise ValueError("fov_elevation_min_deg: must be below fov_elevation_max_deg")
+        return self
+
+
+class SkyEarthTable(DataTable):
+    gimbal_centre_ft: Vector3
+    mount_euler321_deg: Vector3
+    beta_deg: Annotated[Number, Field(gt=0.0, le=90.0)]
+    transparency_diameter_in: Positive
+    hemisphere_separation_in: NonNegative
+    sun_disk_diameter_deg: Positive
+    pitch_hub_radius_in: Positive
+    pitch_hub_distance_in: Positive
+    head_radius_ft: Positive
+
+
+class TargetImageTable(DataTable):
+    model_scale: Positive
+    perspective_range_ft: Positive
+    range_min_ft: Positive
+    range_max_ft: Positive
+    target_size_ft: Positive
+    camera_zoom_ratio: Annotated[Number, Field(ge=1.0)]
+    camera_focal_max_mm: Positive
+    projector_zoom_ratio: Annotated[Number, Field(ge=1.0)]
+    projector_zoom_margin: Annotated[Number, Field(ge=1.0)]
+    projector_magnification_max: Positive
+    model_gimbal_beta_deg: Annotated[Number, Field(gt=0.0, le=90.0)]
+
+    @model_validator(mode="after")
+    def _range_order(self):
+        if self.range_min_ft >= self.range_max_ft:
+            raise ValueError("range_min_ft: must be below range_max_ft")
+        return self
+
+
+class TargetTable(DataTable):
+    mirror_centre_ft: Vector3
+    tilt_deg: Annotated[Number, Field(ge=0.0, le=90.0)]
+    tilt_azimuth_deg: Annotated[Number, Field(ge=-360.0, le=360.0)]
+    lens_to_mirror_in: Positive
+    projector_body_radius_ft: Positive
+    mirror_head_radius_ft: Positive
+    image: TargetImageTable
+
+
+class ProjectionFile(DataTable):
+    """``projection.toml``: sphere, sky-Earth projector and target projector geometry."""
+
+    sphere: SphereTable
+    sky_earth: SkyEarthTable
+    target: TargetTable
+
+
+# --------------------------------------------------------------------------- reading the hardware files
+
+_DEFAULTS = {"servo_file": "ses_servos.toml", "inertia_file": "ses_inertias.toml",
+             "projection_file": "projection.toml"}
+_MODELS = {"servo_file": ServoFile, "inertia_file": InertiaFile, "projection_file": ProjectionFile}
+
+
+def read_data_file(kind: str, path: str | Path | None = None):
+    """Read and validate one hardware data file; ``kind`` is ``servo_file``, ``inertia_file`` or
+    ``projection_file``; ``path`` None reads the packaged default.
+
+    Returns the validated model (:class:`ServoFile`, :class:`InertiaFile`, :class:`ProjectionFile`).
+    Raises :class:`DualdomeInputError` ``"<kind> <path>: <field>: <problem>"``, one line per problem.
+    """
+    if kind not in _MODELS:
+        raise DualdomeInputError(f"kind: must be one of {tuple(_MODELS)}, got {kind!r}")
+    p = Path(path) if path is not None else packaged_path(_DEFAULTS[kind])
+    return load_data_file(_MODELS[kind], p, kind)
+
+
+def read_servo_file(path: str | Path | None = None) -> ServoFile:
+    """The servo file at ``path`` (default: the packaged ``ses_servos.toml``), validated."""
+    return read_data_file("servo_file", path)
+
+
+def read_inertia_file(path: str | Path | None = None) -> InertiaFile:
+    """The inertia file at ``path`` (default: the packaged ``ses_inertias.toml``), validated."""
+    return read_data_file("inertia_file", path)
+
+
+def read_projection_file(path: str | Path | None = None) -> dict:
+    """The projection file at ``path`` (default: the packaged ``projection.toml``), validated,
+    as the plain dict (units in the key names) the geometry classes' ``from_data`` read."""
+    return read_data_file("projection_file", path).model_dump()
 
 
 # --------------------------------------------------------------------------- station defaults

@@ -12,13 +12,14 @@ The command line itself (arguments, exit statuses) is :mod:`dualdome.cli`.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
 from pathlib import Path
 
 from . import interrupt
-from .errors import DualdomeInputError, LogWriteError, NonFiniteError
+from .errors import LogWriteError, NonFiniteError
 from .sim.channels import DELTA_DIFFERENCES
 from .sim.recorder import Recorder
 from .sim.runfolder import RunFolder
@@ -35,6 +36,10 @@ DEFAULT_OUT = Path("dualdome-run")
 def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None = None,
                  progress: bool = False) -> dict:
     """Fly ``scenario`` and write its run folder ``out``; return the summary dict.
+
+    ``force`` lets the run replace the outputs of an earlier run in ``out``; ``servos``
+    ("model" or "perfect", None: each station's own setting) overrides every station's servos;
+    ``progress`` shows a progress bar on stderr.
 
     Everything that can fail on the user's input (scenario, aircraft, trims, the folder)
     is checked before the first file is written. A run stopped by a non-finite value
@@ -74,7 +79,9 @@ def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict
     attrs = {"scenario_toml": source_toml(scenario), "title": scenario.title,
              "mode": scenario.mode, "frame_rate_hz": scenario.frame_rate_hz,
              "hardware_substeps": scenario.hardware_substeps,
-             "servos_override": servos or ""}
+             "servos_override": servos or "",
+             # Which vehicle each station shows (outputs.report.station_targets_in reads it).
+             "station_targets": json.dumps(sim.station_targets)}
     bar = _progress_bar(sim.n_steps, sim.dt) if progress else None
     failed = None
     rec = None
@@ -118,6 +125,7 @@ def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict
         failed.outputs = outputs
         raise failed
     return {"stats": stats, "peaks": peaks_from_log(log_path), "outputs": outputs,
+            "targets": sim.station_targets,
             "post_s": time.perf_counter() - t0, "lock_frames": lock_frames_from_log(log_path),
             "events": _logged_events(log_path)}
 
@@ -152,7 +160,7 @@ class _progress_bar:
 
 
 def format_summary(summary: dict) -> str:
-    """The few lines ``dualdome run`` prints."""
+    """The few lines ``dualdome run`` prints, from the ``summary`` dict :func:`run_scenario` returns."""
     stats, peaks = summary["stats"], summary["peaks"]
     lines = [f"simulated {stats.simulated_s:.1f} s in {stats.wall_s:.1f} s "
              f"({stats.real_time_factor:.1f}x real time); report and replay "
@@ -167,6 +175,9 @@ def format_summary(summary: dict) -> str:
         parts = ", ".join(f"|Δ{p.component[1]}| {math.degrees(p.peak):.3g} deg "
                           f"({math.degrees(p.peak) * INCH_PER_DEG:.3g} in.)" for p in ps)
         lines.append(f"station {s}: peak component difference B - V0 {parts}")
+    targets = summary.get("targets", {})
+    if targets:
+        lines.append("targets: " + ", ".join(f"station {s} shows {t}" for s, t in targets.items()))
     for s, n in summary.get("lock_frames", {}).items():
         if n:
             from .gimbal.kinematics import LOCK_MARGIN_COS

@@ -16,7 +16,7 @@ from dualdome.errors import NonFiniteError
 from dualdome.gimbal.drive_laws import LAW_CODES, alpha_rate_nb, drive_direction_nb
 from dualdome.gimbal.kinematics import min_theta_nb
 from dualdome.hardware.optics import rotation_vector_between_nb
-from dualdome.hardware.sphere import azimuth_elevation_nb
+from dualdome.facility.sphere import azimuth_elevation_nb
 from dualdome.sim import station as station_module
 from dualdome.sim.recorder import Recorder, failure, is_complete, n_frames, open_log
 from dualdome.outputs.report import write_report
@@ -193,16 +193,16 @@ initial = {north_ft = 3000.0, mach = 0.9}
 DRIVER = """
 import math, sys
 import numpy as np
-import dualdome.sim.build as build
+import dualdome.vehicle.adapters as adapters
 from dualdome.cli import main
 
-real = build.PrescribedMotion.step
+real = adapters.PrescribedMotion.step
 def step(self, dt, other):
     s = real(self, dt, other)
     if self.name == "A" and s.t > {t_bad}:
         s.omega_body = s.omega_body * math.nan
     return s
-build.PrescribedMotion.step = step
+adapters.PrescribedMotion.step = step
 sys.exit(main(["run", sys.argv[1], "--out", sys.argv[2], "--no-progress"]))
 """
 

@@ -9,7 +9,8 @@ from ._spec import GAIN, LawSpec
 
 @njit(cache=True)
 def magnitude_nb(gain: float, cone: float, theta: float, theta_min: float) -> float:
-    """``f = K |sin theta|`` (rad/s)."""
+    """``f = K |sin theta|`` (rad/s): ``gain`` K (rad/s), pitch-gimbal angle ``theta`` (rad); the
+    ``cone`` (rad) and ``theta_min`` (rad) are not used."""
     return gain * abs(math.sin(theta))
 
 

@@ -17,7 +17,9 @@ REACHABLE_ZERO = 1e-9
 
 @njit(cache=True)
 def magnitude_nb(gain: float, cone: float, theta: float, theta_min: float) -> float:
-    """``f = K |sin theta|`` where |theta| can reach 0 or is outside the cone, else 0 (rad/s)."""
+    """``f = K |sin theta|`` (rad/s) where |theta| can reach 0 or is outside the cone, else 0:
+    ``gain`` K (rad/s), ``cone`` half-angle (rad), pitch-gimbal angle ``theta`` (rad), the
+    attitude's reachable minimum of |theta| ``theta_min`` (rad)."""
     if theta_min <= REACHABLE_ZERO or abs(theta) > cone:
         return gain * abs(math.sin(theta))
     return 0.0

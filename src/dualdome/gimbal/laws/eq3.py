@@ -7,7 +7,8 @@ from ._spec import CONE, GAIN, LawSpec
 
 @njit(cache=True)
 def magnitude_nb(gain: float, cone: float, theta: float, theta_min: float) -> float:
-    """``f = K`` for |theta| >= cone, else 0 (rad/s)."""
+    """``f = K`` (rad/s) for |theta| >= cone, else 0: ``gain`` K (rad/s), ``cone`` half-angle
+    (rad), pitch-gimbal angle ``theta`` (rad); ``theta_min`` (rad) is not used."""
     return gain if abs(theta) >= cone else 0.0
 
 

@@ -7,7 +7,8 @@ from ._spec import LawSpec
 
 @njit(cache=True)
 def magnitude_nb(gain: float, cone: float, theta: float, theta_min: float) -> float:
-    """``f = 0`` (rad/s)."""
+    """``f = 0`` (rad/s) whatever the ``gain`` (rad/s), ``cone`` (rad), ``theta`` (rad) and
+    ``theta_min`` (rad)."""
     return 0.0
 
 
