@@ -3,7 +3,7 @@ of a long scenario flown for a short and a long time, and the CSV export of a lo
 
 Each figure is the peak resident set size of its own process (``/usr/bin/time``-free:
 ``ru_maxrss`` of a child), so nothing of one measurement stays in another. The scenario is the
-default one with the manoeuvres spaced by level legs of 600 s (the default sequence ends near
+default one with the maneuvers spaced by level legs of 600 s (the default sequence ends near
 the ground after about 150 s), full internal fuel and ``on_ground_impact = "continue"``, so
 that every run flies its whole duration (checked from the logs' frame counts).
 

@@ -5,7 +5,7 @@ All figures come from the same run on the same machine, the variants alternated 
 
 * ``jsbsim_step`` -- ``FGFDMExec.run()`` of a trimmed F-16 (the yardstick).
 * one entry per pilot -- ``pilot.controls(state, other)`` on live states of two trimmed
-  F-16s (the manoeuvre pilots in their level-entry phase, the others in their normal law).
+  F-16s (the maneuver pilots in their level-entry phase, the others in their normal law).
 
 ``ratio`` is the pilot's time per call over one JSBSim step.
 Run: ``python3 benchmarks/bench_pilots.py [--calls 5000] [--repeats 5]``; prints JSON.

@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dualdome.cli import main
-from dualdome.sim.scenario import (InitialConditions, ManoeuvrePilot, Outputs, PrescribedVehicleConfig,
+from dualdome.sim.scenario import (InitialConditions, ManeuverPilot, Outputs, PrescribedVehicleConfig,
                                    Scenario, StationConfig, default_scenario_text)
 
 # A valid scenario of two prescribed vehicles (no JSBSim, so each case is fast).
@@ -113,12 +113,12 @@ RUN_CASES = [
                          'initial = {mach = 0.9}\npilot = {kind = "pursuit", target = "A"}').encode(), {}, [],
      "vehicles.A.pilot.target: must name the other vehicle"),
     ("g-times-amplitude", _sub(JSBSIM_A, "initial = {mach = 0.9}",
-                               'initial = {mach = 0.9}\npilot = {kind = "manoeuvre", max_load_factor_g = 6.0, '
+                               'initial = {mach = 0.9}\npilot = {kind = "maneuver", max_load_factor_g = 6.0, '
                                'amplitude_scale = 2.0}').encode(), {}, [],
      "vehicles.A.pilot.max_load_factor_g: times amplitude_scale"),
     # --- messages that confused
     ("key-of-another-table", _sub(JSBSIM_A, "initial = {mach = 0.9}",
-                                  'initial = {mach = 0.9}\npilot = {kind = "manoeuvre", target = "B"}').encode(), {}, [],
+                                  'initial = {mach = 0.9}\npilot = {kind = "maneuver", target = "B"}').encode(), {}, [],
      "vehicles.A.pilot.target: not a key of this table; target belongs to a pursuit pilot"),
     ("misspelt-key", _sub(GOOD, "duration_s = 1.0", "duration_s = 1.0\nframe_rate = 50").encode(), {}, [],
      "frame_rate: unknown key (did you mean frame_rate_hz?)"),
@@ -364,7 +364,7 @@ def test_the_default_scenario_is_not_refused_by_the_tighter_schema():
 
     assert parse_scenario(default_scenario_text()).duration_s > 0
     assert parse_scenario(GOOD).vehicles["B"].initial.north_ft == 3000.0
-    assert InitialConditions().roll_deg == 0.0 and ManoeuvrePilot(kind="manoeuvre").amplitude_scale == 1.0
+    assert InitialConditions().roll_deg == 0.0 and ManeuverPilot(kind="maneuver").amplitude_scale == 1.0
 
 
 def test_export_of_a_truncated_log_fails_fast(tmp_path):

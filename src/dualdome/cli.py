@@ -156,7 +156,7 @@ def _add_study(sub) -> None:
     p = sub.add_parser("study", help="reproduce the paper's studies",
                        description="Reproduce the paper's Section 8.4 studies: (a) the Table 2 constant-rate "
                                    "cases with the optimum drive-law gains and the design check, (b) the "
-                                   "manoeuvre profiles through one station with Eqs. (3) and (4).")
+                                   "maneuver profiles through one station with Eqs. (3) and (4).")
     p.add_argument("name", choices=("paper", "occlusion"),
                    help="paper: Section 8.4 (Table 2, Figs. 11-12); occlusion: projector reach and the beta trade-off")
     p.add_argument("--out", type=Path, default=Path("dualdome-study"), help="output folder")

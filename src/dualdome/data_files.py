@@ -431,7 +431,7 @@ def gsuit_file() -> GSuitFile:
     return load_packaged(GSuitFile, "gsuit.toml")
 
 
-# --------------------------------------------------------------------------- manoeuvre profiles
+# --------------------------------------------------------------------------- maneuver profiles
 
 
 class ProfileEntry(DataTable):
@@ -461,7 +461,7 @@ class ProfileIndexFile(RootModel[dict[str, ProfileEntry]]):
 
 
 def profile_index() -> dict[str, ProfileEntry]:
-    """The shipped manoeuvre profiles (``profiles/index.toml``): name -> entry."""
+    """The shipped maneuver profiles (``profiles/index.toml``): name -> entry."""
     return load_packaged(ProfileIndexFile, "profiles/index.toml").root
 
 

@@ -10,7 +10,7 @@ acceleration, tracking error (command - actual), the deviation from the matched
 reference servo (the 25 rad/s, 0.7 ideal servo fed the same commands: what the paper's
 synchronization study sees), and the frames spent on the stall and slew limits; then
 the yaw (psi) gimbal's commanded rate and acceleration peaks after the fourth-gimbal
-onset against the same manoeuvre with the fourth gimbal frozen.
+onset against the same maneuver with the fourth gimbal frozen.
 
 Independent truths asserted: the torque limits; each servo alone on its design inertia
 (no coupling) follows the ideal reference to < 0.3 deg on the same commands, so what the

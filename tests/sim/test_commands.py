@@ -17,7 +17,7 @@ hardware_substeps = 5
 [vehicles.A]
 kind = "jsbsim"
 initial = {altitude_ft = 25000.0, mach = 0.95}
-pilot = {kind = "manoeuvre", sequence = ["loop"]}
+pilot = {kind = "maneuver", sequence = ["loop"]}
 [vehicles.B]
 kind = "jsbsim"
 initial = {altitude_ft = 25000.0, mach = 0.95, north_ft = -3000.0}

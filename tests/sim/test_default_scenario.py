@@ -29,7 +29,7 @@ def test_perfect_servos_keep_the_errors_at_numerical_zero(default_runs):
         assert log["time"].shape[0] == load_scenario().n_frames + 1
         for s in ("A", "B"):
             assert np.abs(log[f"{s}/display/delta_rotation"][:]).max() < 1e-12
-            # The run exercised the fourth gimbal (alpha moved) and the manoeuvres pulled g.
+            # The run exercised the fourth gimbal (alpha moved) and the maneuvers pulled g.
             # From the default start (alpha minimising |theta|, theta = 0) Eq. (4) moves alpha
             # only where |theta| passes the 60 deg cone: about 0.4 deg in this run (from
             # alpha0 = 0 it was several degrees).

@@ -33,7 +33,7 @@ duration_s = 20.0
 [vehicles.A]
 kind = "jsbsim"
 initial = {altitude_ft = 3000.0, mach = 0.6}
-pilot = {kind = "manoeuvre", sequence = ["split_s"]}
+pilot = {kind = "maneuver", sequence = ["split_s"]}
 [vehicles.B]
 kind = "prescribed"
 body_rates_rad_s = [0.0, 0.0, 0.0]
@@ -160,7 +160,7 @@ def test_f16_with_50_lb_at_full_throttle_starves_when_its_fuel_flow_says(tmp_pat
 
         a.step = logged_step
 
-    text = SPLIT_S.replace('pilot = {kind = "manoeuvre", sequence = ["split_s"]}', "fuel_lbs = 50.0") \
+    text = SPLIT_S.replace('pilot = {kind = "maneuver", sequence = ["split_s"]}', "fuel_lbs = 50.0") \
                   .replace("altitude_ft = 3000.0", "altitude_ft = 20000.0").replace("20.0", "12.0", 1)
     sim, stats = fly(text, tmp_path / "log.h5", prepare=full_throttle)
     starved = [e for e in stats.events if e.kind == FUEL_STARVATION]

@@ -1,5 +1,5 @@
 """The report: its peaks are the log's (read back from both files and compared), it is
-self-contained (no external resources), and it labels the manoeuvre phases."""
+self-contained (no external resources), and it labels the maneuver phases."""
 
 import math
 import re

@@ -34,7 +34,7 @@ def test_default_scenario_is_the_papers_case():
     assert s.mode == "noncooperative"
     a, b = s.vehicles["A"], s.vehicles["B"]
     assert a.kind == b.kind == "jsbsim" and a.aircraft == b.aircraft == "f16"
-    assert a.pilot.kind == "manoeuvre" and a.pilot.sequence == ["loop", "split_s", "spiral"]
+    assert a.pilot.kind == "maneuver" and a.pilot.sequence == ["loop", "split_s", "spiral"]
     assert a.pilot.max_load_factor_g == 4.0
     assert b.pilot.kind == "pursuit" and b.pilot.target == "A"
     assert 0.9 <= a.initial.mach <= 1.1 and 0.9 <= b.initial.mach <= 1.1
@@ -76,7 +76,7 @@ def test_missing_required_values():
 
 
 def test_pilot_problem_path_has_no_kind_tag():
-    got = problems(MINIMAL.replace('kind = "jsbsim"', 'kind = "jsbsim"\npilot = {kind = "manoeuvre", '
+    got = problems(MINIMAL.replace('kind = "jsbsim"', 'kind = "jsbsim"\npilot = {kind = "maneuver", '
                                    'sequence = ["loop", "barrel"], max_load_factor_g = 12}'))
     assert "vehicles.A.pilot.max_load_factor_g: must be <= 9, got 12" in got
     assert any(line.startswith("vehicles.A.pilot.sequence.1: must be one of") for line in got)
@@ -121,8 +121,8 @@ def test_load_from_file_keeps_its_text(tmp_path):
     assert source_toml(load_scenario(path)) == MINIMAL
 
 
-def test_manoeuvre_load_factor_times_amplitude_is_checked_against_the_pilots_limit():
-    text = MINIMAL.replace('kind = "jsbsim"', 'kind = "jsbsim"\npilot = {kind = "manoeuvre", '
+def test_maneuver_load_factor_times_amplitude_is_checked_against_the_pilots_limit():
+    text = MINIMAL.replace('kind = "jsbsim"', 'kind = "jsbsim"\npilot = {kind = "maneuver", '
                            'max_load_factor_g = 5.0, amplitude_scale = 2.0}')
     assert problems(text) == ["vehicles.A.pilot.max_load_factor_g: times amplitude_scale must be <= 9 g "
                               "(the pilots' limit), got 5 x 2"]
@@ -133,7 +133,7 @@ def test_manoeuvre_load_factor_times_amplitude_is_checked_against_the_pilots_lim
 def test_level_leg_of_a_sequence_ends():
     from dualdome.vehicle.adapters import make_pilot
 
-    text = MINIMAL.replace('kind = "jsbsim"', 'kind = "jsbsim"\npilot = {kind = "manoeuvre", '
+    text = MINIMAL.replace('kind = "jsbsim"', 'kind = "jsbsim"\npilot = {kind = "maneuver", '
                            'sequence = ["level", "loop"], level_leg_s = 3.0}')
     pilot = make_pilot(parse_scenario(text).vehicles["A"].pilot, throttle_trim=0.6)
     assert pilot.maneuvers[0].duration == 3.0

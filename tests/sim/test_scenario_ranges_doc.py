@@ -21,7 +21,7 @@ BEGIN, END = "<!-- scenario-ranges:begin -->", "<!-- scenario-ranges:end -->"
 TABLES = [
     ("(top level)", sc.Scenario), ("[origin]", sc.Origin), ("jsbsim vehicle", sc.JSBSimVehicleConfig),
     ("jsbsim initial", sc.InitialConditions), ("prescribed vehicle", sc.PrescribedVehicleConfig),
-    ("prescribed initial", sc.PrescribedInitialConditions), ("manoeuvre pilot", sc.ManoeuvrePilot),
+    ("prescribed initial", sc.PrescribedInitialConditions), ("maneuver pilot", sc.ManeuverPilot),
     ("pursuit pilot", sc.PursuitPilot), ("formation pilot", sc.FormationPilot), ("[stations.NAME]", sc.StationConfig),
     ("[outputs]", sc.Outputs),
 ]

@@ -157,9 +157,9 @@ def test_default_scenario_soak_logs_its_events_and_stays_sound(default_soak):
             d = np.linalg.norm(f[f"{s}/display/delta_rotation"][:], axis=1)
             assert np.all(np.isfinite(d))
             tenths = np.array([d[i * n // 10:(i + 1) * n // 10].max() for i in range(10)])
-            # The flight is not stationary (manoeuvres, a dive into the ground, whose impact
+            # The flight is not stationary (maneuvers, a dive into the ground, whose impact
             # stops the wreck at once and makes the largest step), so the check is that
             # nothing accumulates: once the aircraft are down, the last tenth's error is below
-            # the manoeuvring first half's.
+            # the maneuvering first half's.
             assert np.all(tenths < math.pi) and tenths[-1] <= tenths[:5].max(), tenths
     assert rss <= 1.10 * short_rss, (short_rss, rss)

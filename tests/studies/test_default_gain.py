@@ -1,7 +1,7 @@
 """The shipped default Eq. (4) gain follows the study's criterion, and the drives fit it (issue 9).
 
 Criterion (studies/drive_sizing.py, docs/dynamics.md "Drives, default gain"): the smallest gain
-of the grid at which no manoeuvre input that moves the fourth gimbal takes |theta| above
+of the grid at which no maneuver input that moves the fourth gimbal takes |theta| above
 70 deg. Checked on fresh full-profile runs: at the shipped K every input stays within the bound
 and every drive keeps a margin of at least 2 over its peak rate and torque (limits as the log
 records them from data/ses_servos.toml); at the grid gain below it the binding input exceeds

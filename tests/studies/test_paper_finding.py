@@ -1,6 +1,6 @@
 """The paper's finding (Sec. 8.4, Figs. 11-12): Eq. (4) is "a very definite improvement" over Eq. (3).
 
-Asserted on the twin itself: in every manoeuvre input in which the fourth gimbal moves (loop
+Asserted on the twin itself: in every maneuver input in which the fourth gimbal moves (loop
 and split S flown at 4 g and at 8 g, and the 4 g loop, split S and spiral with p, q, r x 2
 replayed as prescribed motion; the shipped spirals never move it, tests/studies/
 test_spiral_cone.py), Eq. (4)'s peak and RMS projection error are below Eq. (3)'s, at two

@@ -66,7 +66,7 @@ def test_trim_stays_steady_for_a_second(trimmed):
     assert s.load_factor_normal == pytest.approx(1.0, abs=0.02)
 
 
-def manoeuvre(v, n):
+def maneuver(v, n):
     """Pull and roll: an attitude and rates far from level flight."""
     states = []
     v.set_controls(elevator=-0.4, aileron=0.3)
@@ -77,7 +77,7 @@ def manoeuvre(v, n):
 
 def test_quaternion_agrees_with_jsbsim_body_and_ned_velocities():
     v = fresh()
-    states = manoeuvre(v, 240)
+    states = maneuver(v, 240)
     s = states[-1]
     # JSBSim computes u, v, w and v_north, v_east, v_down separately: the attitude links them.
     c = dcm_from_quat(s.quat_body_from_ned)
@@ -89,7 +89,7 @@ def test_quaternion_agrees_with_jsbsim_body_and_ned_velocities():
 
 def test_quaternion_matches_jsbsim_euler_angles():
     v = fresh()
-    manoeuvre(v, 180)
+    maneuver(v, 180)
     s = v.state()
     fdm = v._fdm
     euler = [fdm["attitude/phi-rad"], fdm["attitude/theta-rad"], fdm["attitude/psi-rad"]]
@@ -98,7 +98,7 @@ def test_quaternion_matches_jsbsim_euler_angles():
 
 def test_rates_and_positions_match_their_derivatives():
     v = fresh()
-    states = manoeuvre(v, 200)
+    states = maneuver(v, 200)
     dt = v.dt
     omega = np.array([s.omega_body for s in states])
     omega_dot = np.array([s.omega_dot_body for s in states])
@@ -141,7 +141,7 @@ def test_fixed_eye_point_is_used_when_given():
 def test_two_aircraft_in_one_process_are_independent():
     a, b, c = fresh("A"), fresh("B"), fresh("C")
     b_before = b.state()
-    manoeuvre(a, 120)
+    maneuver(a, 120)
     # Stepping A leaves B's state untouched ...
     assert b.state() is b_before
     np.testing.assert_array_equal(b._fdm["velocities/u-fps"] * FOOT, b_before.velocity_body[0])
@@ -243,7 +243,7 @@ def test_step_before_initialize_is_refused():
 
 def test_initialize_again_restarts_the_clock_and_the_flight():
     v = fresh()
-    manoeuvre(v, 120)
+    maneuver(v, 120)
     s = v.initialize(altitude=ALT, mach=0.9)
     assert s.t == 0.0
     for _ in range(100):

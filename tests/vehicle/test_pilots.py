@@ -1,11 +1,11 @@
-"""Pilots: outer loops and steering against closed forms; the manoeuvres flown in JSBSim's F-16.
+"""Pilots: outer loops and steering against closed forms; the maneuvers flown in JSBSim's F-16.
 
 Truths used:
 * lift-vector steering against the coordinated-turn relations (bank = atan(a_lat / g),
   n = 1 / cos(bank)) and plain vector algebra;
 * the in-plane roll angle against the Euler roll angle of an attitude built from
   3-2-1 angles (it must equal phi at every pitch, including the vertical);
-* the flown manoeuvres against their geometry: a loop turns the body 360 deg about its
+* the flown maneuvers against their geometry: a loop turns the body 360 deg about its
   pitch axis (the integral of q) and comes back to its heading, a split S reverses the
   heading and loses height, a spiral turns the stated heading change and descends;
   the peak normal load factor against the paper's 4 g (Section 8.4) and twice it;
@@ -227,10 +227,10 @@ def test_two_aircraft_pilots_need_the_other_state():
             pilot.controls(s)
 
 
-# ============================================================================ flown manoeuvres
+# ============================================================================ flown maneuvers
 @pytest.fixture(scope="module")
 def flown():
-    """Each of the six single-manoeuvre cases flown once in JSBSim (about 5 s in all)."""
+    """Each of the six single-maneuver cases flown once in JSBSim (about 5 s in all)."""
     return {name: M.fly_case(name) for name in M.SHIPPED}
 
 
@@ -238,7 +238,7 @@ CASE_PHASES = {"loop": P.Loop.PHASES, "split_s": P.SplitS.PHASES, "spiral": P.Sp
 
 
 @pytest.mark.parametrize("name", M.SHIPPED)
-def test_manoeuvre_completes_its_phases_in_order(flown, name):
+def test_maneuver_completes_its_phases_in_order(flown, name):
     rec = flown[name]
     assert rec.completed
     assert tuple(rec.phase_names()) == CASE_PHASES[M.CASES[name].kind]
@@ -249,7 +249,7 @@ def test_manoeuvre_completes_its_phases_in_order(flown, name):
 
 
 @pytest.mark.parametrize("name", M.SHIPPED)
-def test_manoeuvre_starts_trimmed_at_mach_one(flown, name):
+def test_maneuver_starts_trimmed_at_mach_one(flown, name):
     rec = flown[name]
     assert rec.mach[0] == pytest.approx(1.0, abs=1e-6)
     assert rec.load_factor[0] == pytest.approx(1.0, abs=0.02)

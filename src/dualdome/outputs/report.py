@@ -12,7 +12,7 @@ memory), so the report says what the log holds. The page has:
   rate) against Table 1;
 * per station, the vehicle it shows (its target), the gimbal angles, rates, accelerations and torques against their limits,
   and Delta X, Y, Z (component differences, with the rotation vector beside them) in
-  degrees with an inch scale, manoeuvre phases labelled on the time
+  degrees with an inch scale, maneuver phases labelled on the time
   axis and the periods of fourth-gimbal motion shaded (as in Figs. 11-12);
 * the trajectories of every aircraft;
 * the run's events (ground impacts, fuel starvation: :mod:`dualdome.sim.events`), a table of
@@ -312,7 +312,7 @@ def range_extent(log, station: str, n: int) -> tuple[float, float] | None:
 
 
 def phase_intervals(log, vehicle: str, n: int) -> list[tuple[str, float, float]]:
-    """The manoeuvre phases of ``vehicle``'s pilot: (name, start s, end s)."""
+    """The maneuver phases of ``vehicle``'s pilot: (name, start s, end s)."""
     path = f"{vehicle}/{PHASE}"
     if path not in log or n == 0:
         return []
@@ -366,8 +366,8 @@ def _png(fig) -> str:
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-def manoeuvres_of(phases) -> list[tuple[str, float, float]]:
-    """Phases merged by manoeuvre (the part of ``"loop: pull-up"`` before the colon)."""
+def maneuvers_of(phases) -> list[tuple[str, float, float]]:
+    """Phases merged by maneuver (the part of ``"loop: pull-up"`` before the colon)."""
     out: list[list] = []
     for name, t0, t1 in phases:
         head = name.split(":")[0].strip()
@@ -379,12 +379,12 @@ def manoeuvres_of(phases) -> list[tuple[str, float, float]]:
 
 
 def _label_phases(ax, phases, top=True):
-    # Every phase boundary as a line; the manoeuvre names above the top axes (the phase
+    # Every phase boundary as a line; the maneuver names above the top axes (the phase
     # names themselves are listed in a table of the page, they would overlap here).
     for _, t0, _ in phases:
         ax.axvline(t0, color="0.6", lw=0.6, ls="--")
     if top:
-        for name, t0, t1 in manoeuvres_of(phases):
+        for name, t0, t1 in maneuvers_of(phases):
             ax.axvline(t0, color="0.2", lw=1.0)
             ax.text(0.5 * (t0 + t1), 1.01, name, transform=ax.get_xaxis_transform(),
                     ha="center", va="bottom", fontsize=9)
@@ -613,7 +613,7 @@ def write_report(log_path, html_path) -> Path:
             if phases:
                 rows = "".join(f"<tr><td>{html.escape(name)}</td><td>{t0:.2f}</td><td>{t1:.2f}</td></tr>"
                                for name, t0, t1 in phases)
-                parts.append(f"<h3>Manoeuvre phases of {v}</h3><table><tr><th>phase</th>"
+                parts.append(f"<h3>Maneuver phases of {v}</h3><table><tr><th>phase</th>"
                              f"<th>start, s</th><th>end, s</th></tr>{rows}</table>")
         for s in stations:
             phases = phases_of.get(s) or next((p for p in phases_of.values() if p), [])

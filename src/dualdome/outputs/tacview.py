@@ -9,7 +9,7 @@ One object per vehicle (ids 101, 102, ... in the log's order). The aircraft of a
 carries its line of sight to the station's target: ``LockedTarget`` (Tacview draws the line
 between them) and a ``Label`` with the line of sight in its own body axes (azimuth,
 elevation, deg) and the range (ft, the paper's unit); in a two-vehicle log each aircraft
-locks the other, station or not. A manoeuvre phase
+locks the other, station or not. A maneuver phase
 change is an ``Event=Message``. Frames are written at ``rate_hz`` (not every frame of
 the log) to keep the file small.
 """

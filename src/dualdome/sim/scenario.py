@@ -100,14 +100,14 @@ class PrescribedInitialConditions(InitialConditions):
     roll_deg: Number = Field(0.0, ge=-180.0, le=180.0)
 
 
-Manoeuvre = Literal["loop", "split_s", "spiral", "level"]
+Maneuver = Literal["loop", "split_s", "spiral", "level"]
 
 
-class ManoeuvrePilot(_Model):
-    """Flies a sequence of the paper's manoeuvres (Section 8.4), each with named phases."""
+class ManeuverPilot(_Model):
+    """Flies a sequence of the paper's maneuvers (Section 8.4), each with named phases."""
 
-    kind: Literal["manoeuvre"]
-    sequence: list[Manoeuvre] = Field(default_factory=lambda: ["loop", "split_s", "spiral"],
+    kind: Literal["maneuver"]
+    sequence: list[Maneuver] = Field(default_factory=lambda: ["loop", "split_s", "spiral"],
                                       min_length=1)
     max_load_factor_g: Number = Field(4.0, gt=1.0, le=9.0)
     amplitude_scale: Number = Field(1.0, gt=0.0, le=3.0)
@@ -145,12 +145,12 @@ class FormationPilot(_Model):
 
 
 class HoldPilot(_Model):
-    """Holds the trimmed flight condition (no manoeuvre)."""
+    """Holds the trimmed flight condition (no maneuver)."""
 
     kind: Literal["hold"]
 
 
-Pilot = Annotated[Union[ManoeuvrePilot, PursuitPilot, FormationPilot, HoldPilot],
+Pilot = Annotated[Union[ManeuverPilot, PursuitPilot, FormationPilot, HoldPilot],
                   Field(discriminator="kind")]
 
 
@@ -273,7 +273,7 @@ class Scenario(_Model):
         problems += self._station_problems()
         for name, vehicle in self.vehicles.items():
             pilot = getattr(vehicle, "pilot", None)
-            if isinstance(pilot, ManoeuvrePilot) and pilot.max_load_factor_g * pilot.amplitude_scale > 9.0:
+            if isinstance(pilot, ManeuverPilot) and pilot.max_load_factor_g * pilot.amplitude_scale > 9.0:
                 problems.append(f"vehicles.{name}.pilot.max_load_factor_g: times amplitude_scale must be "
                                 f"<= 9 g (the pilots' limit), got {pilot.max_load_factor_g:g} x "
                                 f"{pilot.amplitude_scale:g}")
@@ -366,13 +366,13 @@ class Scenario(_Model):
 
 # --------------------------------------------------------------------------- loading
 
-_TAGS = {"jsbsim", "prescribed", "manoeuvre", "pursuit", "formation", "hold"}
+_TAGS = {"jsbsim", "prescribed", "maneuver", "pursuit", "formation", "hold"}
 
 
 # Where each key of a scenario may stand, for the hints of an unknown-key message.
 _TABLE_NAMES = {
     "InitialConditions": "a JSBSim vehicle's initial table", "PrescribedInitialConditions":
-    "a prescribed vehicle's initial table", "ManoeuvrePilot": "a manoeuvre pilot", "PursuitPilot":
+    "a prescribed vehicle's initial table", "ManeuverPilot": "a maneuver pilot", "PursuitPilot":
     "a pursuit pilot", "FormationPilot": "a formation pilot", "HoldPilot": "a hold pilot",
     "JSBSimVehicleConfig": "a jsbsim vehicle", "PrescribedVehicleConfig": "a prescribed vehicle",
     "StationConfig": "a station table", "Origin": "the origin table", "Outputs": "the outputs table",
@@ -382,7 +382,7 @@ _TABLE_NAMES = {
 def _field_owners() -> dict[str, list[str]]:
     """Every key of every scenario table -> the tables it belongs to."""
     owners: dict[str, list[str]] = {}
-    for cls in (InitialConditions, PrescribedInitialConditions, ManoeuvrePilot, PursuitPilot, FormationPilot,
+    for cls in (InitialConditions, PrescribedInitialConditions, ManeuverPilot, PursuitPilot, FormationPilot,
                 HoldPilot, JSBSimVehicleConfig, PrescribedVehicleConfig, StationConfig, Origin, Outputs,
                 Scenario):
         for key in cls.model_fields:
@@ -402,7 +402,7 @@ def _format_error(err: dict) -> str:
         key = loc[-1] if loc else ""
         owners = _field_owners().get(key)
         if owners:
-            # A real key, but of another table (``target`` on a manoeuvre pilot, say).
+            # A real key, but of another table (``target`` on a maneuver pilot, say).
             return f"{path}: not a key of this table; {key} belongs to {' or '.join(owners)}"
         close = difflib.get_close_matches(key, list(_field_owners()), n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]}?)" if close else ""
@@ -495,5 +495,5 @@ def _dump_fallback(scenario: Scenario) -> str:
 
 
 def default_scenario_text() -> str:
-    """The embedded default scenario (two F-16s near Mach 1, A manoeuvres, B pursues)."""
+    """The embedded default scenario (two F-16s near Mach 1, A maneuvers, B pursues)."""
     return (resources.files("dualdome") / "scenarios" / DEFAULT_SCENARIO_NAME).read_text("utf-8")

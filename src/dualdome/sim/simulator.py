@@ -11,7 +11,7 @@ vehicle, whose name it bears) and shows one other vehicle, its *target*. One fra
 
 A vehicle's *reference* is the vehicle its pilot flies against (a pursuit's target, a
 formation's leader: ``vehicle.reference``, a name, or None for a vehicle that needs nobody,
-such as prescribed motion or a manoeuvre pilot, which is then given None). Every vehicle sees
+such as prescribed motion or a maneuver pilot, which is then given None). Every vehicle sees
 the others' states from the start of the frame, so the order in which they are stepped does
 not matter (dualdome's choice; the paper does not say how its CDC 6600 program ordered the two
 vehicles). A station's target is given by ``targets`` (station name -> vehicle name); with
@@ -48,7 +48,7 @@ The interfaces are small on purpose: anything with these methods can be flown.
 * Vehicle: ``name``, ``initialize() -> VehicleState``,
   ``step(dt, other: VehicleState | None) -> VehicleState`` (``other``: the state of the
   vehicle named by its ``reference`` at the start of the frame; None without one),
-  ``phase`` (name of the pilot's present manoeuvre phase, "" or None for none), and
+  ``phase`` (name of the pilot's present maneuver phase, "" or None for none), and
   optionally ``reference`` (str or None; absent means None).
 * Station: ``name`` (its own vehicle's), ``channels() -> list[Channel]`` (full log paths),
   ``initialize(own, other) -> dict`` and ``step(own, other, dt) -> dict`` of values by

@@ -1,16 +1,16 @@
 """Part (c) of the paper's study: the default fourth-axis gain and the drives against the study.
 
-The paper sized the sky-Earth drives on its manoeuvre profiles: they "generated gimbal rates
+The paper sized the sky-Earth drives on its maneuver profiles: they "generated gimbal rates
 and accelerations of such a magnitude as to verify the sufficiency of the rate and torque
 limits of the system" (Sec. 8.4), while the Table 2 constant-rate cases "were far more
 extreme than normal flight maneuvers" and showed the psi rates and accelerations above the
 original design at fourth-gimbal onset. dualdome keeps the drives of ``data/ses_servos.toml``
 and checks them the same way:
 
-1. **Default gain.** Eq. (4) is flown over every manoeuvre input of part (b) in which the
+1. **Default gain.** Eq. (4) is flown over every maneuver input of part (b) in which the
    fourth gimbal moves, for each gain of :data:`GAINS`. The error during fourth-gimbal motion
    grows with K (the drive whips the inner gimbals harder), the peak |theta| falls with K. The
-   default K is the **smallest gain of the grid at which no manoeuvre input takes |theta| above
+   default K is the **smallest gain of the grid at which no maneuver input takes |theta| above
    THETA_BOUND_DEG = 70 deg** (the inner rates then stay within 1/cos 70 deg = 2.9 times the
    transparency rate, against 2 at the 60 deg cone). ``data/station_defaults.toml`` holds it;
    the study says whether the shipped value still agrees.
@@ -36,7 +36,7 @@ import numpy as np
 from ..gimbal.dynamics import GIMBAL_NAMES
 from .maneuver_errors import compare_laws, error_statistics, fly, scenario_for
 
-# Manoeuvre inputs in which the fourth gimbal moves (part (b); the shipped spirals never move it).
+# Maneuver inputs in which the fourth gimbal moves (part (b); the shipped spirals never move it).
 MOVING = ("loop_4g", "split_s_4g", "loop_8g", "split_s_8g", "loop_4g_x2", "split_s_4g_x2", "spiral_4g_x2")
 GAINS = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0)     # rad/s
 QUICK_GAINS = (2.0, 5.0, 10.0)
@@ -55,7 +55,7 @@ def sweep_eq4(names=MOVING, gains=GAINS, *, duration: float | None = None, progr
     """Eq. (4) over ``names`` for each gain: per gain the worst peak |theta|, the worst peak error during
     fourth-gimbal motion, and per drive the peak rate, acceleration, torque over the inputs (SI).
 
-    ``names``: manoeuvre inputs (names of :data:`dualdome.studies.maneuver_errors.CASES`); ``gains``:
+    ``names``: maneuver inputs (names of :data:`dualdome.studies.maneuver_errors.CASES`); ``gains``:
     the drive gains K, rad/s; ``duration``: each run's length, s (None: the whole profile);
     ``progress``: None or a function called with one line of text as the work goes on.
     """
@@ -83,7 +83,7 @@ def sweep_eq4(names=MOVING, gains=GAINS, *, duration: float | None = None, progr
             row["margin_torque"] = [lim / p if p > 0 else math.inf for lim, p in zip(row["stall"], row["peak_torque"])]
             rows.append(row)
             if progress is not None:
-                progress(f"Eq. (4) K = {k:g} rad/s over {len(names)} manoeuvre inputs: peak |theta| "
+                progress(f"Eq. (4) K = {k:g} rad/s over {len(names)} maneuver inputs: peak |theta| "
                          f"{row['peak_theta_deg']:.1f} deg, peak error during motion {row['peak_motion_error_deg']:.3f} deg")
     return rows
 
@@ -159,9 +159,9 @@ def _html(summary, at, checks, png) -> str:
                         for r, s, mr, a, t, st, mt in zip(at["peak_rate"], at["slew"], at["margin_rate"],
                                                           at["peak_accel"], at["peak_torque"], at["stall"],
                                                           at["margin_torque"]))
-        sizing = (f"<table><tr><th></th>{head}</tr><tr><td>manoeuvres, K = {chosen:g}</td>{cells}</tr></table>"
+        sizing = (f"<table><tr><th></th>{head}</tr><tr><td>maneuvers, K = {chosen:g}</td>{cells}</tr></table>"
                   "<p class=note>Each cell: peak rate / slew rate, rad/s (margin); peak acceleration, rad/s&sup2;; "
-                  "peak drive torque / stall torque, N m (margin); over every manoeuvre input.</p>")
+                  "peak drive torque / stall torque, N m (margin); over every maneuver input.</p>")
     rows = []
     for c in checks:
         cells = "".join(f"<td{' class=over' if c.kinematic_rate[i] > c.slew_limit[i] or c.inverse_torque[i] > c.stall_limit[i] else ''}>"
@@ -170,14 +170,14 @@ def _html(summary, at, checks, png) -> str:
         rows.append(f"<tr><td>{html.escape(c.case)}</td>{cells}</tr>")
     verdict = ("agrees with" if summary["shipped_agrees"] else "DOES NOT agree with")
     return (f"<h2>(c) The default gain and the drives</h2>"
-            f"<p>Eq. (4) over the manoeuvre inputs in which the fourth gimbal moves ({html.escape(', '.join(summary['inputs']))}), "
+            f"<p>Eq. (4) over the maneuver inputs in which the fourth gimbal moves ({html.escape(', '.join(summary['inputs']))}), "
             f"K = {', '.join(f'{g:g}' for g in summary['gains_rad_s'])} rad/s. The error during fourth-gimbal motion "
             f"grows with K and the peak |theta| falls with it; the default K is the smallest gain that keeps |theta| "
             f"&le; {THETA_BOUND_DEG:g}&deg; in every input: <b>K = {chosen} rad/s</b>, which {verdict} "
             f"data/station_defaults.toml (K = {shipped:g} rad/s).</p>{img_tag(png)}"
             f"<p>At that gain every drive has a margin of at least <b>{summary['margin_at_chosen']:.1f}</b> "
             f"(required {SIZING_MARGIN:g}): the drives of data/ses_servos.toml are "
-            f"{'sufficient' if summary['drives_sufficient'] else 'NOT sufficient'} for the manoeuvres.</p>{sizing}"
+            f"{'sufficient' if summary['drives_sufficient'] else 'NOT sufficient'} for the maneuvers.</p>{sizing}"
             f"<h3>Table 2 at the default K = {shipped:g} rad/s</h3><table><tr><th>case</th>{head}</tr>{''.join(rows)}"
             "</table><p class=note>Commanded peak rate / slew (rad/s); torque to follow exactly / stall (N m). "
             "Red: exceeded. No gain keeps the Table 2 grid within these drives (part (a)): the finding, as the "

@@ -1,11 +1,11 @@
-"""Part (b) of the paper's study (Section 8.4, Figs. 11-12): projection errors in manoeuvres.
+"""Part (b) of the paper's study (Section 8.4, Figs. 11-12): projection errors in maneuvers.
 
-Each manoeuvre profile is replayed as the body-rate history of aircraft A through the dual
+Each maneuver profile is replayed as the body-rate history of aircraft A through the dual
 simulator, once with the fourth-axis law Eq. (3) and once with Eq. (4), with the servo
 models of the data files. The target, aircraft B, replays the same profile from a point
 2,000 ft ahead and 500 ft to the right: both fly the same velocity history, so B stays
 fixed in inertial space relative to A and its image must stay registered on the horizon
-however A manoeuvres. Delta X, Y, Z of station A measure that registration.
+however A maneuvers. Delta X, Y, Z of station A measure that registration.
 
 Three families of profile (:data:`CASES`), and the study page says which is which:
 
@@ -14,7 +14,7 @@ Three families of profile (:data:`CASES`), and the study page says which is whic
 * ``*_4g_x2``: the paper's literal "twice the amplitude of p, q, and r": the 4 g profile's
   body rates and accelerations multiplied by 2 and replayed through the station as
   prescribed motion (kinematics only: over the same time the aircraft turns twice as far);
-* ``*_8g``: the same manoeuvres flown in JSBSim with 8 g commanded, twice the roll rate
+* ``*_8g``: the same maneuvers flown in JSBSim with 8 g commanded, twice the roll rate
   and twice the g onset (what an aircraft flying "twice the amplitude" does).
 
 The error measured is the paper's: Delta X, Y, Z = the component differences B - V0 of
@@ -53,7 +53,7 @@ PAPER_INCHES_PER_DEGREE = 4.0
 
 @dataclass(frozen=True)
 class ProfileCase:
-    """One manoeuvre input of part (b): a shipped profile, replayed with its rates x ``scale``.
+    """One maneuver input of part (b): a shipped profile, replayed with its rates x ``scale``.
 
     Attributes
     ----------
@@ -274,7 +274,7 @@ def roll_axis_elevation(quat_body_from_ned: np.ndarray, beta: float = OFFSET_BET
 
 def _plot(name: str, stats: dict, phases) -> bytes:
     """Figs. 11 and 12 in the paper's form: Delta X, Y, Z (component differences) in deg, inches on the
-    right, the phases of the manoeuvre named along the abscissa; one column per law."""
+    right, the phases of the maneuver named along the abscissa; one column per law."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -382,7 +382,7 @@ def maneuver_part(*, quick: bool = False, gains: dict | None = None, progress=No
                    tiebreak_frames=sum(p[law]["tiebreak_frames"] for p in summary["profiles"].values()
                                        for law in laws))
     quiet = sorted(set(summary["profiles"]) - set(moved))
-    frag = (f"<h2>(b) Manoeuvre profiles, Eq. (3) against Eq. (4) (Figs. 11 and 12)</h2>"
+    frag = (f"<h2>(b) Maneuver profiles, Eq. (3) against Eq. (4) (Figs. 11 and 12)</h2>"
             f"<p>Aircraft A replays each profile; the target B replays it from {TARGET_OFFSET_FT[0]:g} ft ahead and "
             f"{TARGET_OFFSET_FT[1]:g} ft right, so it is fixed relative to A in inertial space. Gains: Eq. (3) "
             f"{gains['eq3']:g}, Eq. (4) {gains['eq4']:g} rad/s (the optimum of part (a)). Three kinds of input: "

@@ -1,10 +1,10 @@
-"""Study: the paper's manoeuvres flown by JSBSim's F-16, saved as body-rate profiles.
+"""Study: the paper's maneuvers flown by JSBSim's F-16, saved as body-rate profiles.
 
 Section 8.4 of the paper drove the gimbal simulation with "computer-generated profiles
 of the aircraft body rates ... based on typical aircraft maneuvers (e.g., split S,
 spiral, or loop) in which the normal acceleration did not exceed 4g at Mach 1", and
 repeated them "at twice the amplitude of p, q, and r". Here the pilots of
-:mod:`dualdome.vehicle.pilots` fly those manoeuvres from a trimmed start at Mach 1.0
+:mod:`dualdome.vehicle.pilots` fly those maneuvers from a trimmed start at Mach 1.0
 and the histories (t, p, q, r, their derivatives, attitude, load factor, phases) are
 saved in the format :class:`dualdome.vehicle.prescribed.RecordedRates` reads, so the
 gimbal studies need no flight model.
@@ -59,7 +59,7 @@ PHASE_COLUMN = "phase"
 
 @dataclass(frozen=True)
 class ManeuverCase:
-    """One manoeuvre to fly: which, at what amplitude, from which trimmed start.
+    """One maneuver to fly: which, at what amplitude, from which trimmed start.
 
     Attributes
     ----------
@@ -92,7 +92,7 @@ class ManeuverCase:
         cls = {"loop": Loop, "split_s": SplitS, "spiral": Spiral}.get(self.kind)
         if cls is None:
             raise DualdomeInputError(
-                f"kind: unknown manoeuvre {self.kind!r}; known: loop, split_s, spiral, sequence")
+                f"kind: unknown maneuver {self.kind!r}; known: loop, split_s, spiral, sequence")
         return cls.scaled(self.amplitude, throttle_trim=throttle_trim)
 
 
@@ -109,7 +109,7 @@ CASES: dict[str, ManeuverCase] = {c.name: c for c in (
 
 @dataclass
 class ManeuverRecord:
-    """The history of one flown manoeuvre, SI units, one row per step.
+    """The history of one flown maneuver, SI units, one row per step.
 
     Attributes
     ----------
@@ -406,7 +406,7 @@ def plot_record(record: ManeuverRecord, path=None):
     return fig
 
 
-# The shipped profiles: the six single manoeuvres, every 6th step of 1/120 s (20 Hz),
+# The shipped profiles: the six single maneuvers, every 6th step of 1/120 s (20 Hz),
 # 7 significant digits (about 1 MB in all). The sequence is left to be flown on demand.
 SHIPPED = ("loop_4g", "loop_8g", "split_s_4g", "split_s_8g", "spiral_4g", "spiral_8g")
 SHIPPED_EVERY = 6

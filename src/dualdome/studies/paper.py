@@ -4,10 +4,10 @@ Part (a), :mod:`dualdome.studies.table2`: the Table 2 constant-rate cases over a
 initial alpha and pitch attitude, the optimum gain of drive laws Eq. (3) (the paper's) and
 Eq. (4), and the design check of the worst runs.
 
-Part (b), :mod:`dualdome.studies.maneuver_errors`: the manoeuvre profiles through one
+Part (b), :mod:`dualdome.studies.maneuver_errors`: the maneuver profiles through one
 station with Eq. (3) and with Eq. (4), the projection errors side by side (Figs. 11, 12).
 
-Part (c), :mod:`dualdome.studies.drive_sizing`: the default Eq. (4) gain from the manoeuvres,
+Part (c), :mod:`dualdome.studies.drive_sizing`: the default Eq. (4) gain from the maneuvers,
 the drives' margins at it, and Table 2 at it.
 
 The study writes ``index.html`` (self-contained), ``summary.json`` and the PNG plots into

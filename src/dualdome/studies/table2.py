@@ -31,7 +31,7 @@ from ..gimbal.kinematics import OffsetFourGimbal
 from ..gimbal.tracker import DEFAULT_LAG, TABLE2_PRESETS, TrackResult, track_body_rates
 from ..frames import dcm_from_euler321
 
-LOCK_START = math.radians(85.0)  # starts this close to lock are left out (degenerate, not a manoeuvre)
+LOCK_START = math.radians(85.0)  # starts this close to lock are left out (degenerate, not a maneuver)
 
 
 @dataclass(frozen=True)

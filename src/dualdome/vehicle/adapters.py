@@ -31,12 +31,12 @@ from .state import VehicleState
 
 JSBSIM_MAX_DT = 1.0 / 120.0     # s: JSBSim's usual step; a frame holds a whole number of them
 # Prescribed body rates: 2.5 times Table 1's largest (p, 8 rad/s); the twice-amplitude replays
-# of the paper's manoeuvres stay below it, and nothing a gimbal servo could follow lies beyond.
+# of the paper's maneuvers stay below it, and nothing a gimbal servo could follow lies beyond.
 MAX_BODY_RATE_RAD_S = 20.0
 
-# Scenario manoeuvre name -> pilot class (dualdome.vehicle.pilots), and the label of its phases.
-MANOEUVRE_CLASSES = {"loop": "Loop", "split_s": "SplitS", "spiral": "Spiral"}
-MANOEUVRE_LABELS = {"loop": "loop", "split_s": "split S", "spiral": "spiral", "level": "level"}
+# Scenario maneuver name -> pilot class (dualdome.vehicle.pilots), and the label of its phases.
+MANEUVER_CLASSES = {"loop": "Loop", "split_s": "SplitS", "spiral": "Spiral"}
+MANEUVER_LABELS = {"loop": "loop", "split_s": "split S", "spiral": "spiral", "level": "level"}
 
 
 def substeps_per_frame(frame_dt: float) -> int:
@@ -121,7 +121,7 @@ def make_pilot(config, throttle_trim: float):
     Parameters
     ----------
     config : pilot table
-        ``kind`` "manoeuvre", "pursuit", "formation" or "hold" and that kind's fields
+        ``kind`` "maneuver", "pursuit", "formation" or "hold" and that kind's fields
         (``max_load_factor_g`` in g, ``offset_ft`` in ft, ``level_leg_s`` in s).
     throttle_trim : float
         The trimmed throttle setting, 0 to 1 (clipped).
@@ -130,18 +130,18 @@ def make_pilot(config, throttle_trim: float):
 
     trim = float(np.clip(throttle_trim, 0.0, 1.0))
     kind = getattr(config, "kind", None)
-    if kind == "manoeuvre":
+    if kind == "maneuver":
         amp = config.amplitude_scale
         legs, labels = [], []
         for name in config.sequence:
             if name == "level":
                 legs.append(pilots.Cruise(throttle_trim=trim, duration=config.level_leg_s))
             else:
-                cls = getattr(pilots, MANOEUVRE_CLASSES[name])
+                cls = getattr(pilots, MANEUVER_CLASSES[name])
                 legs.append(cls(load_factor=config.max_load_factor_g * amp,
                                 roll_rate=cls.BASE_ROLL_RATE * amp, onset=cls.BASE_ONSET * amp,
                                 throttle_trim=trim))
-            labels.append(MANOEUVRE_LABELS[name])
+            labels.append(MANEUVER_LABELS[name])
         return pilots.Sequence(legs, labels=labels)
     if kind == "pursuit":
         return pilots.Pursuit(mode=config.law, nz_max=config.max_load_factor_g,

@@ -21,7 +21,7 @@ the law never mutates. :meth:`Pilot.controls` is the convenient stateful wrapper
 the latest memory on the object and records the named phases with their start and end
 times in :attr:`Pilot.phases`, for plots labelled as the paper's Figs. 11-12.
 
-Manoeuvres (Section 8.4 of the paper: "split S, spiral, or loop in which the normal
+Maneuvers (Section 8.4 of the paper: "split S, spiral, or loop in which the normal
 acceleration did not exceed 4g at Mach 1", repeated "at twice the amplitude"):
 :class:`Loop`, :class:`SplitS`, :class:`Spiral`, each with ``.scaled(amplitude)``
 (amplitude 2 doubles the load factor command, the roll rate and the g onset rate), and
@@ -96,7 +96,7 @@ class Controls:
 
 @dataclass
 class Phase:
-    """A named phase of a manoeuvre; ``t_end`` is NaN while the phase lasts. Times in s."""
+    """A named phase of a maneuver; ``t_end`` is NaN while the phase lasts. Times in s."""
 
     name: str
     t_start: float
@@ -267,7 +267,7 @@ def _level_accel_nb(v, gamma_cmd, bandwidth, lateral):
 
 
 def roll_angle_in_plane(state: VehicleState, plane_normal: np.ndarray) -> float:
-    """Roll of the wings out of a manoeuvre plane, rad.
+    """Roll of the wings out of a maneuver plane, rad.
 
     The plane is the one the flight path turns in (a loop's vertical plane), given by
     its normal ``plane_normal`` (NED unit vector, the pitch axis when the wings lie in
@@ -358,7 +358,7 @@ class Pilot:
 
     @property
     def done(self) -> bool:
-        """True once the manoeuvre has flown all its phases."""
+        """True once the maneuver has flown all its phases."""
         return self.memory is not None and self.memory.done
 
 
@@ -370,10 +370,10 @@ def _check_maneuver_args(load_factor, roll_rate, onset, entry_duration, exit_dur
     require_positive("exit_duration", exit_duration, allow_zero=True)
 
 
-# ============================================================================ manoeuvres
+# ============================================================================ maneuvers
 @dataclass(frozen=True)
 class ManeuverMemory:
-    """Explicit state of a manoeuvre pilot.
+    """Explicit state of a maneuver pilot.
 
     Attributes
     ----------
@@ -384,7 +384,7 @@ class ManeuverMemory:
     loops : LoopMemory
         Integrators of the outer loops.
     e1, plane_normal : ndarray (3,)
-        NED unit vectors: initial direction of flight and normal of the manoeuvre plane
+        NED unit vectors: initial direction of flight and normal of the maneuver plane
         (loop, split S pull-through); zero when unused.
     plane_angle : float
         Unwrapped angle the flight path has turned in that plane, rad.
@@ -419,7 +419,7 @@ class Maneuver(Pilot):
     Parameters
     ----------
     load_factor : float
-        Normal load factor held in the manoeuvre, g (4 for the paper's cases).
+        Normal load factor held in the maneuver, g (4 for the paper's cases).
     roll_rate : float
         Roll rate of the rolling phases, rad/s.
     onset : float
@@ -452,7 +452,7 @@ class Maneuver(Pilot):
 
     @classmethod
     def scaled(cls, amplitude: float, **kwargs):
-        """The manoeuvre at ``amplitude`` times the paper's: ``amplitude * 4`` g, and the
+        """The maneuver at ``amplitude`` times the paper's: ``amplitude * 4`` g, and the
         roll rate and g onset multiplied by ``amplitude`` (2 gives 8 g, 120 deg/s)."""
         amplitude = require_positive("amplitude", amplitude)
         return cls(load_factor=cls.BASE_LOAD_FACTOR * amplitude,
@@ -525,7 +525,7 @@ class Maneuver(Pilot):
         return memory.plane_angle + wrap_angle(a - memory.last_angle), a
 
     def _pull_in_plane(self, state, memory, dt, angle, last_angle, phase, throttle=None):
-        """Hold ``load_factor`` with the wings in the manoeuvre plane."""
+        """Hold ``load_factor`` with the wings in the maneuver plane."""
         p_cmd = -self.gains.roll_kp * roll_angle_in_plane(state, memory.plane_normal)
         p_cmd = _clip(p_cmd, -self.roll_rate, self.roll_rate)
         return self._fly(state, memory, self.load_factor, p_cmd, dt, throttle,
@@ -704,7 +704,7 @@ class Spiral(Maneuver):
 # ============================================================================ sequence
 @dataclass(frozen=True)
 class SequenceMemory:
-    """Index of the manoeuvre being flown and its memory."""
+    """Index of the maneuver being flown and its memory."""
 
     index: int
     child: object
@@ -713,16 +713,16 @@ class SequenceMemory:
 
 
 class Sequence(Pilot):
-    """Several manoeuvres flown back to back; phase names are prefixed ``"<label>: "``.
+    """Several maneuvers flown back to back; phase names are prefixed ``"<label>: "``.
 
     The simulator's default scenario: aircraft A flies loop, split S and spiral in turn,
-    while B pursues. Each manoeuvre starts from where the last one's level exit left
+    while B pursues. Each maneuver starts from where the last one's level exit left
     the aircraft.
 
     Parameters
     ----------
     maneuvers : sequence of Pilot
-        The manoeuvres (each with its own memory; they are not used elsewhere).
+        The maneuvers (each with its own memory; they are not used elsewhere).
     labels : sequence of str, optional
         Names for the phase prefixes (class names, lower case, by default).
     """
@@ -731,12 +731,12 @@ class Sequence(Pilot):
         super().__init__(gains)
         self.maneuvers = list(maneuvers)
         if not self.maneuvers:
-            raise DualdomeInputError("maneuvers: need at least one manoeuvre")
+            raise DualdomeInputError("maneuvers: need at least one maneuver")
         self.labels = list(labels) if labels is not None else [
             type(m).__name__.lower() for m in self.maneuvers]
         if len(self.labels) != len(self.maneuvers):
             raise DualdomeInputError(
-                f"labels: {len(self.labels)} labels for {len(self.maneuvers)} manoeuvres")
+                f"labels: {len(self.labels)} labels for {len(self.maneuvers)} maneuvers")
 
     @classmethod
     def default(cls, amplitude: float = 1.0, throttle_trim: float = 0.7) -> "Sequence":

@@ -2,7 +2,7 @@
 
 The gimbal studies of the paper (Section 8.4) drove the sky-Earth gimbals with prescribed
 aircraft body rates: constant p, q, r (Table 2) reached through a first-order lag, and rate
-histories of typical manoeuvres. :class:`PrescribedVehicle` turns such a rate profile into the
+histories of typical maneuvers. :class:`PrescribedVehicle` turns such a rate profile into the
 same :class:`~dualdome.vehicle.state.VehicleState` stream a JSBSim aircraft gives, with the same
 ``initialize / step / state`` methods, so the simulator treats both alike.
 
