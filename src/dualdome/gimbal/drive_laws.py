@@ -58,7 +58,13 @@ TIEBREAK_SIN_PHI = 1e-12
 def direction_tiebreak_nb(theta: float, phi: float) -> bool:
     """True where :func:`drive_direction_nb` takes its sign from the tie-break, not from sin phi:
     sin theta != 0 and ``|sin phi| <= TIEBREAK_SIN_PHI``. (The law "decides" by the tie-break
-    on a frame where this holds and the commanded alpha rate is nonzero.)"""
+    on a frame where this holds and the commanded alpha rate is nonzero.)
+
+    Parameters
+    ----------
+    theta, phi : float
+        Pitch- and roll-gimbal angles of Eq. (1), rad.
+    """
     return math.sin(theta) != 0.0 and abs(math.sin(phi)) <= TIEBREAK_SIN_PHI
 
 
@@ -66,7 +72,7 @@ def direction_tiebreak_nb(theta: float, phi: float) -> bool:
 def count_tiebreaks_nb(angles, alpha_rate) -> int:
     """Samples of a history on which the law's direction came from the tie-break: a nonzero
     commanded ``alpha_rate`` (rad/s, (N,)) with :func:`direction_tiebreak_nb` true at the
-    angles ``(alpha, phi, theta, psi)`` (rad, (N, 4))."""
+    ``angles`` ``(alpha, phi, theta, psi)`` of each sample, rad, shape (N, 4)."""
     n = 0
     for k in range(alpha_rate.shape[0]):
         if alpha_rate[k] != 0.0 and direction_tiebreak_nb(angles[k, 2], angles[k, 1]):
@@ -76,7 +82,8 @@ def count_tiebreaks_nb(angles, alpha_rate) -> int:
 
 @njit(cache=True)
 def drive_direction_nb(theta: float, phi: float) -> float:
-    """``sgn(sin theta sin phi)``: the alpha direction that lowers |theta|.
+    """``sgn(sin theta sin phi)``: the alpha direction that lowers |theta|, at the pitch- and
+    roll-gimbal angles ``theta`` and ``phi`` (rad, Eq. 1); +1, -1, 0 or NaN (dimensionless).
 
     0 when theta = 0. When sin(phi) is exactly 0 with theta != 0, the present alpha is an
     extremum of |theta| over alpha: at the maximum (phi = 0) either direction lowers |theta|
@@ -140,7 +147,21 @@ _magnitude_dispatch_nb, _needs_reachable_min_nb = _build_dispatch()
 
 @njit(cache=True)
 def drive_magnitude_nb(law: int, gain: float, cone: float, theta: float, theta_min: float) -> float:
-    """``f(theta)`` of the law coded ``law`` (rad/s); ``theta_min``: the attitude's reachable min |theta| (rad)."""
+    """``f(theta)`` of the law coded ``law`` (rad/s); NaN for a code no law has.
+
+    Parameters
+    ----------
+    law : int
+        The law's code: its index in :data:`LAWS` (:data:`LAW_CODES`).
+    gain : float
+        The law's gain K, rad/s.
+    cone : float
+        The law's cone angle, rad (used by the laws with a cone, Eq. 3).
+    theta : float
+        Pitch-gimbal angle, rad.
+    theta_min : float
+        The attitude's reachable minimum of |theta| over alpha, rad (0 for a law that does not need it).
+    """
     if not math.isfinite(theta):
         return math.nan          # a law's comparisons would return a finite 0 for NaN
     return _magnitude_dispatch_nb(law, gain, cone, theta, theta_min)
@@ -149,7 +170,22 @@ def drive_magnitude_nb(law: int, gain: float, cone: float, theta: float, theta_m
 @njit(cache=True)
 def alpha_rate_nb(law: int, gain: float, cone: float, theta: float, phi: float,
                   theta_min: float) -> float:
-    """Commanded fourth-axis rate ``alpha_dot`` (rad/s) of law ``law`` at gimbal angles theta, phi (rad)."""
+    """Commanded fourth-axis rate ``alpha_dot`` (rad/s) of law ``law`` at gimbal angles theta, phi (rad):
+    :func:`drive_magnitude_nb` times :func:`drive_direction_nb`.
+
+    Parameters
+    ----------
+    law : int
+        The law's code: its index in :data:`LAWS` (:data:`LAW_CODES`).
+    gain : float
+        The law's gain K, rad/s.
+    cone : float
+        The law's cone angle, rad.
+    theta, phi : float
+        Pitch- and roll-gimbal angles of Eq. (1), rad.
+    theta_min : float
+        The attitude's reachable minimum of |theta| over alpha, rad.
+    """
     return drive_magnitude_nb(law, gain, cone, theta, theta_min) * drive_direction_nb(theta, phi)
 
 
@@ -159,6 +195,21 @@ def alpha_rate_for_attitude_nb(law: int, gain: float, cone: float, c, beta: floa
     """``alpha_dot`` (rad/s) at attitude C (mount -> transparency) and gimbal angles theta, phi (rad).
 
     The attitude's reachable minimum of |theta| is searched only for a law that needs it.
+
+    Parameters
+    ----------
+    law : int
+        The law's code: its index in :data:`LAWS` (:data:`LAW_CODES`).
+    gain : float
+        The law's gain K, rad/s.
+    cone : float
+        The law's cone angle, rad.
+    c : ndarray
+        The attitude C of Eq. (1), the DCM transparency from mount, shape (3, 3).
+    beta : float
+        Fixed offset of the roll axis from the fourth (alpha) axis (the paper's beta, Eq. 1), rad.
+    theta, phi : float
+        Pitch- and roll-gimbal angles of Eq. (1), rad.
     """
     theta_min = min_theta_nb(c, beta)[0] if _needs_reachable_min_nb(law) else 0.0
     return alpha_rate_nb(law, gain, cone, theta, phi, theta_min)
@@ -179,7 +230,19 @@ def default_law_name() -> str:
 
 @dataclass(frozen=True)
 class DriveLaw:
-    """A fourth-axis drive law with its parameters: gain K (rad/s), cone angle (rad), name and code."""
+    """A fourth-axis drive law with its parameters; calling it gives ``alpha_dot`` (rad/s).
+
+    Attributes
+    ----------
+    gain : float
+        The law's gain K, rad/s (0 for a law without a gain, ``frozen``).
+    cone : float
+        The law's cone angle, rad, in (0, pi/2]; the paper's value by default.
+    code : int
+        The law's code: its index in :data:`LAWS` (:data:`LAW_CODES`), what the numba kernels take.
+    name : str
+        The law's name, a key of :data:`LAWS`.
+    """
 
     gain: float
     cone: float = DRIVE_CONE
@@ -204,7 +267,15 @@ class DriveLaw:
 def make_law(name: str, gain: float | None = None, cone: float = DRIVE_CONE) -> DriveLaw:
     """The law named ``name`` (a key of :data:`LAWS`) with gain K (rad/s) and cone (rad).
 
-    ``gain`` None: :func:`default_gain` for a law with a gain, 0 for one without (``frozen``).
+    Parameters
+    ----------
+    name : str
+        The law's name, a key of :data:`LAWS` (any case).
+    gain : float or None
+        The law's gain K, rad/s. None: :func:`default_gain` for a law with a gain, 0 for one
+        without (``frozen``).
+    cone : float
+        The law's cone angle, rad.
     """
     key = name.lower() if isinstance(name, str) else None
     if key not in LAWS:
@@ -219,7 +290,8 @@ def _factory(name: str):
         return make_law(name, gain, cone)
 
     factory.__name__ = factory.__qualname__ = name
-    factory.__doc__ = f"{LAWS[name].equation or name}: {LAWS[name].formula} (gain None: the default K)."
+    factory.__doc__ = (f"{LAWS[name].equation or name}: {LAWS[name].formula}; ``gain`` K, rad/s "
+                       f"(None: the default K); ``cone`` the cone angle, rad.")
     return factory
 
 
