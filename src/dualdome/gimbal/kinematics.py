@@ -54,19 +54,57 @@ def wrap_to_pi(angle: float) -> float:
 def dcm_transparency_from_mount_nb(dcm_body_from_ned: np.ndarray, dcm_body_from_mount: np.ndarray,
                                    dcm_t_from_ned: np.ndarray) -> np.ndarray:
     """``C = dcm_T_from_ned @ dcm_ned_from_body @ dcm_body_from_mount``: the transparency, held
-    inertially fixed, seen from the projector mount, which turns with the aircraft."""
+    inertially fixed, seen from the projector mount, which turns with the aircraft.
+
+    Parameters
+    ----------
+    dcm_body_from_ned : ndarray
+        The aircraft's attitude: DCM body from NED, shape (3, 3).
+    dcm_body_from_mount : ndarray
+        The projector mount's fixed orientation in the aircraft: DCM body from mount, shape (3, 3).
+    dcm_t_from_ned : ndarray
+        The transparency's inertially fixed orientation: DCM transparency from NED, shape (3, 3).
+
+    Returns
+    -------
+    ndarray
+        C, the DCM transparency from mount, shape (3, 3).
+    """
     return mat_mul3(mat_mul_t3(dcm_t_from_ned, dcm_body_from_ned), dcm_body_from_mount)
 
 
 @njit(cache=True)
 def four_gimbal_dcm_nb(alpha: float, phi: float, theta: float, psi: float, beta: float) -> np.ndarray:
-    """``C = [psi]_z [theta]_y [phi]_x [beta]_y [alpha]_x`` (mount -> transparency)."""
+    """``C = [psi]_z [theta]_y [phi]_x [beta]_y [alpha]_x`` (mount -> transparency).
+
+    Parameters
+    ----------
+    alpha, phi, theta, psi : float
+        Gimbal angles, outer to inner (fourth axis, roll, pitch, yaw), rad.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+
+    Returns
+    -------
+    ndarray
+        C, the DCM transparency from mount, shape (3, 3).
+    """
     return mat_mul3(dcm_z(psi), mat_mul3(dcm_y(theta), mat_mul3(dcm_x(phi), mat_mul3(dcm_y(beta), dcm_x(alpha)))))
 
 
 @njit(cache=True)
 def inner_dcm_nb(c: np.ndarray, alpha: float, beta: float) -> np.ndarray:
-    """Right side of Eq. (1): ``[psi]_z [theta]_y [phi]_x = C [alpha]_x^-1 [beta]_y^-1``."""
+    """Right side of Eq. (1): ``[psi]_z [theta]_y [phi]_x = C [alpha]_x^-1 [beta]_y^-1``.
+
+    Parameters
+    ----------
+    c : ndarray
+        Attitude C of Eq. (1): the DCM transparency from mount, shape (3, 3).
+    alpha : float
+        Fourth-axis (outermost) gimbal angle, rad.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    """
     return mat_mul_t3(mat_mul_t3(c, dcm_x(alpha)), dcm_y(beta))
 
 
@@ -80,6 +118,25 @@ def inner_angles_nb(c: np.ndarray, alpha: float, beta: float,
     ``M [phi]_x^T [theta]_y^T = [psi]_z``, which makes the three angles reproduce C
     whatever small error phi carries; at lock (cos(theta) < ``LOCK_COS_THETA``) phi is
     held at its previous value (0 without one) and psi takes all of ``psi + sin(theta) phi``.
+
+    Parameters
+    ----------
+    c : ndarray
+        Attitude C of Eq. (1): the DCM transparency from mount, shape (3, 3).
+    alpha : float
+        Fourth-axis (outermost) gimbal angle, rad.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    phi_prev, psi_prev : float
+        Roll and yaw angles of the previous solution, rad: phi and psi are unwrapped to stay
+        within pi of them (and phi is held at ``phi_prev`` at lock).
+    has_prev : bool
+        Flag: whether ``phi_prev`` and ``psi_prev`` hold a previous solution (False: none).
+
+    Returns
+    -------
+    ndarray
+        ``(phi, theta, psi)``, rad, shape (3,).
     """
     m = inner_dcm_nb(c, alpha, beta)
     cos_theta = math.hypot(m[2, 1], m[2, 2])
@@ -108,6 +165,18 @@ def joint_axes_nb(angles: np.ndarray, beta: float) -> np.ndarray:
     """Unit axes of the four joints (rows: alpha, phi, theta, psi) in transparency components.
 
     The transparency's angular velocity relative to the mount is ``axes.T @ rates``.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+
+    Returns
+    -------
+    ndarray
+        The four unit vectors, one a row, shape (4, 3).
     """
     phi, theta, psi = angles[1], angles[2], angles[3]
     zp = dcm_z(psi)
@@ -138,7 +207,17 @@ def _axes_t_dot(axes: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def angular_velocity_nb(angles: np.ndarray, rates: np.ndarray, beta: float) -> np.ndarray:
-    """Transparency angular velocity relative to the mount (rad/s, transparency axes) from gimbal rates."""
+    """Transparency angular velocity relative to the mount (rad/s, transparency axes) from gimbal rates.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    """
     return _axes_t_dot(joint_axes_nb(angles, beta), rates)
 
 
@@ -175,6 +254,17 @@ def gimbal_rates_nb(angles: np.ndarray, omega: np.ndarray, alpha_dot: float, bet
     """Gimbal rates ``(alpha_dot, phi_dot, theta_dot, psi_dot)`` (rad/s) and cos(theta) as a 5th element.
 
     ``omega``: transparency angular velocity relative to the mount, transparency axes, rad/s.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    omega : ndarray
+        Transparency angular velocity relative to the mount, transparency axes, rad/s, shape (3,).
+    alpha_dot : float
+        The commanded fourth-axis rate, rad/s.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
     """
     axes = joint_axes_nb(angles, beta)
     rhs = omega - alpha_dot * axes[0]
@@ -195,6 +285,20 @@ def velocity_product_nb(angles: np.ndarray, rates: np.ndarray, beta: float) -> n
     A joint axis u_k is fixed in gimbal k, so seen from the transparency it turns at
     minus the angular velocity of the transparency relative to gimbal k:
     ``du_k/dt = u_k x sum_{j>k} rate_j u_j``.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+
+    Returns
+    -------
+    ndarray
+        Transparency axes, rad/s^2, shape (3,).
     """
     axes = joint_axes_nb(angles, beta)
     out = np.zeros(3)
@@ -211,7 +315,19 @@ def velocity_product_nb(angles: np.ndarray, rates: np.ndarray, beta: float) -> n
 @njit(cache=True)
 def angular_acceleration_nb(angles: np.ndarray, rates: np.ndarray, accels: np.ndarray,
                             beta: float) -> np.ndarray:
-    """Transparency angular acceleration relative to the mount (rad/s^2, transparency axes)."""
+    """Transparency angular acceleration relative to the mount (rad/s^2, transparency axes).
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    accels : ndarray
+        Gimbal accelerations, same order, rad/s^2, shape (4,).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    """
     return _axes_t_dot(joint_axes_nb(angles, beta), accels) + velocity_product_nb(angles, rates, beta)
 
 
@@ -222,6 +338,19 @@ def gimbal_accelerations_nb(angles: np.ndarray, rates: np.ndarray, omega_dot: np
 
     ``omega_dot``: derivative, as seen in the transparency, of its angular velocity
     relative to the mount (transparency axes, rad/s^2); ``rates``: all four gimbal rates.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    omega_dot : ndarray
+        Transparency angular acceleration relative to the mount, transparency axes, rad/s^2, shape (3,).
+    alpha_ddot : float
+        The fourth-axis acceleration, rad/s^2.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
     """
     axes = joint_axes_nb(angles, beta)
     rhs = omega_dot - velocity_product_nb(angles, rates, beta) - alpha_ddot * axes[0]
@@ -241,6 +370,18 @@ def sin_theta_terms_nb(c: np.ndarray, beta: float) -> np.ndarray:
 
     With ``g = C^T e_z`` the yaw (transparency z) axis in mount components,
     ``sin theta = g_x cos b + sin b (g_y sin alpha - g_z cos alpha)``.
+
+    Parameters
+    ----------
+    c : ndarray
+        Attitude C of Eq. (1): the DCM transparency from mount, shape (3, 3).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+
+    Returns
+    -------
+    ndarray
+        ``(a, b, delta)``: a and b dimensionless, delta rad, shape (3,).
     """
     gx, gy, gz = c[2, 0], c[2, 1], c[2, 2]
     out = np.empty(3)
@@ -256,6 +397,18 @@ def min_theta_nb(c: np.ndarray, beta: float) -> np.ndarray:
 
     The alpha is the closed-form arg-min of |theta| over alpha: the default initial
     fourth-axis angle (``min_theta`` start) of the station and the tracker.
+
+    Parameters
+    ----------
+    c : ndarray
+        Attitude C of Eq. (1): the DCM transparency from mount, shape (3, 3).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+
+    Returns
+    -------
+    ndarray
+        ``(theta_min, alpha)``, rad, shape (2,); NaN for a non-finite C.
     """
     t = sin_theta_terms_nb(c, beta)
     a, b, delta = t[0], t[1], t[2]
@@ -281,7 +434,19 @@ def min_theta_nb(c: np.ndarray, beta: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class GimbalRates:
-    """Gimbal rates (rad/s), outer to inner, and whether the inner Jacobian was singular."""
+    """Gimbal rates (rad/s), outer to inner, and whether the inner Jacobian was singular.
+
+    Attributes
+    ----------
+    rates : ndarray
+        ``(alpha_dot, phi_dot, theta_dot, psi_dot)`` (or the accelerations, rad/s^2, from
+        :meth:`OffsetFourGimbal.accelerations`), rad/s, shape (4,).
+    cos_theta : float
+        cos(theta), dimensionless: the determinant of the inner 3x3 Jacobian.
+    singular : bool
+        True within the lock margin (``|cos theta| < LOCK_MARGIN_COS``): phi_dot and psi_dot
+        are then the regularised, bounded inverse, not the exact one.
+    """
 
     rates: np.ndarray        # (alpha_dot, phi_dot, theta_dot, psi_dot), rad/s
     cos_theta: float         # determinant of the inner 3x3 Jacobian
@@ -307,12 +472,28 @@ class OffsetFourGimbal:
         return 0.5 * math.pi - self.beta
 
     def dcm(self, alpha: float, phi: float, theta: float, psi: float) -> np.ndarray:
-        """Mount -> transparency DCM for the four gimbal angles (rad)."""
+        """Mount -> transparency DCM for the four gimbal angles (rad).
+
+        Parameters
+        ----------
+        alpha, phi, theta, psi : float
+            Gimbal angles, outer to inner (fourth axis, roll, pitch, yaw), rad.
+        """
         a = require_finite("angles", [alpha, phi, theta, psi])
         return four_gimbal_dcm_nb(a[0], a[1], a[2], a[3], self.beta)
 
     def inner_angles(self, c, alpha: float, previous=None) -> np.ndarray:
-        """``(phi, theta, psi)`` (rad) from C and alpha; continuous from ``previous`` (phi, theta, psi)."""
+        """``(phi, theta, psi)`` (rad) from C and alpha; continuous from ``previous`` (phi, theta, psi).
+
+        Parameters
+        ----------
+        c : array_like
+            Attitude C of Eq. (1): the DCM transparency from mount, shape (3, 3).
+        alpha : float
+            Fourth-axis (outermost) gimbal angle, rad.
+        previous : array_like or None
+            The previous ``(phi, theta, psi)``, rad, 3 values; None: no previous solution.
+        """
         c = require_rotation("C", c)
         alpha = float(require_finite("alpha", alpha))
         if previous is None:
@@ -328,6 +509,15 @@ class OffsetFourGimbal:
         ``angles``: (alpha, phi, theta, psi), rad; ``omega``: rad/s, transparency axes.
         Within the lock margin (``singular``) the rates are the regularised inverse of
         :func:`_solve_inner`, bounded by ``|phi_dot| <= |omega - alpha_dot u_alpha| / LOCK_MARGIN_COS``.
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+        omega : array_like
+            Transparency angular velocity relative to the mount, transparency axes, rad/s, 3 values.
+        alpha_dot : float
+            The commanded fourth-axis rate, rad/s.
         """
         angles = self._angles(angles)
         omega = self._vector("omega", omega)
@@ -335,23 +525,59 @@ class OffsetFourGimbal:
         return GimbalRates(out[:4].copy(), float(out[4]), bool(abs(out[4]) < LOCK_MARGIN_COS))
 
     def angular_velocity(self, angles, rates) -> np.ndarray:
-        """Inverse of :meth:`rates`: transparency angular velocity (rad/s, transparency axes)."""
+        """Inverse of :meth:`rates`: transparency angular velocity (rad/s, transparency axes).
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+        rates : array_like
+            Gimbal rates, same order, rad/s, 4 values.
+        """
         return angular_velocity_nb(self._angles(angles), self._rates("rates", rates), self.beta)
 
     def accelerations(self, angles, rates, omega_dot, alpha_ddot: float) -> GimbalRates:
-        """Gimbal accelerations (rad/s^2) from the transparency's angular acceleration (transparency axes)."""
+        """Gimbal accelerations (rad/s^2) from the transparency's angular acceleration (transparency axes).
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+        rates : array_like
+            Gimbal rates, same order, rad/s, 4 values.
+        omega_dot : array_like
+            Transparency angular acceleration relative to the mount, transparency axes, rad/s^2, 3 values.
+        alpha_ddot : float
+            The fourth-axis acceleration, rad/s^2.
+        """
         out = gimbal_accelerations_nb(self._angles(angles), self._rates("rates", rates),
                                       self._vector("omega_dot", omega_dot),
                                       float(require_finite("alpha_ddot", alpha_ddot)), self.beta)
         return GimbalRates(out[:4].copy(), float(out[4]), bool(abs(out[4]) < LOCK_MARGIN_COS))
 
     def angular_acceleration(self, angles, rates, accels) -> np.ndarray:
-        """Transparency angular acceleration (rad/s^2, transparency axes) from gimbal rates and accelerations."""
+        """Transparency angular acceleration (rad/s^2, transparency axes) from gimbal rates and accelerations.
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+        rates : array_like
+            Gimbal rates, same order, rad/s, 4 values.
+        accels : array_like
+            Gimbal accelerations, same order, rad/s^2, 4 values.
+        """
         return angular_acceleration_nb(self._angles(angles), self._rates("rates", rates),
                                        self._rates("accels", accels), self.beta)
 
     def min_theta(self, c) -> tuple[float, float]:
-        """``(theta_min, alpha)``: the smallest |theta| (rad) any alpha reaches for C, and that alpha."""
+        """``(theta_min, alpha)``: the smallest |theta| (rad) any alpha reaches for C, and that alpha.
+
+        Parameters
+        ----------
+        c : array_like
+            Attitude C of Eq. (1): the DCM transparency from mount, shape (3, 3).
+        """
         out = min_theta_nb(require_rotation("C", c), self.beta)
         return float(out[0]), float(out[1])
 
