@@ -71,7 +71,15 @@ GIMBAL_NAMES = ("alpha", "phi", "theta", "psi")
 
 @njit(cache=True)
 def gimbal_frames_nb(angles: np.ndarray, beta: float) -> np.ndarray:
-    """``R[k] = dcm_transparency_from_gimbal_k`` for k = alpha, phi, theta, psi: shape (4, 3, 3)."""
+    """``R[k] = dcm_transparency_from_gimbal_k`` for k = alpha, phi, theta, psi: shape (4, 3, 3).
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    """
     phi, theta, psi = angles[1], angles[2], angles[3]
     out = np.empty((4, 3, 3))
     out[3] = np.eye(3)
@@ -84,6 +92,18 @@ def gimbal_frames_nb(angles: np.ndarray, beta: float) -> np.ndarray:
 @njit(cache=True)
 def body_kinematics_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarray, beta: float):
     """Joint axes, gimbal angular velocities, velocity-product accelerations and inertias.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
 
     Returns
     -------
@@ -128,6 +148,28 @@ def mass_matrix_bias_into_nb(angles: np.ndarray, rates: np.ndarray, inertias: np
     and ``h_i = sum_{k >= i} u_i . (I_k c_k + omega_k x I_k omega_k)`` (module docstring);
     tested against a readable version built from :func:`body_kinematics_nb`
     (tests/gimbal/dynamics_oracles.py) and against the sympy Lagrange derivation.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    mass : ndarray
+        Output: the mass matrix M, kg m^2, shape (4, 4).
+    bias : ndarray
+        Output: the bias torques h (velocity products), N m, shape (4,).
+    r : ndarray
+        Scratch: the DCMs transparency from gimbal k, shape (4, 3, 3).
+    u : ndarray
+        Scratch: the unit vectors of the joint axes, transparency axes, shape (4, 3).
+    it : ndarray
+        Scratch: one gimbal's inertia in transparency axes, kg m^2, shape (3, 3).
     """
     phi, theta, psi = angles[1], angles[2], angles[3]
     cf, sf = math.cos(phi), math.sin(phi)
@@ -212,7 +254,20 @@ def mass_matrix_bias_into_nb(angles: np.ndarray, rates: np.ndarray, inertias: np
 @njit(cache=True)
 def mass_matrix_bias_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarray, beta: float):
     """``(M, h)`` of ``M(q) qddot + h(q, qdot) = T``: (4, 4) kg m^2 and (4,) N m, in new arrays
-    (:func:`mass_matrix_bias_into_nb` with its own scratch)."""
+    (:func:`mass_matrix_bias_into_nb` with its own scratch).
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    """
     mass = np.empty((4, 4))
     bias = np.empty(4)
     mass_matrix_bias_into_nb(angles, rates, inertias, beta, mass, bias,
@@ -224,7 +279,20 @@ def mass_matrix_bias_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndar
 def solve_spd4_into_nb(a: np.ndarray, b: np.ndarray, low: np.ndarray, x: np.ndarray) -> None:
     """Solve ``a x = b`` for a symmetric positive-definite 4x4 ``a`` by Cholesky (no LAPACK call),
     writing the solution into ``x`` (4,), with ``low`` (4, 4) as scratch (its lower triangle:
-    the Cholesky factor). The one SPD solver; ``x`` may be ``b`` itself."""
+    the Cholesky factor). The one SPD solver; ``x`` may be ``b`` itself.
+
+    Parameters
+    ----------
+    a : ndarray
+        The symmetric positive-definite matrix, shape (4, 4), any units (M, kg m^2, here).
+    b : ndarray
+        The right-hand side, shape (4,), any units.
+    low : ndarray
+        Scratch, shape (4, 4), same units as ``a`` to the power 1/2: its lower triangle receives
+        the Cholesky factor.
+    x : ndarray
+        Output: the solution, shape (4,), units of ``b`` over those of ``a``.
+    """
     for i in range(4):
         for j in range(i + 1):
             s = a[i, j]
@@ -249,7 +317,15 @@ def solve_spd4_into_nb(a: np.ndarray, b: np.ndarray, low: np.ndarray, x: np.ndar
 @njit(cache=True)
 def solve_spd4_nb(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Solve ``a x = b`` for a symmetric positive-definite 4x4 ``a``: :func:`solve_spd4_into_nb`
-    into a new array."""
+    into a new array.
+
+    Parameters
+    ----------
+    a : ndarray
+        The symmetric positive-definite matrix, shape (4, 4), any units.
+    b : ndarray
+        The right-hand side, shape (4,), any units.
+    """
     x = np.empty(4)
     solve_spd4_into_nb(a, b, np.zeros((4, 4)), x)
     return x
@@ -258,7 +334,22 @@ def solve_spd4_nb(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 @njit(cache=True)
 def forward_dynamics_nb(angles: np.ndarray, rates: np.ndarray, torques: np.ndarray,
                         inertias: np.ndarray, beta: float) -> np.ndarray:
-    """Gimbal accelerations (rad/s^2) from angles, rates and the four drive torques (N m)."""
+    """Gimbal accelerations (rad/s^2) from angles, rates and the four drive torques (N m).
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    torques : ndarray
+        Drive torques of the four joints, same order, N m, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    """
     mass, bias = mass_matrix_bias_nb(angles, rates, inertias, beta)
     for i in range(4):
         bias[i] = torques[i] - bias[i]
@@ -270,7 +361,22 @@ def forward_dynamics_nb(angles: np.ndarray, rates: np.ndarray, torques: np.ndarr
 @njit(cache=True)
 def inverse_dynamics_nb(angles: np.ndarray, rates: np.ndarray, accels: np.ndarray,
                         inertias: np.ndarray, beta: float) -> np.ndarray:
-    """Drive torques (N m) that give the gimbal accelerations ``accels`` (rad/s^2)."""
+    """Drive torques (N m) that give the gimbal accelerations ``accels`` (rad/s^2).
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    accels : ndarray
+        Gimbal accelerations, same order, rad/s^2, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    """
     mass, bias = mass_matrix_bias_nb(angles, rates, inertias, beta)
     return mass @ accels + bias
 
@@ -278,7 +384,22 @@ def inverse_dynamics_nb(angles: np.ndarray, rates: np.ndarray, accels: np.ndarra
 @njit(cache=True)
 def momentum_rates_nb(angles: np.ndarray, rates: np.ndarray, accels: np.ndarray,
                       inertias: np.ndarray, beta: float) -> np.ndarray:
-    """``dH_k/dt`` of each gimbal about the centre (N m, transparency axes), shape (4, 3)."""
+    """``dH_k/dt`` of each gimbal about the centre (N m, transparency axes), shape (4, 3).
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    accels : ndarray
+        Gimbal accelerations, same order, rad/s^2, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    """
     axes, omega, bias_acc, inertia_t = body_kinematics_nb(angles, rates, inertias, beta)
     out = np.empty((4, 3))
     joint_part = np.zeros(3)   # sum_{j <= k} qddot_j u_j
@@ -301,6 +422,20 @@ def coupled_torques_nb(angles: np.ndarray, rates: np.ndarray, accels: np.ndarray
     row 3 = (L_psi_theta, M_psi_theta, T_psi), row 2 = (L_theta_phi, T_theta, N_theta_phi),
     row 1 = (T_phi, M_phi_alpha, N_phi_alpha), row 0 = (T_alpha, M, N) on the alpha gimbal.
     Row 4: reaction torque on the mount (minus row 0), in mount axes.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    accels : ndarray
+        Gimbal accelerations, same order, rad/s^2, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
     """
     hdot = momentum_rates_nb(angles, rates, accels, inertias, beta)
     frames = gimbal_frames_nb(angles, beta)
@@ -316,14 +451,40 @@ def coupled_torques_nb(angles: np.ndarray, rates: np.ndarray, accels: np.ndarray
 
 @njit(cache=True)
 def kinetic_energy_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarray, beta: float) -> float:
-    """Kinetic energy of the four gimbals, J: ``0.5 qdot^T M qdot``."""
+    """Kinetic energy of the four gimbals, J: ``0.5 qdot^T M qdot``.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    """
     mass, _ = mass_matrix_bias_nb(angles, rates, inertias, beta)
     return 0.5 * rates @ (mass @ rates)
 
 
 @njit(cache=True)
 def alpha_momentum_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarray, beta: float) -> float:
-    """Momentum conjugate to alpha, ``(M qdot)_alpha`` (kg m^2/s): angular momentum about the fourth axis."""
+    """Momentum conjugate to alpha, ``(M qdot)_alpha`` (kg m^2/s): angular momentum about the fourth axis.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    """
     mass, _ = mass_matrix_bias_nb(angles, rates, inertias, beta)
     return mass[0] @ rates
 
@@ -331,7 +492,24 @@ def alpha_momentum_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarra
 @njit(cache=True)
 def rk4_free_step_nb(angles: np.ndarray, rates: np.ndarray, torques: np.ndarray,
                      inertias: np.ndarray, beta: float, dt: float):
-    """One classical RK4 step (s) of the chain under constant drive torques; returns (angles, rates)."""
+    """One classical RK4 step (s) of the chain under constant drive torques; returns (angles, rates).
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    torques : ndarray
+        Drive torques of the four joints, same order, N m, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    dt : float
+        The step, s.
+    """
     k1a = forward_dynamics_nb(angles, rates, torques, inertias, beta)
     q2 = angles + 0.5 * dt * rates
     v2 = rates + 0.5 * dt * k1a
@@ -353,6 +531,26 @@ def simulate_free_nb(angles0: np.ndarray, rates0: np.ndarray, torques: np.ndarra
     """RK4 run of ``n_steps`` steps under constant torques; returns samples every ``every`` steps.
 
     Returns ``(angles, rates)`` arrays of shape (n_steps // every + 1, 4).
+
+    Parameters
+    ----------
+    angles0 : ndarray
+        Initial gimbal angles ``(alpha, phi, theta, psi)``, rad, shape (4,).
+    rates0 : ndarray
+        Initial gimbal rates, same order, rad/s, shape (4,).
+    torques : ndarray
+        Drive torques of the four joints, same order, N m, shape (4,).
+    inertias : ndarray
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3) (:func:`check_inertias`).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
+    dt : float
+        The step, s.
+    n_steps : int
+        The number of RK4 steps.
+    every : int
+        The sampling stride: number of steps between samples.
     """
     n_out = n_steps // every + 1
     qs = np.empty((n_out, 4))
@@ -381,6 +579,19 @@ class CoupledTorques:
     """Torques transmitted between the gimbals (N m), in the paper's names.
 
     Each gimbal's entry is the torque it receives from its outer neighbour, in its own axes.
+
+    Attributes
+    ----------
+    yaw_from_pitch : ndarray
+        ``(L_psi_theta, M_psi_theta, T_psi)``, yaw-gimbal axes, N m, shape (3,).
+    pitch_from_roll : ndarray
+        ``(L_theta_phi, T_theta, N_theta_phi)``, pitch-gimbal axes, N m, shape (3,).
+    roll_from_alpha : ndarray
+        ``(T_phi, M_phi_alpha, N_phi_alpha)``, roll-gimbal axes, N m, shape (3,).
+    alpha_from_mount : ndarray
+        ``(T_alpha, M, N)``, alpha-gimbal axes, N m, shape (3,).
+    mount_reaction : ndarray
+        The torque the gimbals put on the mount, mount axes, N m, shape (3,).
     """
 
     yaw_from_pitch: np.ndarray     # (L_psi_theta, M_psi_theta, T_psi), yaw-gimbal axes
@@ -391,26 +602,32 @@ class CoupledTorques:
 
     @property
     def l_psi_theta(self) -> float:
+        """L_psi_theta: about the yaw gimbal's x axis, N m (``yaw_from_pitch[0]``)."""
         return float(self.yaw_from_pitch[0])
 
     @property
     def m_psi_theta(self) -> float:
+        """M_psi_theta: about the yaw gimbal's y axis, N m (``yaw_from_pitch[1]``)."""
         return float(self.yaw_from_pitch[1])
 
     @property
     def l_theta_phi(self) -> float:
+        """L_theta_phi: about the pitch gimbal's x axis, N m (``pitch_from_roll[0]``)."""
         return float(self.pitch_from_roll[0])
 
     @property
     def n_theta_phi(self) -> float:
+        """N_theta_phi: about the pitch gimbal's z axis, N m (``pitch_from_roll[2]``)."""
         return float(self.pitch_from_roll[2])
 
     @property
     def m_phi_alpha(self) -> float:
+        """M_phi_alpha: about the roll gimbal's y axis, N m (``roll_from_alpha[1]``)."""
         return float(self.roll_from_alpha[1])
 
     @property
     def n_phi_alpha(self) -> float:
+        """N_phi_alpha: about the roll gimbal's z axis, N m (``roll_from_alpha[2]``)."""
         return float(self.roll_from_alpha[2])
 
 
@@ -420,6 +637,14 @@ def check_inertias(inertias, name: str = "inertias") -> np.ndarray:
     Each moment must be finite and > 0, and each gimbal's three moments must satisfy the
     rigid-body triangle inequality ``I_a <= I_b + I_c``, with 0.1 % allowed: a flat body
     (a thin ring) sits on the boundary, and rounded data can step just past it.
+
+    Parameters
+    ----------
+    inertias : array_like
+        The principal moments, kg m^2, shape (4, 3): rows alpha, phi, theta, psi; columns the
+        gimbal's own x, y, z.
+    name : str
+        The name the error messages give the input.
     """
     arr = require_finite(name, inertias)
     if arr.shape != (4, 3):
@@ -453,22 +678,58 @@ class FourGimbalDynamics:
         self.beta = require_in_range("beta", beta, 0.0, 0.5 * math.pi, lo_open=True)
 
     def mass_matrix(self, angles) -> np.ndarray:
-        """The (4, 4) mass matrix M(q), kg m^2."""
+        """The (4, 4) mass matrix M(q), kg m^2.
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+        """
         mass, _ = mass_matrix_bias_nb(_vec4("angles", angles), np.zeros(4), self.inertias, self.beta)
         return mass
 
     def forward(self, angles, rates, torques) -> np.ndarray:
-        """Gimbal accelerations (rad/s^2) for angles (rad), rates (rad/s) and drive torques (N m)."""
+        """Gimbal accelerations (rad/s^2) for angles (rad), rates (rad/s) and drive torques (N m).
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+        rates : array_like
+            Gimbal rates, same order, rad/s, 4 values.
+        torques : array_like
+            Drive torques of the four joints, same order, N m, 4 values.
+        """
         return forward_dynamics_nb(_vec4("angles", angles), _vec4("rates", rates),
                                    _vec4("torques", torques), self.inertias, self.beta)
 
     def inverse(self, angles, rates, accels) -> np.ndarray:
-        """Drive torques (N m) that follow the given angles, rates and accelerations."""
+        """Drive torques (N m) that follow the given angles, rates and accelerations.
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+        rates : array_like
+            Gimbal rates, same order, rad/s, 4 values.
+        accels : array_like
+            Gimbal accelerations, same order, rad/s^2, 4 values.
+        """
         return inverse_dynamics_nb(_vec4("angles", angles), _vec4("rates", rates),
                                    _vec4("accels", accels), self.inertias, self.beta)
 
     def inverse_history(self, angles, rates, accels) -> np.ndarray:
-        """Drive torques (N, 4) along a history of (N, 4) angles, rates and accelerations."""
+        """Drive torques (N, 4) along a history of (N, 4) angles, rates and accelerations.
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)`` of each sample, rad, shape (N, 4).
+        rates : array_like
+            Gimbal rates, rad/s, shape (N, 4).
+        accels : array_like
+            Gimbal accelerations, rad/s^2, shape (N, 4).
+        """
         q = _hist("angles", angles)
         v = _hist("rates", rates)
         a = _hist("accels", accels)
@@ -477,22 +738,71 @@ class FourGimbalDynamics:
         return _inverse_history_nb(q, v, a, self.inertias, self.beta)
 
     def coupled_torques(self, angles, rates, accels) -> CoupledTorques:
-        """Torques transmitted between gimbals and the reaction on the mount (N m)."""
+        """Torques transmitted between gimbals and the reaction on the mount (N m).
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+        rates : array_like
+            Gimbal rates, same order, rad/s, 4 values.
+        accels : array_like
+            Gimbal accelerations, same order, rad/s^2, 4 values.
+        """
         out = coupled_torques_nb(_vec4("angles", angles), _vec4("rates", rates),
                                  _vec4("accels", accels), self.inertias, self.beta)
         return CoupledTorques(out[3].copy(), out[2].copy(), out[1].copy(), out[0].copy(), out[4].copy())
 
     def kinetic_energy(self, angles, rates) -> float:
-        """Kinetic energy, J."""
+        """Kinetic energy, J.
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+        rates : array_like
+            Gimbal rates, same order, rad/s, 4 values.
+        """
         return float(kinetic_energy_nb(_vec4("angles", angles), _vec4("rates", rates), self.inertias, self.beta))
 
     def alpha_momentum(self, angles, rates) -> float:
-        """Momentum conjugate to alpha (angular momentum about the fourth axis), kg m^2/s."""
+        """Momentum conjugate to alpha (angular momentum about the fourth axis), kg m^2/s.
+
+        Parameters
+        ----------
+        angles : array_like
+            Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+        rates : array_like
+            Gimbal rates, same order, rad/s, 4 values.
+        """
         return float(alpha_momentum_nb(_vec4("angles", angles), _vec4("rates", rates), self.inertias, self.beta))
 
     def simulate(self, angles0, rates0, duration: float, dt: float, torques=(0.0, 0.0, 0.0, 0.0),
                  every: int = 1):
-        """Fixed-step RK4 run under constant drive torques; returns ``(t, angles, rates)``."""
+        """Fixed-step RK4 run under constant drive torques; returns ``(t, angles, rates)``.
+
+        Parameters
+        ----------
+        angles0 : array_like
+            Initial gimbal angles ``(alpha, phi, theta, psi)``, rad, 4 values.
+        rates0 : array_like
+            Initial gimbal rates, rad/s, 4 values.
+        duration : float
+            The run's length, s (rounded to a whole number of steps).
+        dt : float
+            The step, s.
+        torques : array_like
+            The constant drive torques, N m, 4 values (none by default).
+        every : int
+            The sampling stride: number of steps between samples.
+
+        Returns
+        -------
+        t : ndarray
+            Sample times, s, shape (n,).
+        angles, rates : ndarray
+            Gimbal angles (rad) and rates (rad/s) at those times, shape (n, 4).
+        """
         duration = require_positive("duration", duration)
         dt = require_positive("dt", dt)
         every = int(require_positive("every", every))
