@@ -141,6 +141,11 @@ def lagrange_mass_forcing(regenerate: bool = False):
     """The compiled ``mass_forcing(q, u, T, I, beta) -> (M (4,4), F (4,))`` of the Lagrange derivation.
 
     Loads the cached generated source when present, else derives, writes and loads it.
+
+    Parameters
+    ----------
+    regenerate : bool
+        Flag: derive and write the source anew even when a cached copy exists.
     """
     global _CACHED
     if _CACHED is not None and not regenerate:
@@ -164,7 +169,22 @@ def lagrange_mass_forcing(regenerate: bool = False):
 
 
 def lagrange_forward(angles, rates, torques, inertias, beta) -> np.ndarray:
-    """Gimbal accelerations (rad/s^2) from the Lagrange equations: ``M^-1 F``."""
+    """Gimbal accelerations (rad/s^2) from the Lagrange equations: ``M^-1 F``.
+
+    Parameters
+    ----------
+    angles : array_like
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, 4 values.
+    rates : array_like
+        Gimbal rates, same order, rad/s, 4 values.
+    torques : array_like
+        Drive torques of the four joints, same order, N m, 4 values.
+    inertias : array_like
+        Principal moments of the alpha, phi, theta, psi gimbals about their own (x, y, z)
+        axes, kg m^2, shape (4, 3).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    """
     mass, forcing = lagrange_mass_forcing()(np.asarray(angles, float), np.asarray(rates, float),
                                             np.asarray(torques, float), np.asarray(inertias, float),
                                             float(beta))
