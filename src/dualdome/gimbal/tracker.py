@@ -50,7 +50,17 @@ DEFAULT_DT = 0.002  # s
 
 @njit(cache=True)
 def body_rate_nb(omega_final: np.ndarray, lag: float, t: float) -> np.ndarray:
-    """Body rates (rad/s) at time t for a first-order-lag onset to ``omega_final``."""
+    """Body rates (rad/s) at time t for a first-order-lag onset to ``omega_final``.
+
+    Parameters
+    ----------
+    omega_final : ndarray
+        Body rates (p, q, r) after the onset, body axes, rad/s, shape (3,).
+    lag : float
+        The first-order onset lag, s (0 or less: a step onset).
+    t : float
+        Time since the onset's start, s.
+    """
     if lag <= 0.0:
         return omega_final.copy()
     return omega_final * (1.0 - math.exp(-t / lag))
@@ -58,7 +68,17 @@ def body_rate_nb(omega_final: np.ndarray, lag: float, t: float) -> np.ndarray:
 
 @njit(cache=True)
 def body_rate_dot_nb(omega_final: np.ndarray, lag: float, t: float) -> np.ndarray:
-    """Body angular accelerations (rad/s^2) at time t for the lagged onset."""
+    """Body angular accelerations (rad/s^2) at time t for the lagged onset.
+
+    Parameters
+    ----------
+    omega_final : ndarray
+        Body rates (p, q, r) after the onset, body axes, rad/s, shape (3,).
+    lag : float
+        The first-order onset lag, s (0 or less: a step onset).
+    t : float
+        Time since the onset's start, s.
+    """
     if lag <= 0.0:
         return np.zeros(3)
     return omega_final * (math.exp(-t / lag) / lag)
@@ -77,6 +97,33 @@ def track_nb(omega_final, lag, q0, alpha0, beta, law, gain, cone, dt, n_steps, d
 
     Returns ``(t, quat, angles, rates, accels, omega_body, omega_dot_body, theta_min, cos_theta)``,
     each with ``n_steps + 1`` rows; angles/rates/accels ordered (alpha, phi, theta, psi).
+
+    Parameters
+    ----------
+    omega_final : ndarray
+        Body rates (p, q, r) after the onset, body axes, rad/s, shape (3,).
+    lag : float
+        The first-order onset lag, s (0 or less: a step onset).
+    q0 : ndarray
+        Initial aircraft attitude, the quaternion body from NED (scalar first), shape (4,).
+    alpha0 : float
+        Initial fourth-axis angle, rad.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    law : int
+        The drive law's code (:data:`~dualdome.gimbal.drive_laws.LAW_CODES`).
+    gain : float
+        The law's gain K, rad/s.
+    cone : float
+        The law's cone angle, rad.
+    dt : float
+        The fixed RK4 step, s.
+    n_steps : int
+        The number of steps.
+    dcm_bm : ndarray
+        The mount's fixed orientation: DCM body from mount, shape (3, 3).
+    dcm_tn : ndarray
+        The transparency's fixed orientation: DCM transparency from NED, shape (3, 3).
     """
     n = n_steps + 1
     t = np.empty(n)
@@ -154,7 +201,33 @@ GIMBALS = ("alpha", "phi", "theta", "psi")
 
 @dataclass
 class TrackResult:
-    """Time histories of a kinematic tracking run. Angles rad, rates rad/s, accelerations rad/s^2."""
+    """Time histories of a kinematic tracking run. Angles rad, rates rad/s, accelerations rad/s^2.
+
+    Attributes
+    ----------
+    t : ndarray
+        Sample times, s, shape (N,).
+    quat_body_from_ned : ndarray
+        Aircraft attitude, the quaternion body from NED, shape (N, 4).
+    angles : ndarray
+        Gimbal angles (alpha, phi, theta, psi), rad, shape (N, 4).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (N, 4).
+    accels : ndarray
+        Gimbal accelerations, same order, rad/s^2, shape (N, 4).
+    omega_body : ndarray
+        Aircraft body rates (p, q, r), body axes, rad/s, shape (N, 3).
+    omega_dot_body : ndarray
+        Their time derivatives, body axes, rad/s^2, shape (N, 3).
+    theta_min : ndarray
+        The smallest |theta| any alpha could reach at each sample's attitude, rad, shape (N,).
+    cos_theta : ndarray
+        cos(theta), dimensionless: the determinant of the inner Jacobian, shape (N,).
+    law : DriveLaw
+        The fourth-axis drive law the run used.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    """
 
     t: np.ndarray                  # (N,) s
     quat_body_from_ned: np.ndarray  # (N, 4) aircraft attitude
@@ -229,7 +302,15 @@ class TrackResult:
         return path
 
     def plot(self, path: str | Path, title: str = "") -> Path:
-        """Plot angles, rates and accelerations against time to a PNG."""
+        """Plot angles, rates and accelerations against time to a PNG.
+
+        Parameters
+        ----------
+        path : str or Path
+            The PNG file to write (through a temporary name, then moved).
+        title : str
+            The figure's title.
+        """
         import matplotlib
 
         matplotlib.use("Agg")
@@ -276,12 +357,28 @@ def track_body_rates(omega_body_final, duration: float, law: DriveLaw, *, dt: fl
 
     Parameters
     ----------
-    omega_body_final : (3,) body rates (p, q, r) after the onset, rad/s, body axes.
-    duration : s.  law : the fourth-axis drive law.  dt : fixed step, s.  lag : onset lag, s (0: a step).
-    alpha0 : initial fourth-axis angle, rad; None (default): the alpha minimising |theta| for
-    ``attitude0`` (``min_theta_nb``), as far from gimbal lock as that attitude allows.
-    attitude0 : initial aircraft (roll, pitch, yaw), rad, 3-2-1.
-    beta : gimbal offset, rad.  dcm_body_from_mount, dcm_transparency_from_ned : fixed frames (identity).
+    omega_body_final : array_like
+        Body rates (p, q, r) after the onset, body axes, rad/s, 3 values.
+    duration : float
+        The run's length, s (rounded to a whole number of steps).
+    law : DriveLaw
+        The fourth-axis drive law.
+    dt : float
+        The fixed RK4 step, s.
+    lag : float
+        The first-order onset lag, s (0: a step onset).
+    alpha0 : float or None
+        Initial fourth-axis angle, rad; None (default): the alpha minimising |theta| for
+        ``attitude0`` (``min_theta_nb``), as far from gimbal lock as that attitude allows.
+    attitude0 : array_like
+        Initial aircraft attitude (roll, pitch, yaw), 3-2-1 Euler angles from NED, rad.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    dcm_body_from_mount : array_like or None
+        The projector mount's fixed orientation: DCM body from mount, (3, 3); None: identity.
+    dcm_transparency_from_ned : array_like or None
+        The transparency's inertially fixed orientation: DCM transparency from NED, (3, 3);
+        None: identity.
     """
     from .kinematics import OffsetFourGimbal
 
