@@ -75,6 +75,22 @@ def ideal_discretization(wn: float, zeta: float, dt: float):
 
     The input ramps within the step, ``u(t0 + s) = u0 + u_dot0 s``; the state is
     ``(x, x_dot)``. Returns ``(ad, b0, b1)`` with ``x_next = ad x + b0 u0 + b1 u_dot0``.
+
+    Parameters
+    ----------
+    wn : float
+        Natural frequency, rad/s (paper: 25).
+    zeta : float
+        Damping ratio, dimensionless (paper: 0.7).
+    dt : float
+        The step, s.
+
+    Returns
+    -------
+    ad : ndarray
+        State transition over the step, shape (2, 2).
+    b0, b1 : ndarray
+        Input vectors of ``u0`` and ``u_dot0``, shape (2,) each.
     """
     a = np.array([[0.0, 1.0], [-wn * wn, -2.0 * zeta * wn]])
     b = np.array([0.0, wn * wn])
@@ -90,7 +106,21 @@ def ideal_discretization(wn: float, zeta: float, dt: float):
 @njit(cache=True)
 def ideal_servo_step_nb(state: np.ndarray, pos_cmd: np.ndarray, rate_cmd: np.ndarray,
                         ad: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
-    """Step n ideal servos: ``state`` (n, 2) = (position, rate); returns the new (n, 2)."""
+    """Step n ideal servos: ``state`` (n, 2) = (position, rate); returns the new (n, 2).
+
+    Parameters
+    ----------
+    state : ndarray
+        (position, rate) of each servo, shape (n, 2): position in the command's units (rad for
+        an angle drive), rate in those units per s.
+    pos_cmd : ndarray
+        Position command of each servo at the step's start, same units, shape (n,).
+    rate_cmd : ndarray
+        Slope of each position command within the step, units of the position per s, shape (n,).
+    ad, b0, b1 : ndarray
+        The exact discrete matrices of :func:`ideal_discretization`, shapes (2, 2), (2,), (2,);
+        their entries carry powers of s (``ad[0, 1]`` and ``b1[0]`` in s, ``ad[1, 0]`` in 1/s).
+    """
     out = np.empty_like(state)
     for i in range(state.shape[0]):
         x0, x1 = state[i, 0], state[i, 1]
@@ -123,6 +153,16 @@ class IdealSecondOrderServo:
 
         ``rate_cmd`` (optional) is the slope of the position command within the step; it
         shapes the input only (the transfer function stays ``wn^2/(s^2 + ...)``).
+
+        Parameters
+        ----------
+        state : array_like
+            (position, rate) of each servo, shape (n, 2): position in the command's units, rate in
+            those units per s.
+        pos_cmd : array_like
+            Position command of each servo at the step's start, same units, shape (n,).
+        rate_cmd : array_like or None
+            Slope of each position command within the step, units of the position per s; None: 0.
         """
         state = np.atleast_2d(np.asarray(state, float))
         pos = np.atleast_1d(np.asarray(pos_cmd, float))
@@ -143,6 +183,16 @@ class IdealSecondOrderServo:
 
         Row i is the state at the start of step i (row 0 = ``x0``, zeros by default), before
         command i acts; the acceleration is the one command i gives at that instant.
+
+        Parameters
+        ----------
+        pos_cmd : array_like
+            Position command histories, one row a step, shape (N,) or (N, n), any units (rad for an
+            angle drive).
+        rate_cmd : array_like or None
+            Slopes of the commands within each step, units of the position per s, same shape; None: 0.
+        x0 : array_like or None
+            Initial (position, rate) of each servo, shape (n, 2); None: zeros.
         """
         pos = np.asarray(pos_cmd, float)
         pos2 = pos.reshape(pos.shape[0], -1)
@@ -160,7 +210,15 @@ class IdealSecondOrderServo:
 
 
 def reference_transfer_function(wn: float = REFERENCE_WN, zeta: float = REFERENCE_ZETA):
-    """``(num, den)`` of the reference ``wn^2 / (s^2 + 2 zeta wn s + wn^2)``."""
+    """``(num, den)`` of the reference ``wn^2 / (s^2 + 2 zeta wn s + wn^2)``.
+
+    Parameters
+    ----------
+    wn : float
+        Natural frequency, rad/s (paper: 25).
+    zeta : float
+        Damping ratio, dimensionless (paper: 0.7).
+    """
     return np.array([wn * wn]), np.array([1.0, 2.0 * zeta * wn, wn * wn])
 
 
@@ -171,7 +229,29 @@ def reference_transfer_function(wn: float = REFERENCE_WN, zeta: float = REFERENC
 
 @dataclass(frozen=True)
 class DriveParams:
-    """One gimbal drive, SI units. See the module docstring for the limit and friction laws."""
+    """One gimbal drive, SI units. See the module docstring for the limit and friction laws.
+
+    Attributes
+    ----------
+    kind : str
+        The drive's kind, a name of ``DRIVE_KINDS``: "hydraulic" (rotary actuator) or
+        "torque_motor" (d.c.).
+    stall_torque : float
+        Stall torque: the bound on |T_cmd|, N m.
+    slew_rate : float
+        Slew rate, where the available torque falls to zero, rad/s.
+    torque_speed_exponent : float
+        Exponent n of the torque-speed curve, dimensionless: 1 (motor back-EMF line) or 2
+        (hydraulic orifice law).
+    torque_lag : float
+        Time constant tau of the first-order lag from torque command to torque, s.
+    coulomb_friction : float
+        Coulomb friction torque T_c, N m.
+    viscous_friction : float
+        Viscous friction coefficient b, N m s/rad.
+    friction_smoothing_rate : float
+        Width omega_s of the tanh Coulomb model, rad/s.
+    """
 
     kind: str                       # "hydraulic" (rotary actuator) or "torque_motor" (d.c.)
     stall_torque: float             # N m
@@ -194,13 +274,37 @@ class DriveParams:
 
 def drives_from_file(servo_file) -> list["DriveParams"]:
     """The four drives (alpha, phi, theta, psi) of a read servo file
-    (:func:`dualdome.data_files.read_servo_file`), SI."""
+    (:func:`dualdome.data_files.read_servo_file`), SI.
+
+    Parameters
+    ----------
+    servo_file : ServoFile
+        A read servo file (:func:`dualdome.data_files.read_servo_file`).
+    """
     return [DriveParams(**d) for d in servo_file.drives_si()]
 
 
 @dataclass(frozen=True)
 class ServoGains:
-    """Gains of one rate-augmented servo and the design point they came from."""
+    """Gains of one rate-augmented servo and the design point they came from.
+
+    Attributes
+    ----------
+    kp : float
+        Position gain Kp, N m/rad.
+    kv : float
+        Rate gain Kv, N m s/rad.
+    rate_command_gain : float
+        Commanded-rate gain k_r, dimensionless.
+    design_inertia : float
+        The inertia J the gains were designed for, kg m^2.
+    third_pole : float
+        The real pole p of the design, rad/s, cancelled by the rate-command zero.
+    wn : float
+        The design's natural frequency, rad/s.
+    zeta : float
+        The design's damping ratio, dimensionless.
+    """
 
     kp: float                # N m/rad
     kv: float                # N m s/rad
@@ -225,6 +329,17 @@ def design_rate_augmented_gains(design_inertia: float, drive: DriveParams,
         k_r = Kp / (p Kv)              (numerator Kp + k_r Kv s = Kp (1 + s/p))
 
     Raises if the drive is too slow for the bandwidth (p <= 0 or Kv <= 0).
+
+    Parameters
+    ----------
+    design_inertia : float
+        The inertia J the servo drives, kg m^2.
+    drive : DriveParams
+        The gimbal drive (its torque lag tau and viscous friction b enter).
+    wn : float
+        Natural frequency, rad/s (paper: 25).
+    zeta : float
+        Damping ratio, dimensionless (paper: 0.7).
     """
     j = require_positive("design_inertia", design_inertia)
     wn = require_positive("wn", wn)
@@ -243,7 +358,15 @@ def design_rate_augmented_gains(design_inertia: float, drive: DriveParams,
 
 
 def servo_row(drive: DriveParams, gains: ServoGains) -> np.ndarray:
-    """The plain parameter row (length ``SERVO_ROW``) the numba functions read."""
+    """The plain parameter row (length ``SERVO_ROW``) the numba functions read.
+
+    Parameters
+    ----------
+    drive : DriveParams
+        The gimbal drive.
+    gains : ServoGains
+        The servo's gains (:func:`design_rate_augmented_gains`).
+    """
     row = np.empty(SERVO_ROW)
     row[P_KP] = gains.kp
     row[P_KV] = gains.kv
@@ -260,7 +383,15 @@ def servo_row(drive: DriveParams, gains: ServoGains) -> np.ndarray:
 
 
 def check_servo_row(row, name: str = "servo") -> np.ndarray:
-    """Return a servo parameter row as floats, or raise naming the first bad field."""
+    """Return a servo parameter row as floats, or raise naming the first bad field.
+
+    Parameters
+    ----------
+    row : array_like
+        The servo's parameter row, SI (:func:`servo_row`), SERVO_ROW values.
+    name : str
+        The name the error messages give the row.
+    """
     arr = np.asarray(row, dtype=float).reshape(-1)
     if arr.size != SERVO_ROW:
         raise DualdomeInputError(f"{name}: must hold {SERVO_ROW} parameters, got {arr.size}")
@@ -275,13 +406,31 @@ def check_servo_row(row, name: str = "servo") -> np.ndarray:
 
 @njit(cache=True)
 def friction_torque_nb(rate: float, row: np.ndarray) -> float:
-    """Friction torque opposing the motion, N m: ``T_c tanh(omega/omega_s) + b omega``."""
+    """Friction torque opposing the motion, N m: ``T_c tanh(omega/omega_s) + b omega``.
+
+    Parameters
+    ----------
+    rate : float
+        The gimbal's rate, rad/s.
+    row : ndarray
+        The servo's parameter row (:func:`servo_row`), shape (SERVO_ROW,): each entry in the
+        units of the ``P_*`` index that names it (SI).
+    """
     return row[P_COULOMB] * math.tanh(rate / row[P_SMOOTH]) + row[P_VISCOUS] * rate
 
 
 @njit(cache=True)
 def drive_torque_limits_nb(rate: float, row: np.ndarray):
-    """``(lower, upper)`` torque the drive can give at ``rate`` (rad/s), N m."""
+    """``(lower, upper)`` torque the drive can give at ``rate`` (rad/s), N m.
+
+    Parameters
+    ----------
+    rate : float
+        The gimbal's rate, rad/s.
+    row : ndarray
+        The servo's parameter row (:func:`servo_row`), shape (SERVO_ROW,): each entry in the
+        units of the ``P_*`` index that names it (SI).
+    """
     stall = row[P_STALL]
     u = rate / row[P_SLEW]
     n = row[P_EXPONENT]
@@ -299,7 +448,22 @@ def drive_torque_limits_nb(rate: float, row: np.ndarray):
 @njit(cache=True)
 def servo_torque_command_nb(pos_cmd: float, rate_cmd: float, angle: float, rate: float,
                             row: np.ndarray):
-    """Limited torque command (N m) of the rate-augmented law, and its limit flag (0, 1 or 2)."""
+    """Limited torque command (N m) of the rate-augmented law, and its limit flag (0, 1 or 2).
+
+    Parameters
+    ----------
+    pos_cmd : float
+        Commanded angle, rad.
+    rate_cmd : float
+        Commanded rate, rad/s.
+    angle : float
+        The gimbal's angle, rad.
+    rate : float
+        The gimbal's rate, rad/s.
+    row : ndarray
+        The servo's parameter row (:func:`servo_row`), shape (SERVO_ROW,): each entry in the
+        units of the ``P_*`` index that names it (SI).
+    """
     raw = row[P_KP] * (pos_cmd - angle) + row[P_KV] * (row[P_KR] * rate_cmd - rate)
     lower, upper = drive_torque_limits_nb(rate, row)
     stall = row[P_STALL]
@@ -313,7 +477,22 @@ def servo_torque_command_nb(pos_cmd: float, rate_cmd: float, angle: float, rate:
 @njit(cache=True)
 def single_axis_derivative_nb(x: np.ndarray, pos_cmd: float, rate_cmd: float, inertia: float,
                               row: np.ndarray) -> np.ndarray:
-    """``d/dt (angle, rate, torque)`` of one servo on a rigid inertia (kg m^2)."""
+    """``d/dt (angle, rate, torque)`` of one servo on a rigid inertia (kg m^2).
+
+    Parameters
+    ----------
+    x : ndarray
+        The state (angle rad, rate rad/s, torque N m), shape (3,).
+    pos_cmd : float
+        Commanded angle, rad.
+    rate_cmd : float
+        Commanded rate, rad/s.
+    inertia : float
+        The rigid inertia driven, kg m^2.
+    row : ndarray
+        The servo's parameter row (:func:`servo_row`), shape (SERVO_ROW,): each entry in the
+        units of the ``P_*`` index that names it (SI).
+    """
     t_cmd, _ = servo_torque_command_nb(pos_cmd, rate_cmd, x[0], x[1], row)
     out = np.empty(3)
     out[0] = x[1]
@@ -326,7 +505,24 @@ def single_axis_derivative_nb(x: np.ndarray, pos_cmd: float, rate_cmd: float, in
 def single_axis_run_nb(x0: np.ndarray, pos_cmd: np.ndarray, rate_cmd: np.ndarray, inertia: float,
                        row: np.ndarray, dt: float) -> np.ndarray:
     """RK4 run of one servo on a rigid inertia; commands (N,) held per step, position ramped at
-    the commanded rate within the step. Returns (N + 1, 4): angle, rate, torque, acceleration."""
+    the commanded rate within the step. Returns (N + 1, 4): angle, rate, torque, acceleration.
+
+    Parameters
+    ----------
+    x0 : ndarray
+        Initial state (angle rad, rate rad/s, torque N m), shape (3,).
+    pos_cmd : ndarray
+        Commanded angle of each step, rad, shape (N,).
+    rate_cmd : ndarray
+        Commanded rate of each step, rad/s, shape (N,).
+    inertia : float
+        The rigid inertia driven, kg m^2.
+    row : ndarray
+        The servo's parameter row (:func:`servo_row`), shape (SERVO_ROW,): each entry in the
+        units of the ``P_*`` index that names it (SI).
+    dt : float
+        The step, s.
+    """
     n = pos_cmd.shape[0]
     out = np.empty((n + 1, 4))
     x = x0.copy()
@@ -351,6 +547,22 @@ def closed_loop_transfer_function(drive: DriveParams, gains: ServoGains, inertia
 
     ``inertia`` defaults to the design inertia (pass another to see the effect of the
     gimbals' changing inertia); ``rate_command_gain`` defaults to the designed k_r.
+
+    Parameters
+    ----------
+    drive : DriveParams
+        The gimbal drive.
+    gains : ServoGains
+        The servo's gains (:func:`design_rate_augmented_gains`).
+    inertia : float or None
+        The inertia driven, kg m^2; None: the design inertia.
+    rate_command_gain : float or None
+        The commanded-rate gain k_r, dimensionless; None: the designed one.
+
+    Returns
+    -------
+    num, den : ndarray
+        Polynomial coefficients in s, highest power first (s in rad/s).
     """
     j = gains.design_inertia if inertia is None else require_positive("inertia", inertia)
     kr = gains.rate_command_gain if rate_command_gain is None else require_number("rate_command_gain",
@@ -367,6 +579,15 @@ def response_metrics(num, den, t_end: float = 1.0, n: int = 20001):
     Returns a dict: ``rise_time`` (10-90 %, s), ``overshoot`` (fraction), ``settling_time``
     (2 %, s), ``phase_deg`` at 1, 2, 3, 4 Hz, ``gain`` at those frequencies, and
     ``equivalent_delay`` (s): the least-squares slope of -phase(omega) over 0-4 Hz.
+
+    Parameters
+    ----------
+    num, den : array_like
+        Numerator and denominator coefficients in s (rad/s), highest power first.
+    t_end : float
+        Length of the step response, s.
+    n : int
+        The number of samples of the step response.
     """
     from scipy import signal
 
@@ -398,7 +619,15 @@ def response_metrics(num, den, t_end: float = 1.0, n: int = 20001):
 
 
 def check_wn_zeta(wn: float, zeta: float):
-    """Validate a (wn, zeta) design target."""
+    """Validate a (wn, zeta) design target.
+
+    Parameters
+    ----------
+    wn : float
+        Natural frequency, rad/s (paper: 25).
+    zeta : float
+        Damping ratio, dimensionless, in (0, 2].
+    """
     return require_positive("wn", wn), require_in_range("zeta", zeta, 0.0, 2.0, lo_open=True)
 
 
@@ -407,6 +636,17 @@ def plot_servo_match(drives, gains, path, names=("alpha", "phi", "theta", "psi")
 
     Solid: the servo on its design inertia (consistent rate command); dashed: the same
     without the rate command (k_r = 0); black: the 25 rad/s, 0.7 reference.
+
+    Parameters
+    ----------
+    drives : sequence of DriveParams
+        The gimbals' drives.
+    gains : sequence of ServoGains
+        Their gains, same order.
+    path : str or Path
+        The PNG file to write.
+    names : sequence of str
+        The gimbals' names, same order, for the legend.
     """
     import matplotlib
 
