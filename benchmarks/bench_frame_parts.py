@@ -67,7 +67,9 @@ def main() -> None:
     own, other = a.state, b.state
     # Station.
     t("station_step", lambda: st.step(own, other, st.frame_dt))
-    prev, out = st._out.copy(), np.empty(S.N_FRAME)
+    prev = st._start.copy()
+    words = np.empty(S.FRAME.words)
+    out = words.view(S.FRAME.dtype)
     mem, ses, ideal = st._mem.copy(), st._ses.copy(), st._ideal_state.copy()
     fixed = list(st._frame_args)
     fixed[0], fixed[9], fixed[11] = mem, ses, ideal
@@ -75,9 +77,10 @@ def main() -> None:
                     own.omega_dot_body, own.eye_body, other.position_ned, other.velocity_ned,
                     other.quat_body_from_ned, st.frame_dt)
     eye = st._eye.copy()
-    t("station_kernel", lambda: S.station_frame_nb(*vehicle_args, *fixed, prev, eye, out))
+    t("station_kernel", lambda: S.station_frame_nb(*vehicle_args, *fixed, prev, eye, out, words,
+                                                   S.FRAME.float_words))
     t("commands_kernel", lambda: S.commands_frame_nb(*vehicle_args, *fixed[:9], out))
-    commands = prev[0:8].copy()
+    commands = np.concatenate([prev[0]["ses_commanded_angles"], prev[0]["ses_commanded_rates"]])
     t("ses_frame", lambda: ses_frame_nb(ses, commands, st._params, st.hw_dt, st.substeps))
     t("optics_kernel", lambda: S.optics_frame_nb(ses, ideal, *fixed[1:7], eye, out))
     t("buffet_eye", lambda: st.buffet_eye.step(0.0))

@@ -12,7 +12,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "dualdome"
 # Rank of each top-level module or package of dualdome (docs/architecture.md, "Layers").
 RANK = {
     "frames": 0, "units": 0, "errors": 0, "paper_tables": 0, "textio": 0, "schema": 0, "interrupt": 0,
-    "data_files": 0,
+    "data_files": 0, "records": 0,
     "vehicle": 1, "gimbal": 1, "facility": 1,
     "geometry": 2,
     "hardware": 3,

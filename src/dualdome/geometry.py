@@ -64,10 +64,39 @@ from .errors import DualdomeInputError
 from .frames import (cross3, dcm_from_quat, dcm_y, dcm_z, mat_mul3, mat_mul_t3, mat_t_vec3, mat_vec3,
                      quat_from_dcm)
 from .paper_tables import TABLE1_LIMITS
+from .records import Field, Record
 from .vehicle.earth import dcm_ned_from_sincos_nb, geodetic_sincos_from_ecef_nb, transport_rate_ned_nb
 
-# Layout of the vector made by relative_geometry_nb.
-_N_GEO = 31
+XYZ = ("x", "y", "z")
+
+# What relative_geometry_nb fills: the relative geometry of one station's frame (module docstring).
+# Logged fields keep the station's channel paths under "geometry/".
+GEOMETRY = Record("relative_geometry", [
+    Field("los_body", (3,), "1", "body", "unit line of sight from the eye to the other aircraft", XYZ,
+          path="geometry/los_body", logged=True),
+    Field("los_ned", (3,), "1", "NED", "unit line of sight, own local NED", XYZ, path="geometry/los_ned"),
+    Field("range", (), "m", "", "range from the eye to the other aircraft's CG", path="geometry/range",
+          logged=True),
+    Field("range_rate", (), "m/s", "", "range rate (negative closing)", path="geometry/range_rate",
+          logged=True),
+    Field("los_rate_ned", (3,), "rad/s", "NED", "LOS angular velocity relative to the own local NED", XYZ,
+          path="geometry/los_rate_ned"),
+    Field("los_rate_body", (3,), "rad/s", "body", "LOS angular velocity relative to the own body", XYZ,
+          path="geometry/los_rate_body"),
+    Field("azimuth", (), "rad", "body", "LOS azimuth in own body axes (right positive)", path="geometry/azimuth"),
+    Field("elevation", (), "rad", "body", "LOS elevation in own body axes (up positive)",
+          path="geometry/elevation"),
+    Field("azimuth_rate", (), "rad/s", "body", "d(azimuth)/dt", path="geometry/azimuth_rate"),
+    Field("elevation_rate", (), "rad/s", "body", "d(elevation)/dt", path="geometry/elevation_rate"),
+    Field("aspect_ata", (2,), "rad", "", "aspect and antenna train angles", ("aspect", "antenna_train"),
+          path="geometry/aspect_ata", logged=True),
+    Field("quat_target_from_los", (4,), "1", "LOS->target", "target attitude relative to the LOS frame "
+          "(passive, scalar first)", ("w", "x", "y", "z"), path="geometry/quat_target_from_los"),
+    Field("relative_position_ned", (3,), "m", "NED", "target CG minus own eye, own local NED", XYZ,
+          path="geometry/relative_position_ned"),
+    Field("relative_velocity_ned", (3,), "m/s", "NED", "target velocity relative to the own eye, own local NED",
+          XYZ, path="geometry/relative_velocity_ned"),
+])
 
 
 @njit(cache=True)
@@ -88,20 +117,22 @@ def _los_dcm(az: float, el: float) -> np.ndarray:
 
 
 @njit(cache=True)
+def _finite3(v: np.ndarray) -> bool:
+    return math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])
+
+
+@njit(cache=True)
 def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.ndarray,
                          own_omega: np.ndarray, own_eye: np.ndarray, tgt_pos: np.ndarray,
-                         tgt_vel: np.ndarray, tgt_q: np.ndarray) -> np.ndarray:
-    """Relative geometry of a target seen from the own pilot's eye, as one vector.
+                         tgt_vel: np.ndarray, tgt_q: np.ndarray, g) -> bool:
+    """Relative geometry of a target seen from the own pilot's eye, into the record ``g``.
 
     Inputs are SI: ECEF positions (m) and Earth-relative velocities in ECEF components (m/s) of
     both CGs, quaternions own local NED -> body, own body rates and eye point in own body axes.
-    Layout of the result: [0:3] los_body, [3:6] los_ned (own NED), [6] range, [7] range_rate,
-    [8:11] los_rate_ned, [11:14] los_rate_body, [14] azimuth, [15] elevation,
-    [16] azimuth_rate, [17] elevation_rate, [18] aspect, [19] antenna_train,
-    [20:24] quat_target_from_los, [24:27] relative position r (own NED), [27:30] v_rel (own NED),
-    [30] 1.0 if every value is finite and the range is not 0, else 0.0.
+    ``g``: a :data:`GEOMETRY` record (``buf[0]``), or any record holding its fields (the
+    station's frame does); every field is written. Returns True if every value is finite and
+    the range is not 0 (there is a line of sight).
     """
-    out = np.empty(_N_GEO)
     c_own = dcm_from_quat(own_q)
     sl, cl, so, co, h_o = geodetic_sincos_from_ecef_nb(own_pos)
     l_own = dcm_ned_from_sincos_nb(sl, cl, so, co)
@@ -123,35 +154,29 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
     rng = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
     u_n = r / rng
     u_b = mat_vec3(c_own, u_n)
-    out[0:3] = u_b
-    out[3:6] = u_n
-    out[6] = rng
     rdot = u_n[0] * v_rel[0] + u_n[1] * v_rel[1] + u_n[2] * v_rel[2]
-    out[7] = rdot
     # d(los_ned)/dt relative to the own NED: relative to the Earth less omega_ne x u.
     du_n = (v_rel - rdot * u_n) / rng - cross3(w_ne, u_n)
-    out[8:11] = cross3(u_n, du_n)
+    w_n = cross3(u_n, du_n)
     du_b = mat_vec3(c_own, du_n) - cross3(own_omega, u_b)
-    out[11:14] = cross3(u_b, du_b)
+    w_b = cross3(u_b, du_b)
     # Azimuth / elevation of the LOS in own body axes, and their rates.
     x, y, z = u_b[0], u_b[1], u_b[2]
     rho = math.hypot(x, y)
     if rho > 1e-12:
         az = math.atan2(y, x)
-        out[16] = (x * du_b[1] - y * du_b[0]) / (rho * rho)
-        out[17] = (-rho * rho * du_b[2] + z * (x * du_b[0] + y * du_b[1])) / rho
+        az_rate = (x * du_b[1] - y * du_b[0]) / (rho * rho)
+        el_rate = (-rho * rho * du_b[2] + z * (x * du_b[0] + y * du_b[1])) / rho
     else:
         az = 0.0
-        out[16] = 0.0
-        out[17] = math.hypot(du_b[0], du_b[1])
+        az_rate = 0.0
+        el_rate = math.hypot(du_b[0], du_b[1])
     el = math.atan2(-z, rho)
-    out[14] = az
-    out[15] = el
     x_tgt = c_tgt[0, :]                      # target body x axis, NED components
     cos_aa = x_tgt[0] * u_n[0] + x_tgt[1] * u_n[1] + x_tgt[2] * u_n[2]
     sin_aa = np.linalg.norm(cross3(x_tgt, u_n))
-    out[18] = math.atan2(sin_aa, cos_aa)
-    out[19] = math.atan2(math.hypot(u_b[1], u_b[2]), u_b[0])
+    aspect = math.atan2(sin_aa, cos_aa)
+    ata = math.atan2(math.hypot(u_b[1], u_b[2]), u_b[0])
     # dcm_target_from_los = C_tgt C_own^T C_los_from_body^T = C_tgt (C_los_from_body C_own)^T,
     # C_tgt the target attitude relative to the own NED (above).
     c_los_from_ned = np.empty((3, 3))
@@ -159,25 +184,39 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
     for i in range(3):
         for j in range(3):
             c_los_from_ned[i, j] = c_lb[i, 0] * c_own[0, j] + c_lb[i, 1] * c_own[1, j] + c_lb[i, 2] * c_own[2, j]
-    out[20:24] = quat_from_dcm(mat_mul_t3(c_tgt, c_los_from_ned))
-    out[24:27] = r
-    out[27:30] = v_rel
-    ok = rng > 0.0
-    for i in range(_N_GEO - 1):
-        if not math.isfinite(out[i]):
-            ok = False
-    out[_N_GEO - 1] = 1.0 if ok else 0.0
-    return out
+    q = quat_from_dcm(mat_mul_t3(c_tgt, c_los_from_ned))
+    for i in range(3):
+        g.los_body[i] = u_b[i]
+        g.los_ned[i] = u_n[i]
+        g.los_rate_ned[i] = w_n[i]
+        g.los_rate_body[i] = w_b[i]
+        g.relative_position_ned[i] = r[i]
+        g.relative_velocity_ned[i] = v_rel[i]
+    for i in range(4):
+        g.quat_target_from_los[i] = q[i]
+    g.range = rng
+    g.range_rate = rdot
+    g.azimuth = az
+    g.elevation = el
+    g.azimuth_rate = az_rate
+    g.elevation_rate = el_rate
+    g.aspect_ata[0] = aspect
+    g.aspect_ata[1] = ata
+    return (rng > 0.0 and _finite3(u_b) and _finite3(u_n) and math.isfinite(rng) and math.isfinite(rdot)
+            and _finite3(w_n) and _finite3(w_b) and math.isfinite(az) and math.isfinite(el)
+            and math.isfinite(az_rate) and math.isfinite(el_rate) and math.isfinite(aspect)
+            and math.isfinite(ata) and math.isfinite(q[0]) and _finite3(q[1:]) and _finite3(r)
+            and _finite3(v_rel))
 
 
 @njit(cache=True)
-def dcm_target_from_own_body_nb(geo: np.ndarray) -> np.ndarray:
-    """Passive DCM own body -> target body from a :func:`relative_geometry_nb` vector.
+def dcm_target_from_own_body_nb(g) -> np.ndarray:
+    """Passive DCM own body -> target body from a :data:`GEOMETRY` record ``g``.
 
     ``dcm_target_from_los @ dcm_los_from_body``: the target's attitude relative to the own body,
     each relative to its own local NED (what the target model must show).
     """
-    return mat_mul3(dcm_from_quat(geo[20:24]), _los_dcm(geo[14], geo[15]))
+    return mat_mul3(dcm_from_quat(g.quat_target_from_los), _los_dcm(g.azimuth, g.elevation))
 
 
 @dataclass
@@ -253,18 +292,22 @@ def relative_geometry(own, target) -> RelativeGeometry:
     if own.t != target.t and abs(own.t - target.t) > 1e-9 * max(1.0, abs(own.t)):
         raise DualdomeInputError(f"target: state at t = {target.t!r} s, own at t = {own.t!r} s; "
                                  "step both vehicles together")
-    g = relative_geometry_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
-                             own.eye_body, target.position_ecef, target.velocity_ecef,
-                             target.quat_body_from_ned)
-    s = g.tolist()
-    if s[30] != 1.0:
-        if s[6] == 0.0:
+    buf = GEOMETRY.empty()
+    ok = relative_geometry_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
+                              own.eye_body, target.position_ecef, target.velocity_ecef,
+                              target.quat_body_from_ned, buf[0])
+    g = buf[0]
+    if not ok:
+        if g["range"] == 0.0:
             raise DualdomeInputError(f"target: no line of sight from {own.name!r} to {target.name!r} "
                                      "(range 0 m)")
         raise DualdomeInputError(f"target: non-finite geometry from {own.name!r} to {target.name!r} "
                                  f"at t = {own.t!r} s: a state holds NaN or inf")
-    return RelativeGeometry(own.t, own.name, target.name, g[0:3], g[3:6], s[6], s[7], g[8:11], g[11:14],
-                            s[14], s[15], s[16], s[17], s[18], s[19], g[20:24], g[24:27], g[27:30])
+    return RelativeGeometry(own.t, own.name, target.name, g["los_body"], g["los_ned"], float(g["range"]),
+                            float(g["range_rate"]), g["los_rate_ned"], g["los_rate_body"], float(g["azimuth"]),
+                            float(g["elevation"]), float(g["azimuth_rate"]), float(g["elevation_rate"]),
+                            float(g["aspect_ata"][0]), float(g["aspect_ata"][1]), g["quat_target_from_los"],
+                            g["relative_position_ned"], g["relative_velocity_ned"])
 
 
 def geometry_pair(a, b) -> tuple[RelativeGeometry, RelativeGeometry]:

@@ -28,7 +28,7 @@ from wgs84_oracle import (A, E2, INV_F, ecef, euler_from_body_from_ned, geodetic
                           ned_from_body, radii, transport_rate)
 
 from dualdome.frames import dcm_from_quat  # noqa: E402
-from dualdome.geometry import dcm_target_from_own_body_nb, relative_geometry, relative_geometry_nb  # noqa: E402
+from dualdome.geometry import GEOMETRY, dcm_target_from_own_body_nb, relative_geometry, relative_geometry_nb  # noqa: E402
 from dualdome.units import FOOT  # noqa: E402
 from dualdome.vehicle.earth import (WGS84_A, WGS84_E2, dcm_ned_from_ecef_nb, ecef_from_geodetic_nb,  # noqa: E402
                                     geodetic_from_ecef_nb)
@@ -82,9 +82,10 @@ def check(own_state, tgt_state, own, tgt, worst):
     for k in range(3):
         worst[k] = max(worst[k], e[k])
     # The target attitude the model gimbals show (the station's dcm_target_from_own_body_nb).
-    geo = relative_geometry_nb(own_state.position_ecef, own_state.velocity_ecef, own_state.quat_body_from_ned,
-                               own_state.omega_body, own_state.eye_body, tgt_state.position_ecef,
-                               tgt_state.velocity_ecef, tgt_state.quat_body_from_ned)
+    geo = GEOMETRY.empty()[0]
+    relative_geometry_nb(own_state.position_ecef, own_state.velocity_ecef, own_state.quat_body_from_ned,
+                         own_state.omega_body, own_state.eye_body, tgt_state.position_ecef,
+                         tgt_state.velocity_ecef, tgt_state.quat_body_from_ned, geo)
     d = dcm_target_from_own_body_nb(geo) @ target_from_own_body(own, tgt).T
     assert math.acos(min(1.0, 0.5 * (np.trace(d) - 1.0))) < 1e-7      # (acos near 1: 1e-8 resolution)
     np.testing.assert_allclose(d, np.eye(3), atol=1e-12)
@@ -292,8 +293,9 @@ def test_flat_mapping_line_of_sight_error_is_the_earths_curvature():
     true_relative = target_from_own_body(ta, tb)
     tilt = math.acos(min(1.0, 0.5 * (np.trace(true_relative) - 1.0)))
     assert tilt == pytest.approx(d / (r_m + h), rel=0.01)
-    geo = relative_geometry_nb(sa.position_ecef, sa.velocity_ecef, sa.quat_body_from_ned, sa.omega_body,
-                               sa.eye_body, sb.position_ecef, sb.velocity_ecef, sb.quat_body_from_ned)
+    geo = GEOMETRY.empty()[0]
+    relative_geometry_nb(sa.position_ecef, sa.velocity_ecef, sa.quat_body_from_ned, sa.omega_body,
+                         sa.eye_body, sb.position_ecef, sb.velocity_ecef, sb.quat_body_from_ned, geo)
     np.testing.assert_allclose(dcm_target_from_own_body_nb(geo), true_relative, atol=1e-12)
 
 

@@ -46,7 +46,7 @@ from numba import njit
 
 from ..errors import DualdomeInputError, NonFiniteError, require_in_range, require_positive
 from ..frames import dcm_from_quat, mat_t_vec3, mat_vec3
-from ..geometry import dcm_target_from_own_body_nb, relative_geometry_nb
+from ..geometry import GEOMETRY, dcm_target_from_own_body_nb, relative_geometry_nb
 from ..gimbal.drive_laws import alpha_rate_for_attitude_nb, direction_tiebreak_nb, make_law
 from ..gimbal.dynamics import inverse_dynamics_nb
 from ..gimbal.kinematics import (LOCK_MARGIN_COS, dcm_transparency_from_mount_nb, gimbal_accelerations_nb,
@@ -62,9 +62,9 @@ from ..interface.target import P_CAMERA_FOCAL_MAX, P_CAMERA_RATIO, P_MAG_MAX, Ta
 from ..facility.lenses import TargetImageChain
 from ..paper_tables import OFFSET_BETA
 from ..vehicle.state import VehicleState
-from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, LOS_BODY,
-                       RANGE, RANGE_RATE, SES_ACCELS, SES_ANGLES, SES_COMMANDED_ANGLES, SES_COMMANDED_RATES,
-                       SES_RATES, SES_TORQUES, station_path)
+from ..records import ALL_FINITE, Field, Record, first_nonfinite_nb
+from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, SES_ACCELS,
+                       SES_ANGLES, SES_COMMANDED_ANGLES, SES_COMMANDED_RATES, SES_RATES, SES_TORQUES, station_path)
 from .recorder import Channel
 
 SERVO_SOURCE = "servo data file (data/ses_servos.toml)"
@@ -75,20 +75,21 @@ SERVO_SOURCE = "servo data file (data/ses_servos.toml)"
 def interface_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
                        other_vel, other_q, alpha, alpha_dot_prev, dt, phi_prev, psi_prev, has_prev,
                        law, gain, cone, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, beta,
-                       screen_radius, transparency_radius, separation):
+                       screen_radius, transparency_radius, separation, g):
     """One frame of the station's interface computing.
 
     ``own_pos``, ``own_vel``, ``other_pos``, ``other_vel``: ECEF positions (m) and Earth-relative
-    ECEF velocities (m/s) of the CGs (:func:`dualdome.geometry.relative_geometry_nb`).
+    ECEF velocities (m/s) of the CGs (:func:`dualdome.geometry.relative_geometry_nb`); ``g``:
+    the record the geometry is written into (the frame record holds the GEOMETRY fields).
 
-    Returns ``(geometry, ses, accels, alpha_dot, los_dot)``: the vector of
-    :func:`dualdome.geometry.relative_geometry_nb`, the vector of
+    Returns ``(line_of_sight, ses, accels, alpha_dot, los_dot)``: whether the geometry is
+    finite with a nonzero range, the vector of
     :func:`dualdome.interface.sky_earth.sky_earth_commands_nb`, the commanded gimbal
     accelerations (rad/s^2), the new fourth-axis rate (rad/s) and d(unit LOS)/dt in body axes
     (1/s). ``alpha`` is the fourth-axis angle already advanced to this frame; the drive law
     is evaluated at it and the sky-Earth commands use the rate it gives.
     """
-    geo = relative_geometry_nb(own_pos, own_vel, own_q, own_omega, own_eye, other_pos, other_vel, other_q)
+    ok = relative_geometry_nb(own_pos, own_vel, own_q, own_omega, own_eye, other_pos, other_vel, other_q, g)
     c_bn = dcm_from_quat(own_q)
     c = dcm_transparency_from_mount_nb(c_bn, dcm_body_from_mount, dcm_t_from_ned)
     inner = inner_angles_nb(c, alpha, beta, phi_prev, psi_prev, has_prev)
@@ -101,12 +102,12 @@ def interface_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_ey
     omega_dot_t = -mat_vec3(c, mat_t_vec3(dcm_body_from_mount, own_omega_dot))
     alpha_ddot = (alpha_dot - alpha_dot_prev) / dt if dt > 0.0 else 0.0
     accels = gimbal_accelerations_nb(ses[0:4], ses[4:8], omega_dot_t, alpha_ddot, beta)[:4]
-    w, u = geo[11:14], geo[0:3]
+    w, u = g.los_rate_body, g.los_body
     los_dot = np.empty(3)
     los_dot[0] = w[1] * u[2] - w[2] * u[1]
     los_dot[1] = w[2] * u[0] - w[0] * u[2]
     los_dot[2] = w[0] * u[1] - w[1] * u[0]
-    return geo, ses, accels, alpha_dot, los_dot
+    return ok, ses, accels, alpha_dot, los_dot
 
 
 # Persistent interface-computing memory of a station (one float array, kept between frames).
@@ -119,88 +120,107 @@ P_LAW, P_GAIN, P_CONE, P_BETA, P_SCREEN_RADIUS, P_TRANSPARENCY_RADIUS, P_SEPARAT
     P_HW_DT, P_SUBSTEPS = range(10)
 N_PARAMS = 10
 
-# Layout of the flat array one frame fills (every recorded station value but the cockpit's).
-F_SES_ANGLES = slice(0, 4)        # commanded sky-Earth gimbal angles, rad
-F_SES_RATES = slice(4, 8)         # commanded rates, rad/s
-F_COS_THETA = 8
-F_SES_ACCELS = slice(9, 13)       # commanded accelerations, rad/s^2
-F_IDEAL_POS = slice(13, 18)       # commanded lamp (3, m) and mirror (2, rad) positions
-F_IDEAL_RATE = slice(18, 23)      # their rates
-F_LAMP_COMMANDED = slice(13, 16)
-F_MIRROR_COMMANDED = slice(16, 18)
-F_MODEL = slice(23, 27)           # target model gimbal angles, rad
-F_ZOOM = slice(27, 29)            # camera, projector zoom
-F_FOCUS = 29                      # m
-F_THROW = 30                      # m
-F_RANGE_FLAGS = slice(31, 33)     # range clamped, zoom limited (1.0 / 0.0)
-F_GEO = 33                        # relative_geometry_nb's vector, 31 values
-F_LOS_BODY = slice(F_GEO, F_GEO + 3)
-F_LOS_NED = slice(F_GEO + 3, F_GEO + 6)
-F_RANGE = F_GEO + 6
-F_RANGE_RATE = F_GEO + 7
-F_ASPECT = slice(F_GEO + 18, F_GEO + 20)
-F_HW = 64                         # actual hardware state: the first 20 values of the SES state
-F_ANGLES = slice(64, 68)
-F_RATES = slice(68, 72)
-F_TORQUES = slice(72, 76)
-F_ACCELS = slice(76, 80)
-F_FLAGS = slice(80, 84)
-F_ERRORS = slice(84, 88)          # commanded minus actual angles, rad
-F_LAMP = slice(88, 91)            # actual lamp-drive position, m
-F_MIRROR = slice(91, 93)          # actual mirror angles, rad
-F_V0 = slice(93, 96)
-F_B = slice(96, 99)
-F_DELTA = slice(99, 102)          # rotation vector V0 -> B, rad
-F_TIEBREAK = 102                  # 1.0: the drive law's direction came from its phi = 0 tie-break
-F_DIFFERENCES = slice(103, 106)   # component differences B - V0 (the paper's Delta X, Y, Z)
-F_LOCK = 106                      # 1.0: |cos theta| of the commands within the lock margin
-N_FRAME = 107
+# One frame of a station: every recorded value but the cockpit's, and what the next frame's
+# hardware needs (the commands sent at its start). Declared once: the log channels, the
+# values by path and the names in the non-finite check come from here. The float fields are
+# in the order the frame is computed, so the first non-finite one names where it began.
+_LAMP = ("x", "y", "z")
+_MIRROR = ("azimuth", "elevation")
+FRAME_COMMANDS = [
+    Field("ses_commanded_angles", (4,), "rad", "gimbal", "commanded sky-Earth gimbal angles", GIMBALS,
+          path=SES_COMMANDED_ANGLES, logged=True),
+    Field("ses_commanded_rates", (4,), "rad/s", "gimbal", "commanded gimbal rates", GIMBALS,
+          path=SES_COMMANDED_RATES, logged=True),
+    Field("cos_theta", (), "1", "", "cos(theta) of the commanded angles (0 at gimbal lock)",
+          path="ses/cos_theta", logged=True),
+    Field("ses_commanded_accels", (4,), "rad/s^2", "gimbal", "commanded gimbal accelerations", GIMBALS,
+          path="ses/commanded_accels"),
+    Field("lamp_commanded", (3,), "m", "transparency", "commanded lamp-drive carriage position", _LAMP,
+          path="ses/commanded_lamp", logged=True),
+    Field("mirror_commanded", (2,), "rad", "mirror", "commanded target mirror beam angles", _MIRROR,
+          path="target/commanded_mirror", logged=True),
+    Field("lamp_commanded_rate", (3,), "m/s", "transparency", "commanded lamp-drive carriage rate", _LAMP,
+          path="ses/commanded_lamp_rate"),
+    Field("mirror_commanded_rate", (2,), "rad/s", "mirror", "commanded target mirror beam rates", _MIRROR,
+          path="target/commanded_mirror_rate"),
+    Field("model_angles", (4,), "rad", "gimbal", "target model gimbal angles", GIMBALS,
+          path="target/model_angles", logged=True),
+    Field("zoom", (2,), "1", "", "camera and projector zoom (focal / shortest focal)", ("camera", "projector"),
+          path="target/zoom", logged=True),
+    Field("focus_extension", (), "m", "", "projector focus extension (CRT-to-lens beyond the focal length)",
+          path="target/focus_extension", logged=True),
+    Field("throw", (), "m", "", "projector lens -> screen throw distance along the beam", path="target/throw",
+          logged=True),
+    Field("range_flags", (2,), "1", "", "range clamped to 300-45,000 ft; projector zoom at a stop",
+          ("range_clamped", "zoom_limited"), "i1", path="target/flags", logged=True),
+    Field("drive_tiebreak", (), "1", "", "1: the fourth-axis law commanded a nonzero rate whose sign came "
+          "from its sin(phi) = 0 tie-break (|sin phi| <= 1e-12), not from sin(phi)", dtype="i1",
+          path=DRIVE_TIEBREAK, logged=True),
+    Field("lock_flag", (), "1", "", f"1: commanded angles within the lock margin, |cos theta| < "
+          f"{LOCK_MARGIN_COS:g} (rates from the regularised, bounded inverse)", dtype="i1",
+          path="ses/lock_flag", logged=True),
+]
+FRAME_HARDWARE = [
+    Field("ses_angles", (4,), "rad", "gimbal", "actual gimbal angles", GIMBALS, path=SES_ANGLES, logged=True),
+    Field("ses_rates", (4,), "rad/s", "gimbal", "actual gimbal rates", GIMBALS, path=SES_RATES, logged=True),
+    Field("ses_torques", (4,), "N m", "gimbal", "sky-Earth drive torque", GIMBALS, path=SES_TORQUES,
+          logged=True),
+    Field("ses_accels", (4,), "rad/s^2", "gimbal", "actual gimbal accelerations", GIMBALS, path=SES_ACCELS,
+          logged=True),
+    Field("ses_limit_flags", (4,), "1", "gimbal", "limit flags: 1 stall torque, 2 slew curve, 3 both",
+          GIMBALS, "i1", path="ses/limit_flags", logged=True),
+    Field("tracking_errors", (4,), "rad", "gimbal", "tracking error: command minus actual angle", GIMBALS,
+          path="ses/tracking_errors", logged=True),
+    Field("lamp", (3,), "m", "transparency", "actual lamp-drive carriage position", _LAMP, path="ses/lamp",
+          logged=True),
+    Field("mirror", (2,), "rad", "mirror", "actual target mirror beam angles", _MIRROR, path="target/mirror",
+          logged=True),
+    Field("v0", (3,), "1", "sphere", "horizon-scene ray V0 from the eye (unit)", _LAMP, path="display/v0",
+          logged=True),
+    Field("b", (3,), "1", "sphere", "target-image ray B from the eye (unit)", _LAMP, path="display/b",
+          logged=True),
+    Field("delta_rotation", (3,), "rad", "sphere", "rotation vector of the smallest rotation taking the "
+          "horizon ray V0 into the target-image ray B (its norm: the total separation)", DELTA_COMPONENTS,
+          path=DELTA_ROTATION, logged=True),
+    Field("delta_components", (3,), "rad", "sphere", "the paper's Delta X, Y, Z (Sec. 8.3): component "
+          "differences B - V0 of the unit target-image and horizon rays (dimensionless; an angle in rad to "
+          "first order)", DELTA_COMPONENTS, path=DELTA_DIFFERENCES, logged=True),
+]
+FRAME = Record("station_frame", FRAME_COMMANDS + list(GEOMETRY.fields) + FRAME_HARDWARE)
 
-# What station_frame_nb returns besides the index of the first non-finite value in ``out``.
-FRAME_OK = -1
+# What station_frame_nb returns besides the index of the first non-finite float word of the frame.
+FRAME_OK = ALL_FINITE
 FRAME_NO_LINE_OF_SIGHT = -2
-
-
-@njit(cache=True)
-def first_nonfinite_nb(out: np.ndarray) -> int:
-    """Index of the first NaN or infinite value of ``out``, or ``FRAME_OK`` (-1) if none."""
-    for i in range(out.shape[0]):
-        if not math.isfinite(out[i]):
-            return i
-    return FRAME_OK
 
 
 @njit(cache=True)
 def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                       other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, out) -> bool:
-    """The station's interface computing for one frame: the commands part of ``out`` (``F_*``).
+                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, frame) -> bool:
+    """The station's interface computing for one frame: the commands and geometry of ``frame[0]``.
 
     Advances alpha by ``mem[M_ALPHA_DOT] * dt``, then runs :func:`interface_frame_nb` and
     :func:`dualdome.interface.target.target_commands_nb`, updating the continuity memory
     ``mem`` (layout ``M_*``). Returns False (and leaves the commands unset) when there is no
-    line of sight: the geometry is in ``out[F_GEO:]`` for the caller's message.
+    line of sight: the geometry is in the frame for the caller's message.
     """
+    f = frame[0]
     alpha = mem[M_ALPHA] + mem[M_ALPHA_DOT] * dt          # alpha integrated at the frame step
     mem[M_ALPHA] = alpha
-    geo, ses, accels, alpha_dot, los_dot = interface_frame_nb(
+    ok, ses, accels, alpha_dot, los_dot = interface_frame_nb(
         own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel, other_q,
         alpha, mem[M_ALPHA_DOT], dt, mem[M_PHI], mem[M_PSI], mem[M_HAS_INNER] != 0.0, int(par[P_LAW]),
         par[P_GAIN], par[P_CONE], gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, par[P_BETA],
-        par[P_SCREEN_RADIUS], par[P_TRANSPARENCY_RADIUS], par[P_SEPARATION])
-    finite = True
-    for i in range(geo.shape[0]):
-        out[F_GEO + i] = geo[i]
-        finite = finite and math.isfinite(geo[i])
-    if not (geo[6] > 0.0 and finite):
+        par[P_SCREEN_RADIUS], par[P_TRANSPARENCY_RADIUS], par[P_SEPARATION], f)
+    if not ok:
         return False
     mem[M_ALPHA_DOT] = alpha_dot
     # ses[1], ses[2] are the phi, theta the law was evaluated at (same alpha, same resolution).
-    out[F_TIEBREAK] = 1.0 if alpha_dot != 0.0 and direction_tiebreak_nb(ses[2], ses[1]) else 0.0
+    f.drive_tiebreak = 1 if alpha_dot != 0.0 and direction_tiebreak_nb(ses[2], ses[1]) else 0
     mem[M_PHI] = ses[1]
     mem[M_PSI] = ses[3]
     mem[M_HAS_INNER] = 1.0
-    tgt = target_commands_nb(geo[0:3], los_dot, geo[6], dcm_target_from_own_body_nb(geo),
+    tgt = target_commands_nb(f.los_body, los_dot, f.range, dcm_target_from_own_body_nb(f),
                              mem[M_AZIMUTH], mem[M_HAS_AZIMUTH] != 0.0, 0.0, False, mem[M_MODEL_PHI],
                              mem[M_MODEL_PSI], mem[M_HAS_MODEL] != 0.0, mirror_centre, dcm_sphere_from_q,
                              par[P_LENS_TO_MIRROR], par[P_SCREEN_RADIUS], chain, dcm_k_from_model_mount)
@@ -209,89 +229,107 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
     mem[M_MODEL_PHI] = tgt[7]
     mem[M_MODEL_PSI] = tgt[9]
     mem[M_HAS_MODEL] = 1.0
-    for i in range(9):
-        out[i] = ses[i]                   # angles, rates, cos theta
     for i in range(4):
-        out[9 + i] = accels[i]
-        out[23 + i] = tgt[6 + i]          # model gimbal
+        f.ses_commanded_angles[i] = ses[i]
+        f.ses_commanded_rates[i] = ses[4 + i]
+        f.ses_commanded_accels[i] = accels[i]
+        f.model_angles[i] = tgt[6 + i]
+    f.cos_theta = ses[8]
     for i in range(3):
-        out[13 + i] = ses[9 + i]          # lamp position and rate
-        out[18 + i] = ses[12 + i]
+        f.lamp_commanded[i] = ses[9 + i]
+        f.lamp_commanded_rate[i] = ses[12 + i]
     for i in range(2):
-        out[16 + i] = tgt[i]              # mirror angles and rates
-        out[21 + i] = tgt[2 + i]
+        f.mirror_commanded[i] = tgt[i]
+        f.mirror_commanded_rate[i] = tgt[2 + i]
     # Zooms and focus as TargetInterface.compute_unchecked reports them.
     f_c, f_p, throw, focus = tgt[10], tgt[11], tgt[4], tgt[12]
     m = throw / (f_p + focus)
-    out[27] = f_c / (chain[P_CAMERA_FOCAL_MAX] / chain[P_CAMERA_RATIO])
-    out[28] = chain[P_MAG_MAX] / m
-    out[F_FOCUS] = focus
-    out[F_THROW] = throw
-    out[31] = tgt[14]
-    out[32] = tgt[15]
-    out[F_LOCK] = 1.0 if abs(ses[8]) < LOCK_MARGIN_COS else 0.0
+    f.zoom[0] = f_c / (chain[P_CAMERA_FOCAL_MAX] / chain[P_CAMERA_RATIO])
+    f.zoom[1] = chain[P_MAG_MAX] / m
+    f.focus_extension = focus
+    f.throw = throw
+    f.range_flags[0] = 1 if tgt[14] != 0.0 else 0
+    f.range_flags[1] = 1 if tgt[15] != 0.0 else 0
+    f.lock_flag = 1 if abs(ses[8]) < LOCK_MARGIN_COS else 0
     return True
 
 
 @njit(cache=True)
 def optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, eye, out) -> None:
-    """The hardware part of ``out`` (``F_HW`` on) from the hardware state and this frame's commands.
+                    mirror_centre, dcm_sphere_from_q, eye, frame) -> None:
+    """The hardware part of ``frame[0]`` from the hardware state and this frame's commands.
 
     The optics (:func:`dualdome.hardware.optics.projection_errors_nb`) trace the actual
     gimbal angles, lamp position and mirror angles toward this frame's line of sight, and
     see V0 and B from ``eye`` (m, sphere axes: where the buffet mechanism put the pilot's eye).
     """
+    f = frame[0]
     angles = ses[0:4].copy()
     lamp = ideal_state[0:3, 0].copy()
     mirror = ideal_state[3:5, 0].copy()
-    optics = projection_errors_nb(angles, lamp, mirror, out[F_GEO + 3:F_GEO + 6], eye, gimbal_centre,
+    optics = projection_errors_nb(angles, lamp, mirror, f.los_ned.copy(), eye, gimbal_centre,
                                   dcm_body_from_mount, dcm_t_from_ned, par[P_BETA],
                                   par[P_TRANSPARENCY_RADIUS], par[P_SEPARATION], mirror_centre,
                                   dcm_sphere_from_q, par[P_LENS_TO_MIRROR], par[P_SCREEN_RADIUS])
-    for i in range(20):
-        out[F_HW + i] = ses[i]
     for i in range(4):
-        out[84 + i] = out[i] - angles[i]
+        f.ses_angles[i] = ses[i]
+        f.ses_rates[i] = ses[4 + i]
+        f.ses_torques[i] = ses[8 + i]
+        f.ses_accels[i] = ses[12 + i]
+        f.ses_limit_flags[i] = np.int8(ses[16 + i])
+        f.tracking_errors[i] = f.ses_commanded_angles[i] - angles[i]
     for i in range(3):
-        out[88 + i] = lamp[i]
-        out[93 + i] = optics[0, i]
-        out[96 + i] = optics[1, i]
-        out[99 + i] = optics[2, i]
-        out[103 + i] = optics[3, i]
+        f.lamp[i] = lamp[i]
+        f.v0[i] = optics[0, i]
+        f.b[i] = optics[1, i]
+        f.delta_rotation[i] = optics[2, i]
+        f.delta_components[i] = optics[3, i]
     for i in range(2):
-        out[91 + i] = mirror[i]
+        f.mirror[i] = mirror[i]
 
 
 @njit(cache=True)
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                      other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, ses, ses_params,
-                     ideal_state, ideal_ad, ideal_b0, ideal_b1, start, eye, out) -> int:
-    """One whole frame with the hardware servo models: commands, hardware, optics, into ``out``.
+                     ideal_state, ideal_ad, ideal_b0, ideal_b1, start, eye, frame, words, n_float) -> int:
+    """One whole frame with the hardware servo models: commands, hardware, optics, into ``frame[0]``.
 
-    ``start`` is the previous frame's array (its commands were sent at the start of this
-    frame and ramp at their rates within it; the rate commands are clipped to the drives'
-    slew rates); ``ses`` (SES state) and ``ideal_state`` (lamp and mirror servos, (5, 2))
-    are advanced in place; ``eye`` (m, sphere axes) is the pilot's eye at the frame's end,
-    seen from by the optics. Returns ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but
-    the geometry and alpha moved); or the index of the first non-finite value of ``out`` (one
-    isfinite pass over commands, hardware state and optics).
+    ``start`` is the previous frame (its commands were sent at the start of this frame and
+    ramp at their rates within it; the rate commands are clipped to the drives' slew rates);
+    ``ses`` (SES state) and ``ideal_state`` (lamp and mirror servos, (5, 2)) are advanced in
+    place; ``eye`` (m, sphere axes) is the pilot's eye at the frame's end, seen from by the
+    optics. ``words`` is ``frame`` seen as float64 words, the first ``n_float`` of which hold
+    its float fields. Returns ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the
+    geometry and alpha moved); or the index of the first non-finite word (one isfinite pass
+    over commands, geometry, hardware state and optics).
     """
     if not commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
                              other_vel, other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount,
                              dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount,
-                             out):
+                             frame):
         return FRAME_NO_LINE_OF_SIGHT
-    commands = start[0:8].copy()
-    commands[4:8] = slew_limited_rates_nb(start[4:8], ses_params)
+    s = start[0]
+    commands = np.empty(8)
+    for i in range(4):
+        commands[i] = s.ses_commanded_angles[i]
+        commands[4 + i] = s.ses_commanded_rates[i]
+    commands[4:8] = slew_limited_rates_nb(commands[4:8], ses_params)
     new_ses = ses_frame_nb(ses, commands, ses_params, par[P_HW_DT], int(par[P_SUBSTEPS]))
     ses[:] = new_ses
-    new_ideal = ideal_servo_step_nb(ideal_state, start[13:18], start[18:23], ideal_ad, ideal_b0, ideal_b1)
+    position = np.empty(5)
+    rate = np.empty(5)
+    for i in range(3):
+        position[i] = s.lamp_commanded[i]
+        rate[i] = s.lamp_commanded_rate[i]
+    for i in range(2):
+        position[3 + i] = s.mirror_commanded[i]
+        rate[3 + i] = s.mirror_commanded_rate[i]
+    new_ideal = ideal_servo_step_nb(ideal_state, position, rate, ideal_ad, ideal_b0, ideal_b1)
     ideal_state[:, :] = new_ideal
     optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, eye, out)
-    return first_nonfinite_nb(out)
+                    mirror_centre, dcm_sphere_from_q, eye, frame)
+    return first_nonfinite_nb(words, n_float)
 
 
 class DomeStation:
@@ -371,63 +409,30 @@ class DomeStation:
                               g.transparency_radius, g.separation, tg.lens_to_mirror, self.hw_dt,
                               self.substeps], dtype=float)
         self._mem = np.zeros(N_MEMORY)
-        self._paths = {k: station_path(name, k) for k in _CHANNEL_NAMES}
+        self._paths = {k: station_path(name, k) for k in _COCKPIT_CHANNELS}
+        self._read_frame = FRAME.reader(name)
 
     # ------------------------------------------------------------------ channels
 
     def channels(self) -> list[Channel]:
         """Every channel this station records (full log paths)."""
-        p = self._paths
         slew = tuple(d.slew_rate for d in self.ses_params.drives)
         stall = tuple(d.stall_torque for d in self.ses_params.drives)
         how = "every drive on its command (perfect servos)" if self.perfect else \
             "rate-augmented servos on the coupled gimbal dynamics"
         torque_note = "inverse dynamics: torque needed to follow exactly" if self.perfect else "drive torque"
-        return [
-            Channel(p[SES_COMMANDED_ANGLES], (4,), "rad", "gimbal", "commanded sky-Earth gimbal angles", GIMBALS),
-            Channel(p[SES_COMMANDED_RATES], (4,), "rad/s", "gimbal", "commanded gimbal rates", GIMBALS, slew,
-                    SERVO_SOURCE + ", slew rates"),
-            Channel(p[SES_ANGLES], (4,), "rad", "gimbal", f"actual gimbal angles ({how})", GIMBALS),
-            Channel(p[SES_RATES], (4,), "rad/s", "gimbal", "actual gimbal rates", GIMBALS, slew,
-                    SERVO_SOURCE + ", slew rates"),
-            Channel(p[SES_ACCELS], (4,), "rad/s^2", "gimbal", "actual gimbal accelerations", GIMBALS),
-            Channel(p[SES_TORQUES], (4,), "N m", "gimbal", f"sky-Earth {torque_note}", GIMBALS, stall,
-                    SERVO_SOURCE + ", stall torques"),
-            Channel(p[SES_ERRORS], (4,), "rad", "gimbal", "tracking error: command minus actual angle", GIMBALS),
-            Channel(p[SES_FLAGS], (4,), "1", "gimbal", "limit flags: 1 stall torque, 2 slew curve, 3 both",
-                    GIMBALS, dtype="i1"),
-            Channel(p[SES_COS_THETA], (), "1", "", "cos(theta) of the commanded angles (0 at gimbal lock)"),
-            Channel(p[SES_LOCK_FLAG], (), "1", "", f"1: commanded angles within the lock margin, |cos theta| < "
-                    f"{LOCK_MARGIN_COS:g} (rates from the regularised, bounded inverse)", dtype="i1",
-                    extra={"lock_margin_cos": LOCK_MARGIN_COS}),
-            Channel(p[LAMP_COMMANDED], (3,), "m", "transparency", "commanded lamp-drive carriage position",
-                    ("x", "y", "z")),
-            Channel(p[LAMP], (3,), "m", "transparency", "actual lamp-drive carriage position", ("x", "y", "z")),
-            Channel(p[MIRROR_COMMANDED], (2,), "rad", "mirror", "commanded target mirror beam angles",
-                    ("azimuth", "elevation")),
-            Channel(p[MIRROR], (2,), "rad", "mirror", "actual target mirror beam angles", ("azimuth", "elevation")),
-            Channel(p[MODEL_ANGLES], (4,), "rad", "gimbal", "target model gimbal angles", GIMBALS),
-            Channel(p[ZOOM], (2,), "1", "", "camera and projector zoom (focal / shortest focal)",
-                    ("camera", "projector")),
-            Channel(p[FOCUS], (), "m", "", "projector focus extension (CRT-to-lens beyond the focal length)"),
-            Channel(p[THROW], (), "m", "", "projector lens -> screen throw distance along the beam"),
-            Channel(p[RANGE_FLAGS], (2,), "1", "", "range clamped to 300-45,000 ft; projector zoom at a stop",
-                    ("range_clamped", "zoom_limited"), dtype="i1"),
-            Channel(p[DELTA_DIFFERENCES], (3,), "rad", "sphere",
-                    "the paper's Delta X, Y, Z (Sec. 8.3): component differences B - V0 of the unit target-image "
-                    "and horizon rays (dimensionless; an angle in rad to first order)", DELTA_COMPONENTS),
-            Channel(p[DELTA_ROTATION], (3,), "rad", "sphere",
-                    "rotation vector of the smallest rotation taking the horizon ray V0 into the target-image "
-                    "ray B (its norm: the total separation)", DELTA_COMPONENTS),
-            Channel(p[DRIVE_TIEBREAK], (), "1", "", "1: the fourth-axis law commanded a nonzero rate whose sign "
-                    "came from its sin(phi) = 0 tie-break (|sin phi| <= 1e-12), not from sin(phi)", dtype="i1"),
-            Channel(p[V0], (3,), "1", "sphere", "horizon-scene ray V0 from the eye (unit)", ("x", "y", "z")),
-            Channel(p[B], (3,), "1", "sphere", "target-image ray B from the eye (unit)", ("x", "y", "z")),
-            Channel(p[LOS_BODY], (3,), "1", "body", "unit line of sight from the eye to the other aircraft",
-                    ("x", "y", "z")),
-            Channel(p[RANGE], (), "m", "", "range from the eye to the other aircraft's CG"),
-            Channel(p[RANGE_RATE], (), "m/s", "", "range rate (negative closing)"),
-            Channel(p[ASPECT], (2,), "rad", "", "aspect and antenna train angles", ("aspect", "antenna_train")),
+        slew_limit = {"limit": slew, "limit_source": SERVO_SOURCE + ", slew rates"}
+        # What the frame's declaration cannot know: limits from the servo file, the servo mode.
+        overrides = {
+            "ses_commanded_rates": slew_limit,
+            "ses_angles": {"description": f"actual gimbal angles ({how})"},
+            "ses_rates": slew_limit,
+            "ses_torques": {"description": f"sky-Earth {torque_note}", "limit": stall,
+                            "limit_source": SERVO_SOURCE + ", stall torques"},
+            "lock_flag": {"extra": {"lock_margin_cos": LOCK_MARGIN_COS}},
+        }
+        p = self._paths
+        return [Channel(path, **kw) for path, kw in FRAME.channels(self.name, overrides)] + [
             Channel(p[COCKPIT_AI], (3,), "rad", "gimbal", "attitude-indicator gimbal angles (continuous)",
                     ("roll", "pitch", "azimuth")),
             Channel(p[COCKPIT_AIRSPEED], (), "m/s", "", "airspeed indicator: calibrated airspeed"),
@@ -464,7 +469,7 @@ class DomeStation:
         self.cockpit.g_meter.reset()
         self._eye = self.buffet_eye.reset()
         self._buffet_accel = 0.0
-        out = self._commands(own, other, 0.0)
+        frame = self._commands(own, other, 0.0)
         self._ses = np.zeros(self._state_size)
         self._ideal_state = np.empty((5, 2))
         g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
@@ -474,9 +479,9 @@ class DomeStation:
                             tg.mirror_centre, tg.dcm_sphere_from_q, ti._chain_array,
                             ti.chain.dcm_k_from_model_mount, self._ses, self._params, self._ideal_state,
                             *self._ideal)
-        self._hardware_on_commands(out)
-        self._check_finite(first_nonfinite_nb(out), own)
-        return self._finish(out, own)
+        self._hardware_on_commands(frame)
+        self._check_finite(first_nonfinite_nb(frame.view(np.float64), FRAME.float_words), own)
+        return self._finish(frame, own)
 
     def step(self, own: VehicleState, other: VehicleState, dt: float) -> dict:
         """Advance the hardware over one frame, then make the commands for the next one."""
@@ -486,103 +491,96 @@ class DomeStation:
         # The cockpit moves under the buffet command sent at the frame's start.
         self._eye = self.buffet_eye.step(self._buffet_accel)
         if self.perfect:
-            out = self._commands(own, other, dt)
+            frame = self._commands(own, other, dt)
             self._ses[20:24] = 0.0
-            self._hardware_on_commands(out)
-            code = first_nonfinite_nb(out)
+            self._hardware_on_commands(frame)
+            code = first_nonfinite_nb(frame.view(np.float64), FRAME.float_words)
         else:
-            out = np.empty(N_FRAME)
+            words = np.empty(FRAME.words)
+            frame = words.view(FRAME.dtype)
             code = station_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
                                     own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
-                                    other.quat_body_from_ned, dt, *self._frame_args, self._out, self._eye, out)
+                                    other.quat_body_from_ned, dt, *self._frame_args, self._start, self._eye,
+                                    frame, words, FRAME.float_words)
             if code == FRAME_NO_LINE_OF_SIGHT:
-                self._no_line_of_sight(own, other, out)
+                self._no_line_of_sight(own, other, frame)
         if code != FRAME_OK:
             self._check_finite(code, own)
-        return self._finish(out, own)
+        return self._finish(frame, own)
 
     def _check_finite(self, code: int, own: VehicleState) -> None:
-        """Raise :class:`NonFiniteError` naming the channel of ``out[code]`` (``FRAME_OK``: nothing)."""
+        """Raise :class:`NonFiniteError` naming the field of the frame's float word ``code`` (``FRAME_OK``: nothing)."""
         if code != FRAME_OK:
-            raise NonFiniteError(f"{self.name}/{_frame_index_name(code)}", own.t)
+            raise NonFiniteError(f"{self.name}/{FRAME.name_of_word(code)}", own.t)
 
     def _commands(self, own: VehicleState, other: VehicleState, dt: float) -> np.ndarray:
-        """Interface computing for the state ``own`` (seeing ``other``): a fresh frame array."""
+        """Interface computing for the state ``own`` (seeing ``other``): a fresh frame record."""
         g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
-        out = np.empty(N_FRAME)
+        frame = FRAME.empty()
         if not commands_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
                                  own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
                                  other.quat_body_from_ned, dt, self._mem, self._par, g.gimbal_centre,
                                  g.dcm_body_from_mount, g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
-                                 ti._chain_array, ti.chain.dcm_k_from_model_mount, out):
-            self._no_line_of_sight(own, other, out)
-        return out
+                                 ti._chain_array, ti.chain.dcm_k_from_model_mount, frame):
+            self._no_line_of_sight(own, other, frame)
+        return frame
 
-    def _no_line_of_sight(self, own: VehicleState, other: VehicleState, out: np.ndarray):
+    def _no_line_of_sight(self, own: VehicleState, other: VehicleState, frame: np.ndarray):
         # A non-finite geometry is a non-finite state, not a missing line of sight.
         # (only the geometry is set when there is no line of sight; the rest is uninitialised)
-        bad = first_nonfinite_nb(out[F_GEO:F_HW])
-        self._check_finite(FRAME_OK if bad == FRAME_OK else F_GEO + bad, own)
+        words = frame.view(np.float64)
+        bad = first_nonfinite_nb(words[_GEOMETRY_WORDS], _GEOMETRY_WORDS.stop - _GEOMETRY_WORDS.start)
+        self._check_finite(FRAME_OK if bad == FRAME_OK else _GEOMETRY_WORDS.start + bad, own)
         raise DualdomeInputError(f"vehicles: no line of sight from {own.name} to {other.name} "
-                                 f"at t = {own.t:g} s (range {out[F_RANGE]!r} m)")
+                                 f"at t = {own.t:g} s (range {float(frame[0]['range'])!r} m)")
 
-    def _hardware_on_commands(self, out: np.ndarray) -> None:
+    def _hardware_on_commands(self, frame: np.ndarray) -> None:
         """Put the hardware on this frame's commands (the start, or perfect servos), then optics."""
-        s = self._ses
-        s[0:4] = out[F_SES_ANGLES]
-        s[4:8] = out[F_SES_RATES]
-        s[12:16] = out[F_SES_ACCELS]
+        s, f, ideal = self._ses, frame[0], self._ideal_state
+        s[0:4] = f["ses_commanded_angles"]
+        s[4:8] = f["ses_commanded_rates"]
+        s[12:16] = f["ses_commanded_accels"]
         if not self.perfect:
             # The drives cannot start faster than their slew rates (at a lock start the
             # bounded inverse can still ask for ~100 times the body rate).
-            s[4:8] = slew_limited_rates_nb(out[F_SES_RATES], self._params)
-        self._ideal_state[:, 0] = out[F_IDEAL_POS]
-        self._ideal_state[:, 1] = out[F_IDEAL_RATE]
+            s[4:8] = slew_limited_rates_nb(s[4:8].copy(), self._params)
+        ideal[0:3, 0] = f["lamp_commanded"]
+        ideal[3:5, 0] = f["mirror_commanded"]
+        ideal[0:3, 1] = f["lamp_commanded_rate"]
+        ideal[3:5, 1] = f["mirror_commanded_rate"]
         if self.perfect:
             s[8:12] = inverse_dynamics_nb(s[0:4].copy(), s[4:8].copy(), s[12:16].copy(), self._inertias,
                                           self.beta)
         g, tg = self.ses_geometry, self.target_geometry
-        optics_frame_nb(s, self._ideal_state, self._par, g.gimbal_centre, g.dcm_body_from_mount,
-                        g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, self._eye, out)
+        optics_frame_nb(s, ideal, self._par, g.gimbal_centre, g.dcm_body_from_mount,
+                        g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, self._eye, frame)
 
-    def _finish(self, out: np.ndarray, own: VehicleState) -> dict:
-        """Keep ``out`` for the next frame's hardware; step the cockpit; the values by channel path."""
-        self._out = out
+    def _finish(self, frame: np.ndarray, own: VehicleState) -> dict:
+        """Keep ``frame`` for the next frame's hardware; step the cockpit; the values by channel path."""
+        self._start = frame
         ck = self.cockpit.step_array(own)
         self._buffet_accel = float(ck[CK_BUFFET][1])     # sent to the buffet mechanism next frame
         p = self._paths
-        return {
-            p[SES_COMMANDED_ANGLES]: out[F_SES_ANGLES], p[SES_COMMANDED_RATES]: out[F_SES_RATES],
-            p[SES_ANGLES]: out[F_ANGLES], p[SES_RATES]: out[F_RATES], p[SES_ACCELS]: out[F_ACCELS],
-            p[SES_TORQUES]: out[F_TORQUES], p[SES_ERRORS]: out[F_ERRORS], p[SES_FLAGS]: out[F_FLAGS],
-            p[SES_COS_THETA]: out[F_COS_THETA], p[SES_LOCK_FLAG]: out[F_LOCK], p[LAMP_COMMANDED]: out[F_LAMP_COMMANDED], p[LAMP]: out[F_LAMP],
-            p[MIRROR_COMMANDED]: out[F_MIRROR_COMMANDED], p[MIRROR]: out[F_MIRROR],
-            p[MODEL_ANGLES]: out[F_MODEL], p[ZOOM]: out[F_ZOOM], p[FOCUS]: out[F_FOCUS], p[THROW]: out[F_THROW],
-            p[RANGE_FLAGS]: out[F_RANGE_FLAGS], p[DELTA_ROTATION]: out[F_DELTA], p[V0]: out[F_V0], p[B]: out[F_B],
-            p[LOS_BODY]: out[F_LOS_BODY], p[RANGE]: out[F_RANGE], p[RANGE_RATE]: out[F_RANGE_RATE],
-            p[ASPECT]: out[F_ASPECT], p[DELTA_DIFFERENCES]: out[F_DIFFERENCES], p[DRIVE_TIEBREAK]: out[F_TIEBREAK],
-            p[COCKPIT_AI]: ck[CK_AI], p[COCKPIT_AIRSPEED]: ck[CK_AIRSPEED], p[COCKPIT_HEADING]: ck[CK_HEADING],
-            p[COCKPIT_G]: ck[CK_G], p[COCKPIT_BUFFET]: ck[CK_BUFFET], p[COCKPIT_GSUIT]: ck[CK_GSUIT],
-            p[COCKPIT_EYE]: self._eye,
-        }
+        values = self._read_frame(frame)
+        values[p[COCKPIT_AI]] = ck[CK_AI]
+        values[p[COCKPIT_AIRSPEED]] = ck[CK_AIRSPEED]
+        values[p[COCKPIT_HEADING]] = ck[CK_HEADING]
+        values[p[COCKPIT_G]] = ck[CK_G]
+        values[p[COCKPIT_BUFFET]] = ck[CK_BUFFET]
+        values[p[COCKPIT_GSUIT]] = ck[CK_GSUIT]
+        values[p[COCKPIT_EYE]] = self._eye
+        return values
 
 
-SES_ERRORS = "ses/tracking_errors"
-SES_FLAGS = "ses/limit_flags"
-SES_COS_THETA = "ses/cos_theta"
-SES_LOCK_FLAG = "ses/lock_flag"
-LAMP_COMMANDED = "ses/commanded_lamp"
-LAMP = "ses/lamp"
-MIRROR_COMMANDED = "target/commanded_mirror"
-MIRROR = "target/mirror"
-MODEL_ANGLES = "target/model_angles"
-ZOOM = "target/zoom"
-FOCUS = "target/focus_extension"
-THROW = "target/throw"
-RANGE_FLAGS = "target/flags"
-V0 = "display/v0"
-B = "display/b"
-ASPECT = "geometry/aspect_ata"
+# The channel paths of the frame's fields under their old names (the report reads some).
+SES_ERRORS, SES_FLAGS, SES_COS_THETA, SES_LOCK_FLAG, LAMP_COMMANDED, LAMP, MIRROR_COMMANDED, MIRROR, \
+    MODEL_ANGLES, ZOOM, FOCUS, THROW, RANGE_FLAGS, V0, B, ASPECT = (
+        FRAME[n].path for n in ("tracking_errors", "ses_limit_flags", "cos_theta", "lock_flag", "lamp_commanded",
+                                "lamp", "mirror_commanded", "mirror", "model_angles", "zoom", "focus_extension",
+                                "throw", "range_flags", "v0", "b", "aspect_ata"))
+# The frame's geometry fields, as float64 words (for the check of a frame without a line of sight).
+_GEOMETRY_WORDS = slice(FRAME.offsets[GEOMETRY.fields[0].name] // 8,
+                        FRAME.offsets[GEOMETRY.fields[-1].name] // 8 + GEOMETRY.fields[-1].size)
 COCKPIT_AI = "cockpit/attitude_indicator"
 COCKPIT_AIRSPEED = "cockpit/calibrated_airspeed"
 COCKPIT_HEADING = "cockpit/heading"
@@ -590,35 +588,5 @@ COCKPIT_G = "cockpit/g_meter"
 COCKPIT_BUFFET = "cockpit/buffet"
 COCKPIT_GSUIT = "cockpit/gsuit_pressure"
 COCKPIT_EYE = "cockpit/eye"
-_CHANNEL_NAMES = (SES_COMMANDED_ANGLES, SES_COMMANDED_RATES, SES_ANGLES, SES_RATES, SES_ACCELS,
-                  SES_TORQUES, SES_ERRORS, SES_FLAGS, SES_COS_THETA, SES_LOCK_FLAG, LAMP_COMMANDED, LAMP,
-                  MIRROR_COMMANDED, MIRROR, MODEL_ANGLES, ZOOM, FOCUS, THROW, RANGE_FLAGS,
-                  DELTA_ROTATION, V0, B, LOS_BODY, RANGE, RANGE_RATE, ASPECT, COCKPIT_AI, COCKPIT_AIRSPEED,
-                  COCKPIT_HEADING, COCKPIT_G, COCKPIT_BUFFET, COCKPIT_GSUIT, COCKPIT_EYE, DELTA_DIFFERENCES,
-                  DRIVE_TIEBREAK)
-
-
-
-# What each value of the frame array is, for the message of a non-finite value: the
-# recorded channel where there is one, else the interface-computing quantity.
-_FRAME_NAMES = (
-    [(F_SES_ANGLES, SES_COMMANDED_ANGLES), (F_SES_RATES, SES_COMMANDED_RATES), (slice(8, 9), SES_COS_THETA),
-     (F_SES_ACCELS, "ses/commanded_accels"), (F_LAMP_COMMANDED, LAMP_COMMANDED),
-     (F_MIRROR_COMMANDED, MIRROR_COMMANDED), (slice(18, 21), "ses/commanded_lamp_rate"),
-     (slice(21, 23), "target/commanded_mirror_rate"), (F_MODEL, MODEL_ANGLES), (F_ZOOM, ZOOM),
-     (slice(F_FOCUS, F_FOCUS + 1), FOCUS), (slice(F_THROW, F_THROW + 1), THROW), (F_RANGE_FLAGS, RANGE_FLAGS),
-     (F_LOS_BODY, LOS_BODY), (F_LOS_NED, "geometry/los_ned"), (slice(F_RANGE, F_RANGE + 1), RANGE),
-     (slice(F_RANGE_RATE, F_RANGE_RATE + 1), RANGE_RATE), (slice(F_GEO + 8, F_GEO + 18), "geometry"),
-     (F_ASPECT, ASPECT), (slice(F_GEO + 20, F_HW), "geometry"),
-     (F_ANGLES, SES_ANGLES), (F_RATES, SES_RATES), (F_TORQUES, SES_TORQUES), (F_ACCELS, SES_ACCELS),
-     (F_FLAGS, SES_FLAGS), (F_ERRORS, SES_ERRORS), (F_LAMP, LAMP), (F_MIRROR, MIRROR), (F_V0, V0), (F_B, B),
-     (F_DELTA, DELTA_ROTATION), (slice(F_TIEBREAK, F_TIEBREAK + 1), DRIVE_TIEBREAK),
-     (F_DIFFERENCES, DELTA_DIFFERENCES), (slice(F_LOCK, F_LOCK + 1), SES_LOCK_FLAG)])
-
-
-def _frame_index_name(i: int) -> str:
-    """The channel (or quantity) that element ``i`` of the frame array belongs to."""
-    for sl, name in _FRAME_NAMES:
-        if sl.start <= i < sl.stop:
-            return name
-    return f"frame_array[{i}]"
+_COCKPIT_CHANNELS = (COCKPIT_AI, COCKPIT_AIRSPEED, COCKPIT_HEADING, COCKPIT_G, COCKPIT_BUFFET, COCKPIT_GSUIT,
+                     COCKPIT_EYE)

@@ -1,0 +1,176 @@
+"""Named records: a block of values declared once, read by name in kernels and in the log.
+
+A :class:`Record` is a list of :class:`Field` declarations (name, shape, unit, frame, one-line
+description, dtype and, for a recorded value, its log channel). From it come
+
+* a numpy structured dtype (:attr:`Record.dtype`) that numba compiles against: a kernel takes a
+  one-element record array ``buf`` and writes ``r = buf[0]; r.los_body[i] = x; r.range = d``
+  (the fields are read and written in place, no copies);
+* the log's channel metadata (:meth:`Record.channels`) and the values by channel path
+  (:meth:`Record.reader`), so a value's path, unit, axes, components, description and dtype
+  are written in one place;
+* the name of a non-finite value (:meth:`Record.name_of_word`): the float fields come first in
+  memory, so one isfinite pass over the float64 words ``buf.view(np.float64)[:float_words]``
+  (:func:`first_nonfinite_nb`) checks every float field, and the index it returns names the field.
+
+Every field is a float64 (``"f8"``) unless declared otherwise (``"i1"`` for flags); the record's
+size is a whole number of float64 words.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from numba import njit
+
+from .errors import DualdomeInputError
+
+# What first_nonfinite_nb returns when every value is finite.
+ALL_FINITE = -1
+
+
+@dataclass(frozen=True)
+class Field:
+    """One named value of a record.
+
+    ``shape``: ``()`` for a scalar, ``(n,)`` for a vector. ``unit``: SI unit (``"1"``
+    dimensionless). ``frame``: axes of a vector (``"body"``, ``"sphere"``), or ``""``.
+    ``components``: names of a vector's components. ``dtype``: ``"f8"`` or ``"i1"``.
+    ``path``: what the value is called under its owner's group, in messages and, where
+    ``logged``, as the log channel (``"ses/angles"``); ``name`` where it is empty.
+    """
+
+    name: str
+    shape: tuple = ()
+    unit: str = "1"
+    frame: str = ""
+    description: str = ""
+    components: tuple = ()
+    dtype: str = "f8"
+    path: str = ""
+    logged: bool = False
+
+    @property
+    def size(self) -> int:
+        """Number of values (1 for a scalar)."""
+        return int(np.prod(self.shape)) if self.shape else 1
+
+    @property
+    def label(self) -> str:
+        """What the value is called in messages and the log: ``path``, else ``name``."""
+        return self.path or self.name
+
+
+_ITEM = {"f8": 8, "i1": 1}
+
+
+class Record:
+    """A record type declared as ``fields`` (see the module docstring).
+
+    ``name`` says what the record holds (in messages). The memory layout puts the float64
+    fields first, in declaration order, then the others; :meth:`channels` keeps the
+    declaration order.
+    """
+
+    def __init__(self, name: str, fields: Sequence[Field]):
+        self.name = name
+        self.fields = tuple(fields)
+        names = [f.name for f in self.fields]
+        if len(set(names)) != len(names):
+            raise DualdomeInputError(f"record {name}: duplicate field names")
+        for f in self.fields:
+            if f.dtype not in _ITEM or not f.name.isidentifier():
+                raise DualdomeInputError(f"record {name}: field {f.name!r}: bad name or dtype {f.dtype!r}")
+        offsets: dict[str, int] = {}
+        at = 0
+        for f in sorted(self.fields, key=lambda f: f.dtype != "f8"):    # stable: floats first
+            offsets[f.name] = at
+            at += _ITEM[f.dtype] * f.size
+            if f.dtype == "f8":
+                self.float_words = at // 8
+        if not any(f.dtype == "f8" for f in self.fields):
+            self.float_words = 0
+        self.offsets = offsets                      # bytes from the record's start
+        self.words = -(-at // 8)
+        self.dtype = np.dtype({"names": names,
+                               "formats": [(f.dtype, f.shape) if f.shape else f.dtype for f in self.fields],
+                               "offsets": [offsets[n] for n in names], "itemsize": 8 * self.words})
+        self._by_name = {f.name: f for f in self.fields}
+
+    def __getitem__(self, name: str) -> Field:
+        return self._by_name[name]
+
+    def new(self) -> np.ndarray:
+        """A one-element record array, zeros (``buf[0]`` in a kernel is the record)."""
+        return np.zeros(1, self.dtype)
+
+    def empty(self) -> np.ndarray:
+        """A one-element record array, uninitialised (every field is written before it is read)."""
+        return np.empty(1, self.dtype)
+
+    def name_of_word(self, i: int) -> str:
+        """Label of the field holding float64 word ``i`` of the record (``first_nonfinite_nb``'s index)."""
+        for f in self.fields:
+            if f.dtype == "f8" and self.offsets[f.name] <= 8 * i < self.offsets[f.name] + 8 * f.size:
+                return f.label
+        return f"{self.name}[{i}]"
+
+    def channels(self, prefix: str, overrides: dict | None = None) -> list[tuple[str, dict]]:
+        """``(path, keywords)`` of the log channel of each logged field, in declaration order.
+
+        ``path`` is ``<prefix>/<field path>``; ``keywords`` are those of
+        :class:`dualdome.sim.recorder.Channel` (shape, unit, frame, description, components,
+        dtype), updated by ``overrides``: field name -> keywords known only at run time (a limit
+        from a data file, a description that depends on a mode).
+        """
+        overrides = overrides or {}
+        unknown = set(overrides) - set(self._by_name)
+        if unknown:
+            raise DualdomeInputError(f"record {self.name}: no fields {sorted(unknown)}")
+        out = []
+        for f in self.fields:
+            if f.logged:
+                kw = dict(shape=f.shape, unit=f.unit, frame=f.frame, description=f.description,
+                          components=f.components, dtype=f.dtype)
+                kw.update(overrides.get(f.name, {}))
+                out.append((f"{prefix}/{f.label}", kw))
+        return out
+
+    def reader(self, prefix: str):
+        """A function ``buf -> {path: value}`` for the logged fields (views into ``buf``, no copies)."""
+        floats, others = [], []
+        for f in self.fields:
+            if not f.logged:
+                continue
+            path = f"{prefix}/{f.label}"
+            if f.dtype == "f8":
+                w = self.offsets[f.name] // 8
+                floats.append((path, w if not f.shape else slice(w, w + f.size)))
+            else:
+                b = self.offsets[f.name]
+                others.append((path, b if not f.shape else slice(b, b + f.size)))
+
+        def read(buf: np.ndarray) -> dict:
+            words = buf.view(np.float64)
+            out = {p: words[k] for p, k in floats}
+            if others:
+                octets = buf.view(np.int8)
+                out.update((p, octets[k]) for p, k in others)
+            return out
+
+        return read
+
+
+@njit(cache=True)
+def first_nonfinite_nb(words: np.ndarray, n: int) -> int:
+    """Index of the first NaN or infinity among ``words[:n]``, or ``ALL_FINITE`` (-1)."""
+    for i in range(n):
+        if not math.isfinite(words[i]):
+            return i
+    return ALL_FINITE
+
+
+__all__ = ["ALL_FINITE", "Field", "Record", "first_nonfinite_nb"]
