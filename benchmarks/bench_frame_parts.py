@@ -80,7 +80,7 @@ def main() -> None:
     t("station_kernel", lambda: S.station_frame_nb(*vehicle_args, *fixed, prev, eye, out, words,
                                                    S.FRAME.float_words))
     t("commands_kernel", lambda: S.commands_frame_nb(*vehicle_args, *fixed[:9], out))
-    commands = np.concatenate([prev[0]["ses_commanded_angles"], prev[0]["ses_commanded_rates"]])
+    commands = np.concatenate([prev[0]["gimbal_angles"], prev[0]["gimbal_rates"]])
     t("ses_frame", lambda: ses_frame_nb(ses, commands, st._params, st.hw_dt, st.substeps))
     t("optics_kernel", lambda: S.optics_frame_nb(ses, ideal, *fixed[1:7], eye, out))
     t("buffet_eye", lambda: st.buffet_eye.step(0.0))

@@ -14,8 +14,8 @@ import numpy as np
 
 from dualdome.frames import dcm_from_quat
 from dualdome.hardware.optics import Optics, ProjectionHardwareState, projection_errors_nb
-from dualdome.interface.sky_earth import SkyEarthInterface, sky_earth_commands_nb
-from dualdome.interface.target import TargetInterface, target_commands_nb
+from dualdome.interface.sky_earth import SKY_EARTH, SkyEarthInterface, sky_earth_commands_nb
+from dualdome.interface.target import CHAIN, TARGET, TargetInterface, target_commands_nb
 from dualdome.units import FOOT
 
 
@@ -31,7 +31,13 @@ def main():
     optics = Optics()
     ses = SkyEarthInterface(optics.sky_earth)
     tgt = TargetInterface(optics.target)
-    se, tp, ch = optics.sky_earth, optics.target, tgt._chain_array
+    se, tp, ch = optics.sky_earth, optics.target, tgt.chain_record
+    # The kernels fill records; np.record (a recarray's element) also takes the attribute
+    # writes of the interpreted .py_func.
+    s, t = SKY_EARTH.new().view(np.recarray)[0], TARGET.new().view(np.recarray)[0]
+    ch_py = CHAIN.new().view(np.recarray)[0]
+    for name in CHAIN.dtype.names:
+        ch_py[name] = ch[name]
     q = np.array([0.9, 0.1, -0.3, 0.2])
     q /= np.linalg.norm(q)
     c_bn = dcm_from_quat(q)
@@ -43,27 +49,29 @@ def main():
 
     def ses_kernel(f=sky_earth_commands_nb):
         return f(c_bn, w, 0.2, 0.0, 0.0, 0.0, False, se.gimbal_centre, se.dcm_body_from_mount, se.dcm_t_from_ned,
-                 se.beta, se.screen_radius, se.transparency_radius, se.separation)
+                 se.beta, se.screen_radius, se.transparency_radius, se.separation, s)
 
-    def tgt_kernel(f=target_commands_nb):
+    def tgt_kernel(f=target_commands_nb, chain=ch):
         return f(los, los_dot, 3000 * FOOT, c_tb, 0.0, False, 0.0, False, 0.0, 0.0, False, tp.mirror_centre,
-                 tp.dcm_sphere_from_q, tp.lens_to_mirror, tp.screen_radius, ch, tgt.chain.dcm_k_from_model_mount)
+                 tp.dcm_sphere_from_q, tp.lens_to_mirror, tp.screen_radius, chain, tgt.chain.dcm_k_from_model_mount,
+                 t)
 
-    s = ses_kernel()
-    t = tgt_kernel()
+    ses_kernel()
+    tgt_kernel()
+    angles, lamp, mirror = s.gimbal_angles.copy(), s.lamp_position.copy(), t.mirror_angles.copy()
 
     def optics_kernel(f=projection_errors_nb):
-        return f(s[0:4], s[9:12], t[0:2], c_bn.T @ los, np.zeros(3), se.gimbal_centre, se.dcm_body_from_mount,
+        return f(angles, lamp, mirror, c_bn.T @ los, np.zeros(3), se.gimbal_centre, se.dcm_body_from_mount,
                  se.dcm_t_from_ned, se.beta, se.transparency_radius, se.separation, tp.mirror_centre,
                  tp.dcm_sphere_from_q, tp.lens_to_mirror, se.screen_radius)
 
-    state = ProjectionHardwareState(s[0:4].copy(), s[9:12].copy(), t[0:2].copy())
+    state = ProjectionHardwareState(angles.copy(), lamp.copy(), mirror.copy())
     rows = [
         ("sky-Earth interface", per_call_us(ses_kernel, 20000),
          per_call_us(lambda: ses_kernel(sky_earth_commands_nb.py_func), 2000),
          per_call_us(lambda: ses.compute(q, w, 0.2), 5000)),
         ("target interface", per_call_us(tgt_kernel, 20000),
-         per_call_us(lambda: tgt_kernel(target_commands_nb.py_func), 2000),
+         per_call_us(lambda: tgt_kernel(target_commands_nb.py_func, ch_py), 2000),
          per_call_us(lambda: tgt.compute(los, 3000 * FOOT, np.eye(3), c_bn, los_dot=los_dot), 5000)),
         ("optics (V0, B, Delta)", per_call_us(optics_kernel, 20000),
          per_call_us(lambda: optics_kernel(projection_errors_nb.py_func), 2000),

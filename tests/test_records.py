@@ -13,7 +13,7 @@ DEMO = Record("demo", [
     Field("flag", (), "1", "", "a flag", dtype="i1", path="g/flag", logged=True),
     Field("vec", (3,), "m", "body", "a vector", ("x", "y", "z"), path="g/vec", logged=True),
     Field("scratch", (2,), "1", "", "not logged"),
-    Field("flags", (2,), "1", "", "two flags", ("a", "b"), "i1", path="g/flags", logged=True),
+    Field("pair", (2,), "1", "", "two flags", ("a", "b"), "i1", path="g/flags", logged=True),
     Field("s", (), "m/s", "", "a scalar", path="g/s", logged=True),
 ])
 
@@ -27,7 +27,7 @@ def _fill(buf, x):
     r.scratch[1] = -2.0 * x
     r.s = 10.0 * x
     r.flag = 1
-    r.flags[1] = 3
+    r.pair[1] = 3
 
 
 def test_float_fields_come_first_and_the_size_is_whole_words():
@@ -86,3 +86,5 @@ def test_bad_declarations_are_refused():
         Record("x", [Field("a"), Field("a")])
     with pytest.raises(DualdomeInputError, match="dtype"):
         Record("x", [Field("a", dtype="f4")])
+    with pytest.raises(DualdomeInputError, match="numpy record attribute"):
+        Record("x", [Field("flags", (2,), dtype="i1")])

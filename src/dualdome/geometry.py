@@ -219,6 +219,21 @@ def dcm_target_from_own_body_nb(g) -> np.ndarray:
     return mat_mul3(dcm_from_quat(g.quat_target_from_los), _los_dcm(g.azimuth, g.elevation))
 
 
+@njit(cache=True)
+def los_dot_body_nb(g) -> np.ndarray:
+    """d(los_body)/dt relative to the own body, body axes (1/s), from a :data:`GEOMETRY` record.
+
+    ``los_rate_body x los_body``: the unit LOS turns at its angular velocity (what the
+    target mirror's rate commands follow).
+    """
+    w, u = g.los_rate_body, g.los_body
+    out = np.empty(3)
+    out[0] = w[1] * u[2] - w[2] * u[1]
+    out[1] = w[2] * u[0] - w[0] * u[2]
+    out[2] = w[0] * u[1] - w[1] * u[0]
+    return out
+
+
 @dataclass
 class RelativeGeometry:
     """What one station sees of the other aircraft at time ``t`` (SI, rad; see the module docstring).

@@ -13,8 +13,8 @@ description, dtype and, for a recorded value, its log channel). From it come
   memory, so one isfinite pass over the float64 words ``buf.view(np.float64)[:float_words]``
   (:func:`first_nonfinite_nb`) checks every float field, and the index it returns names the field.
 
-Every field is a float64 (``"f8"``) unless declared otherwise (``"i1"`` for flags); the record's
-size is a whole number of float64 words.
+Every field is a float64 (``"f8"``) unless declared otherwise (``"i8"`` for counts and codes,
+``"i1"`` for flags); the record's size is a whole number of float64 words.
 """
 
 from __future__ import annotations
@@ -38,7 +38,8 @@ class Field:
 
     ``shape``: ``()`` for a scalar, ``(n,)`` for a vector. ``unit``: SI unit (``"1"``
     dimensionless). ``frame``: axes of a vector (``"body"``, ``"sphere"``), or ``""``.
-    ``components``: names of a vector's components. ``dtype``: ``"f8"`` or ``"i1"``.
+    ``components``: names of a vector's components. ``dtype``: ``"f8"``, ``"i8"`` (a count, a
+    code) or ``"i1"`` (a flag).
     ``path``: what the value is called under its owner's group, in messages and, where
     ``logged``, as the log channel (``"ses/angles"``); ``name`` where it is empty.
     """
@@ -64,7 +65,7 @@ class Field:
         return self.path or self.name
 
 
-_ITEM = {"f8": 8, "i1": 1}
+_ITEM = {"f8": 8, "i8": 8, "i1": 1}
 
 
 class Record:
@@ -84,9 +85,14 @@ class Record:
         for f in self.fields:
             if f.dtype not in _ITEM or not f.name.isidentifier():
                 raise DualdomeInputError(f"record {name}: field {f.name!r}: bad name or dtype {f.dtype!r}")
+            if hasattr(np.record, f.name):
+                # np.record's own attribute (flags, shape ...) would hide the field from an
+                # interpreted kernel (a function's .py_func on a recarray's element).
+                raise DualdomeInputError(f"record {name}: field {f.name!r}: the name of a numpy record attribute")
         offsets: dict[str, int] = {}
         at = 0
-        for f in sorted(self.fields, key=lambda f: f.dtype != "f8"):    # stable: floats first
+        # Floats first (the isfinite pass), then the 8-byte integers, then the flags: each aligned.
+        for f in sorted(self.fields, key=lambda f: ("f8", "i8", "i1").index(f.dtype)):
             offsets[f.name] = at
             at += _ITEM[f.dtype] * f.size
             if f.dtype == "f8":
@@ -149,9 +155,11 @@ class Record:
             if f.dtype == "f8":
                 w = self.offsets[f.name] // 8
                 floats.append((path, w if not f.shape else slice(w, w + f.size)))
-            else:
+            elif f.dtype == "i1":
                 b = self.offsets[f.name]
                 others.append((path, b if not f.shape else slice(b, b + f.size)))
+            else:
+                raise DualdomeInputError(f"record {self.name}: field {f.name}: only f8 and i1 fields are logged")
 
         def read(buf: np.ndarray) -> dict:
             words = buf.view(np.float64)

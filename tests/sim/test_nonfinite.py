@@ -20,7 +20,6 @@ from dualdome.facility.sphere import azimuth_elevation_nb
 from dualdome.sim import station as station_module
 from dualdome.sim.recorder import Recorder, failure, is_complete, n_frames, open_log
 from dualdome.outputs.report import write_report
-from dualdome.sim.station import M_ALPHA
 from standins import SCENARIO_TEXT, ConstantRateVehicle, standin_simulator
 
 NAN = float("nan")
@@ -135,7 +134,7 @@ def inject(station, frame, what):
 
 
 def _commands(st):
-    st._mem[M_ALPHA] = NAN
+    st._mem[0]["alpha"] = NAN
 
 
 def _hardware(st):

@@ -41,15 +41,27 @@ from ..errors import DualdomeInputError, require_finite
 from ..frames import dcm_from_quat, mat_mul_t3, mat_t_vec3, mat_vec3
 from ..gimbal.kinematics import dcm_transparency_from_mount_nb, gimbal_rates_nb, inner_angles_nb
 from ..facility.projectors import SkyEarthGeometry, lamp_offsets_nb, mapping_ratio_nb
+from ..records import Field, Record
 
-# Layout of the flat array sky_earth_commands_nb returns.
-ANGLES = slice(0, 4)        # (alpha, phi, theta, psi), rad
-RATES = slice(4, 8)         # their rates, rad/s
-COS_THETA = 8               # determinant of the inner gimbal Jacobian (0 at lock)
-LAMP = slice(9, 12)         # lamp-drive carriage, transparency axes, from the gimbal centre, m
-LAMP_RATE = slice(12, 15)   # its rate as seen on the inner gimbal, m/s
-SUN = slice(15, 18)         # sun-projector vector, sky lamp -> transparency zenith, transparency axes, m
-N_OUT = 18
+GIMBALS = ("alpha", "phi", "theta", "psi")
+XYZ = ("x", "y", "z")
+
+# What sky_earth_commands_nb fills: one frame of sky-Earth-sun commands. The paths are the
+# station's log channels of the logged ones.
+SKY_EARTH = Record("sky_earth_commands", [
+    Field("gimbal_angles", (4,), "rad", "gimbal", "commanded sky-Earth gimbal angles", GIMBALS,
+          path="ses/commanded_angles", logged=True),
+    Field("gimbal_rates", (4,), "rad/s", "gimbal", "commanded gimbal rates", GIMBALS,
+          path="ses/commanded_rates", logged=True),
+    Field("cos_theta", (), "1", "", "cos(theta) of the commanded angles (0 at gimbal lock)",
+          path="ses/cos_theta", logged=True),
+    Field("lamp_position", (3,), "m", "transparency", "commanded lamp-drive carriage position", XYZ,
+          path="ses/commanded_lamp", logged=True),
+    Field("lamp_rate", (3,), "m/s", "transparency", "commanded lamp-drive carriage rate (seen on the inner "
+          "gimbal)", XYZ, path="ses/commanded_lamp_rate"),
+    Field("sun_vector", (3,), "m", "transparency", "sun projector: sky lamp -> transparency zenith", XYZ,
+          path="ses/sun_vector"),
+])
 
 
 @njit(cache=True)
@@ -58,8 +70,9 @@ def sky_earth_commands_nb(dcm_body_from_ned: np.ndarray, omega_body: np.ndarray,
                           phi_prev: float, psi_prev: float, has_prev: bool,
                           gimbal_centre: np.ndarray, dcm_body_from_mount: np.ndarray,
                           dcm_t_from_ned: np.ndarray, beta: float, screen_radius: float,
-                          transparency_radius: float, separation: float) -> np.ndarray:
-    """One frame of sky-Earth-sun commands (flat array, layout ``ANGLES``, ``RATES`` ... above).
+                          transparency_radius: float, separation: float, out) -> None:
+    """One frame of sky-Earth-sun commands into the record ``out`` (a :data:`SKY_EARTH` record,
+    or any record holding its fields: the station's frame does).
 
     Parameters
     ----------
@@ -71,33 +84,34 @@ def sky_earth_commands_nb(dcm_body_from_ned: np.ndarray, omega_body: np.ndarray,
     """
     dcm_sphere_from_t = mat_mul_t3(dcm_body_from_ned, dcm_t_from_ned)
     c = dcm_transparency_from_mount_nb(dcm_body_from_ned, dcm_body_from_mount, dcm_t_from_ned)
-    out = np.empty(N_OUT)
     inner = inner_angles_nb(c, alpha, beta, phi_prev, psi_prev, has_prev)
     angles = np.empty(4)
     angles[0] = alpha
     angles[1:] = inner
-    out[0:4] = angles
     # The transparency is inertially fixed and the mount turns with the aircraft, so the
     # transparency turns relative to the mount at minus the body rate.
     omega_t = -mat_vec3(c, mat_t_vec3(dcm_body_from_mount, omega_body))
     rates = gimbal_rates_nb(angles, omega_t, alpha_dot, beta)
-    out[4:9] = rates
+    for i in range(4):
+        out.gimbal_angles[i] = angles[i]
+        out.gimbal_rates[i] = rates[i]
+    out.cos_theta = rates[4]
     k = mapping_ratio_nb(screen_radius, transparency_radius)
     lamp = (k - 1.0) * mat_t_vec3(dcm_sphere_from_t, gimbal_centre)
-    out[9:12] = lamp
     # The sphere turns at omega_body relative to T: d/dt (C_ts g) = C_ts (omega x g).
     w_cross_g = np.empty(3)
     w_cross_g[0] = omega_body[1] * gimbal_centre[2] - omega_body[2] * gimbal_centre[1]
     w_cross_g[1] = omega_body[2] * gimbal_centre[0] - omega_body[0] * gimbal_centre[2]
     w_cross_g[2] = omega_body[0] * gimbal_centre[1] - omega_body[1] * gimbal_centre[0]
-    out[12:15] = (k - 1.0) * mat_t_vec3(dcm_sphere_from_t, w_cross_g)
+    lamp_rate = (k - 1.0) * mat_t_vec3(dcm_sphere_from_t, w_cross_g)
     # Sun: from the sky lamp to the transparency zenith (-z of NED, in T axes).
     zenith_t = -dcm_t_from_ned[:, 2]
     sky_lamp = lamp + lamp_offsets_nb(screen_radius, transparency_radius, separation)[0]
     for i in range(3):
+        out.lamp_position[i] = lamp[i]
+        out.lamp_rate[i] = lamp_rate[i]
         centre_i = -0.5 * separation if i == 2 else 0.0
-        out[15 + i] = centre_i + transparency_radius * zenith_t[i] - sky_lamp[i]
-    return out
+        out.sun_vector[i] = centre_i + transparency_radius * zenith_t[i] - sky_lamp[i]
 
 
 @dataclass(frozen=True)
@@ -162,12 +176,15 @@ class SkyEarthInterface:
         g = self.geometry
         has_prev = self._prev is not None
         phi_prev, psi_prev = (self._prev if has_prev else (0.0, 0.0))
-        out = sky_earth_commands_nb(dcm_body_from_ned, omega_body, alpha, alpha_dot, phi_prev, psi_prev,
-                                    has_prev, g.gimbal_centre, g.dcm_body_from_mount, g.dcm_t_from_ned,
-                                    g.beta, g.screen_radius, g.transparency_radius, g.separation)
-        self._prev = (float(out[1]), float(out[3]))
-        return SkyEarthCommands(out[ANGLES].copy(), out[RATES].copy(), float(out[COS_THETA]),
-                                out[LAMP].copy(), out[LAMP_RATE].copy(), out[SUN].copy())
+        buf = SKY_EARTH.empty()
+        out = buf[0]
+        sky_earth_commands_nb(dcm_body_from_ned, omega_body, alpha, alpha_dot, phi_prev, psi_prev, has_prev,
+                              g.gimbal_centre, g.dcm_body_from_mount, g.dcm_t_from_ned, g.beta, g.screen_radius,
+                              g.transparency_radius, g.separation, out)
+        angles = out["gimbal_angles"]
+        self._prev = (float(angles[1]), float(angles[3]))
+        return SkyEarthCommands(angles, out["gimbal_rates"], float(out["cos_theta"]), out["lamp_position"],
+                                out["lamp_rate"], out["sun_vector"])
 
     def sun_beam_half_angle(self, commands: SkyEarthCommands) -> float:
         """Half-angle (rad) of the sun projector's beam that lights a disk of ``sun_disk_diameter``.

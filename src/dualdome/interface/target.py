@@ -38,6 +38,7 @@ from ..frames import dot3, mat_mul3, mat_mul_t3, mat_t_vec3
 from ..facility.lenses import TargetImageChain
 from ..facility.projectors import TargetProjectorGeometry, beam_direction_nb
 from ..facility.sphere import field_of_view_grid_nb, require_direction, unit_nb
+from ..records import Field, Record
 from ..units import DEG
 
 
@@ -141,24 +142,50 @@ def magnification_samples_nb(directions: np.ndarray, mirror_centre: np.ndarray, 
     return out
 
 
-# Layout of the flat array target_commands_nb returns.
-OUT_MIRROR = slice(0, 2)       # (A, E), rad
-OUT_MIRROR_RATE = slice(2, 4)  # rad/s
-OUT_THROW = 4                  # m
-OUT_IMAGE_ROTATION = 5         # rad
-OUT_MODEL = slice(6, 10)       # model gimbal (alpha, phi, theta, psi), rad
-OUT_CAMERA_FOCAL = 10          # m
-OUT_PROJECTOR_FOCAL = 11       # m
-OUT_FOCUS = 12                 # m
-OUT_RANGE = 13                 # m, after clamping
-OUT_CLAMPED = 14               # 1.0 when the range was clamped
-OUT_LIMITED = 15               # 1.0 when the projector zoom hit a stop
-OUT_IMAGE_FRAME = slice(16, 25)  # dcm_image_from_sphere, row-major
-N_OUT = 25
+GIMBALS = ("alpha", "phi", "theta", "psi")
+_MIRROR = ("azimuth", "elevation")
 
-# Layout of the lens-chain parameter array.
-P_RANGE_MIN, P_RANGE_MAX, P_PERSPECTIVE, P_CAMERA_FOCAL_MAX, P_CAMERA_RATIO, P_RASTER, \
-    P_MAG_MAX, P_MAG_MIN, P_MODEL_BETA = range(9)
+# What target_commands_nb fills: one frame of target-projector commands. The paths are the
+# station's log channels of the logged ones.
+TARGET = Record("target_commands", [
+    Field("mirror_angles", (2,), "rad", "mirror", "commanded target mirror beam angles", _MIRROR,
+          path="target/commanded_mirror", logged=True),
+    Field("mirror_rates", (2,), "rad/s", "mirror", "commanded target mirror beam rates", _MIRROR,
+          path="target/commanded_mirror_rate"),
+    Field("throw", (), "m", "", "projector lens -> screen throw distance along the beam", path="target/throw",
+          logged=True),
+    Field("image_rotation", (), "rad", "", "image up from the screen's local up, about the LOS (mirror roll)",
+          path="target/image_rotation"),
+    Field("model_angles", (4,), "rad", "gimbal", "target model gimbal angles", GIMBALS,
+          path="target/model_angles", logged=True),
+    Field("camera_focal", (), "m", "", "camera focal length", path="target/camera_focal"),
+    Field("projector_focal", (), "m", "", "projector focal length (thin lens: the magnification at the throw)",
+          path="target/projector_focal"),
+    Field("projector_magnification", (), "1", "", "screen image / CRT image",
+          path="target/projector_magnification"),
+    Field("focus_extension", (), "m", "", "projector focus extension (CRT-to-lens beyond the focal length)",
+          path="target/focus_extension", logged=True),
+    Field("zoom", (2,), "1", "", "camera and projector zoom (focal / shortest focal)", ("camera", "projector"),
+          path="target/zoom", logged=True),
+    Field("range_used", (), "m", "", "range after clamping to the image chain's", path="target/range_used"),
+    Field("image_frame", (3, 3), "1", "sphere->image", "dcm_image_from_sphere (rows: los, image right, "
+          "image down)", path="target/image_frame"),
+    Field("range_flags", (2,), "1", "", "range clamped to 300-45,000 ft; projector zoom at a stop",
+          ("range_clamped", "zoom_limited"), "i1", path="target/flags", logged=True),
+])
+
+# The lens chain's numbers the kernel needs (TargetImageChain, with the CRT raster scale).
+CHAIN = Record("target_image_chain", [
+    Field("range_min", (), "m", "", "shortest range the chain shows"),
+    Field("range_max", (), "m", "", "longest range the chain shows"),
+    Field("perspective_range", (), "m", "", "range the model is seen at by the camera"),
+    Field("camera_focal_max", (), "m", "", "camera focal length at its long end"),
+    Field("camera_zoom_ratio", (), "1", "", "camera zoom ratio"),
+    Field("raster_scale", (), "1", "", "CRT raster scale (vidicon -> CRT)"),
+    Field("magnification_max", (), "1", "", "largest projector magnification"),
+    Field("magnification_min", (), "1", "", "smallest projector magnification"),
+    Field("model_beta", (), "rad", "", "model gimbal's fourth-axis offset"),
+])
 
 
 @njit(cache=True)
@@ -236,50 +263,59 @@ def target_commands_nb(los: np.ndarray, los_dot: np.ndarray, range_m: float, dcm
                        azimuth_prev: float, has_prev: bool, model_alpha: float, use_model_alpha: bool,
                        phi_prev: float, psi_prev: float, has_model_prev: bool,
                        mirror_centre: np.ndarray, dcm_sphere_from_q: np.ndarray, lens_to_mirror: float,
-                       screen_radius: float, chain: np.ndarray, dcm_k_from_model_mount: np.ndarray) -> np.ndarray:
-    """One frame of target-projector commands (flat array, layout ``OUT_*`` above).
+                       screen_radius: float, chain, dcm_k_from_model_mount: np.ndarray, out) -> None:
+    """One frame of target-projector commands into the record ``out`` (a :data:`TARGET`
+    record, or any record holding its fields: the station's frame does).
 
     ``los``: unit line of sight from the design eye, sphere axes; ``los_dot`` its rate (1/s);
-    ``dcm_tb_from_sphere``: target body axes from sphere axes; ``chain``: lens-chain
-    parameters (layout ``P_*``); the rest as in :class:`TargetProjectorGeometry`.
+    ``dcm_tb_from_sphere``: target body axes from sphere axes; ``chain``: a :data:`CHAIN`
+    record; the rest as in :class:`TargetProjectorGeometry`.
     """
-    out = np.empty(N_OUT)
     mc = mirror_command_nb(los, los_dot, azimuth_prev, has_prev, mirror_centre, dcm_sphere_from_q, screen_radius)
     az, el = mc[0], mc[1]
     throw = lens_to_mirror + mc[4]
-    out[0:4] = mc[0:4]
-    out[4] = throw
+    for i in range(2):
+        out.mirror_angles[i] = mc[i]
+        out.mirror_rates[i] = mc[2 + i]
+    out.throw = throw
     axes = screen_image_axes_nb(los, az, el, throw, dcm_sphere_from_q, screen_radius)
     down0 = unit_nb(axes[1] - dot3(axes[1], los) * los)
-    out[5] = roll_about_nb(los, -down0)
+    out.image_rotation = roll_about_nb(los, -down0)
     target_up = -dcm_tb_from_sphere[2]
     dcm_i_from_sphere = derotated_image_frame_nb(los, axes, target_up)
     # Model attitude relative to the camera = target attitude relative to the image frame.
     c_model = mat_mul3(mat_mul_t3(dcm_tb_from_sphere, dcm_i_from_sphere), dcm_k_from_model_mount)
-    beta_m = chain[P_MODEL_BETA]
+    beta_m = chain.model_beta
     alpha_m = model_alpha if use_model_alpha else min_theta_nb(c_model, beta_m)[1]
-    out[6] = alpha_m
-    out[7:10] = inner_angles_nb(c_model, alpha_m, beta_m, phi_prev, psi_prev, has_model_prev)
-    r_min, r_max = chain[P_RANGE_MIN], chain[P_RANGE_MAX]
+    inner = inner_angles_nb(c_model, alpha_m, beta_m, phi_prev, psi_prev, has_model_prev)
+    out.model_angles[0] = alpha_m
+    for i in range(3):
+        out.model_angles[1 + i] = inner[i]
+    r_min, r_max = chain.range_min, chain.range_max
     rng = min(max(range_m, r_min), r_max)
     u = math.log(rng / r_min) / math.log(r_max / r_min)
-    f_c = chain[P_CAMERA_FOCAL_MAX] * chain[P_CAMERA_RATIO] ** (-u)
-    m = projector_magnification_nb(rng, local_magnification_nb(axes), throw, f_c, chain[P_RASTER],
-                                   chain[P_PERSPECTIVE])
-    m_lo, m_hi = chain[P_MAG_MIN], chain[P_MAG_MAX]
+    f_c = chain.camera_focal_max * chain.camera_zoom_ratio ** (-u)
+    m = projector_magnification_nb(rng, local_magnification_nb(axes), throw, f_c, chain.raster_scale,
+                                   chain.perspective_range)
+    m_lo, m_hi = chain.magnification_min, chain.magnification_max
     limited = m < m_lo * (1.0 - 1e-9) or m > m_hi * (1.0 + 1e-9)
     m = min(max(m, m_lo), m_hi)
     f_p = throw / (m + 1.0)
-    out[10] = f_c
-    out[11] = f_p
-    out[12] = throw / m - f_p          # CRT-to-lens distance s_o = T/m, beyond the focal length
-    out[13] = rng
-    out[14] = 1.0 if (range_m < r_min or range_m > r_max) else 0.0
-    out[15] = 1.0 if limited else 0.0
+    focus = throw / m - f_p            # CRT-to-lens distance s_o = T/m, beyond the focal length
+    out.camera_focal = f_c
+    out.projector_focal = f_p
+    out.focus_extension = focus
+    # The magnification the lens gives at this focus, and both zooms (focal / shortest focal).
+    m_lens = throw / (f_p + focus)
+    out.projector_magnification = m_lens
+    out.zoom[0] = f_c / (chain.camera_focal_max / chain.camera_zoom_ratio)
+    out.zoom[1] = chain.magnification_max / m_lens
+    out.range_used = rng
+    out.range_flags[0] = 1 if (range_m < r_min or range_m > r_max) else 0
+    out.range_flags[1] = 1 if limited else 0
     for i in range(3):
         for j in range(3):
-            out[16 + 3 * i + j] = dcm_i_from_sphere[i, j]
-    return out
+            out.image_frame[i, j] = dcm_i_from_sphere[i, j]
 
 
 @dataclass(frozen=True)
@@ -329,9 +365,14 @@ class TargetInterface:
                 f"the projector needs a {needed:.3f}:1 magnification range, "
                 f"margin {needed / c.projector_zoom_ratio:.4f}")
         self.projector_zoom_needed = needed
-        self._chain_array = np.array([c.range_min, c.range_max, c.perspective_range, c.camera_focal_max,
-                                      c.camera_zoom_ratio, self.raster_scale, c.projector_magnification_max,
-                                      c.projector_magnification_min, c.model_gimbal_beta])
+        self.chain_record = CHAIN.new()[0]
+        for name, value in (("range_min", c.range_min), ("range_max", c.range_max),
+                            ("perspective_range", c.perspective_range), ("camera_focal_max", c.camera_focal_max),
+                            ("camera_zoom_ratio", c.camera_zoom_ratio), ("raster_scale", self.raster_scale),
+                            ("magnification_max", c.projector_magnification_max),
+                            ("magnification_min", c.projector_magnification_min),
+                            ("model_beta", c.model_gimbal_beta)):
+            self.chain_record[name] = value
         self._prev_azimuth = None
         self._prev_model = None
 
@@ -398,26 +439,25 @@ class TargetInterface:
         g, c = self.geometry, self.chain
         has_prev = self._prev_azimuth is not None
         prev_model = self._prev_model
-        out = target_commands_nb(los, los_dot, float(range_m), dcm_target_from_ned @ dcm_own_from_ned.T,
-                                 self._prev_azimuth if has_prev else 0.0, has_prev,
-                                 0.0 if model_alpha is None else float(model_alpha), model_alpha is not None,
-                                 prev_model[0] if prev_model else 0.0, prev_model[1] if prev_model else 0.0,
-                                 prev_model is not None, g.mirror_centre, g.dcm_sphere_from_q, g.lens_to_mirror,
-                                 g.screen_radius, self._chain_array, c.dcm_k_from_model_mount)
-        self._prev_azimuth = float(out[0])
-        self._prev_model = (float(out[7]), float(out[9]))
-        f_c, f_p = float(out[OUT_CAMERA_FOCAL]), float(out[OUT_PROJECTOR_FOCAL])
-        throw = float(out[OUT_THROW])
-        m = throw / (f_p + float(out[OUT_FOCUS]))
+        out = TARGET.empty()[0]
+        target_commands_nb(los, los_dot, float(range_m), dcm_target_from_ned @ dcm_own_from_ned.T,
+                           self._prev_azimuth if has_prev else 0.0, has_prev,
+                           0.0 if model_alpha is None else float(model_alpha), model_alpha is not None,
+                           prev_model[0] if prev_model else 0.0, prev_model[1] if prev_model else 0.0,
+                           prev_model is not None, g.mirror_centre, g.dcm_sphere_from_q, g.lens_to_mirror,
+                           g.screen_radius, self.chain_record, c.dcm_k_from_model_mount, out)
+        model = out["model_angles"]
+        self._prev_azimuth = float(out["mirror_angles"][0])
+        self._prev_model = (float(model[1]), float(model[3]))
+        zoom, flags = out["zoom"], out["range_flags"]
         return TargetCommands(
-            mirror_angles=out[OUT_MIRROR].copy(), mirror_rates=out[OUT_MIRROR_RATE].copy(),
-            throw=float(out[OUT_THROW]), image_rotation=float(out[OUT_IMAGE_ROTATION]),
-            model_angles=out[OUT_MODEL].copy(), camera_focal=f_c, projector_focal=f_p,
-            projector_magnification=m, focus_extension=float(out[OUT_FOCUS]),
-            camera_zoom=f_c / (c.camera_focal_max / c.camera_zoom_ratio),
-            projector_zoom=c.projector_magnification_max / m, range_used=float(out[OUT_RANGE]),
-            range_clamped=bool(out[OUT_CLAMPED]), zoom_limited=bool(out[OUT_LIMITED]),
-            dcm_image_from_sphere=out[OUT_IMAGE_FRAME].reshape(3, 3).copy())
+            mirror_angles=out["mirror_angles"], mirror_rates=out["mirror_rates"], throw=float(out["throw"]),
+            image_rotation=float(out["image_rotation"]), model_angles=model,
+            camera_focal=float(out["camera_focal"]), projector_focal=float(out["projector_focal"]),
+            projector_magnification=float(out["projector_magnification"]),
+            focus_extension=float(out["focus_extension"]), camera_zoom=float(zoom[0]),
+            projector_zoom=float(zoom[1]), range_used=float(out["range_used"]), range_clamped=bool(flags[0]),
+            zoom_limited=bool(flags[1]), dcm_image_from_sphere=out["image_frame"])
 
     def crt_image_tan(self, commands: TargetCommands, camera_tan: float) -> float:
         """Beam tan off the projector axis of a point ``camera_tan`` off the camera axis (seen at the camera).

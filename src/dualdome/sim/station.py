@@ -46,19 +46,19 @@ from numba import njit
 
 from ..errors import DualdomeInputError, NonFiniteError, require_in_range, require_positive
 from ..frames import dcm_from_quat, mat_t_vec3, mat_vec3
-from ..geometry import GEOMETRY, dcm_target_from_own_body_nb, relative_geometry_nb
+from ..geometry import GEOMETRY, dcm_target_from_own_body_nb, los_dot_body_nb, relative_geometry_nb
 from ..gimbal.drive_laws import alpha_rate_for_attitude_nb, direction_tiebreak_nb, make_law
 from ..gimbal.dynamics import inverse_dynamics_nb
 from ..gimbal.kinematics import (LOCK_MARGIN_COS, dcm_transparency_from_mount_nb, gimbal_accelerations_nb,
                                  inner_angles_nb, min_theta_nb)
-from ..interface.sky_earth import sky_earth_commands_nb
+from ..interface.sky_earth import SKY_EARTH, sky_earth_commands_nb
 from ..hardware.buffet_motion import BuffetEyeMotion
 from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry
 from ..hardware.optics import projection_errors_nb
 from ..hardware.servo import REFERENCE_WN, REFERENCE_ZETA, ideal_discretization, ideal_servo_step_nb
 from ..hardware.ses_gimbals import ses_frame_nb, slew_limited_rates_nb
 from ..interface.cockpit import CK_AI, CK_AIRSPEED, CK_BUFFET, CK_G, CK_GSUIT, CK_HEADING
-from ..interface.target import P_CAMERA_FOCAL_MAX, P_CAMERA_RATIO, P_MAG_MAX, TargetInterface, target_commands_nb
+from ..interface.target import TARGET, TargetInterface, target_commands_nb
 from ..facility.lenses import TargetImageChain
 from ..paper_tables import OFFSET_BETA
 from ..vehicle.state import VehicleState
@@ -75,84 +75,80 @@ SERVO_SOURCE = "servo data file (data/ses_servos.toml)"
 def interface_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
                        other_vel, other_q, alpha, alpha_dot_prev, dt, phi_prev, psi_prev, has_prev,
                        law, gain, cone, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, beta,
-                       screen_radius, transparency_radius, separation, g):
-    """One frame of the station's interface computing.
+                       screen_radius, transparency_radius, separation, f):
+    """One frame of the station's interface computing, into the frame record ``f``.
 
     ``own_pos``, ``own_vel``, ``other_pos``, ``other_vel``: ECEF positions (m) and Earth-relative
-    ECEF velocities (m/s) of the CGs (:func:`dualdome.geometry.relative_geometry_nb`); ``g``:
-    the record the geometry is written into (the frame record holds the GEOMETRY fields).
+    ECEF velocities (m/s) of the CGs (:func:`dualdome.geometry.relative_geometry_nb`). Fills
+    the geometry (:data:`dualdome.geometry.GEOMETRY`), the sky-Earth commands
+    (:data:`dualdome.interface.sky_earth.SKY_EARTH`) and the commanded gimbal accelerations
+    of ``f``.
 
-    Returns ``(line_of_sight, ses, accels, alpha_dot, los_dot)``: whether the geometry is
-    finite with a nonzero range, the vector of
-    :func:`dualdome.interface.sky_earth.sky_earth_commands_nb`, the commanded gimbal
-    accelerations (rad/s^2), the new fourth-axis rate (rad/s) and d(unit LOS)/dt in body axes
-    (1/s). ``alpha`` is the fourth-axis angle already advanced to this frame; the drive law
-    is evaluated at it and the sky-Earth commands use the rate it gives.
+    Returns ``(line_of_sight, alpha_dot, los_dot)``: whether the geometry is finite with a
+    nonzero range, the new fourth-axis rate (rad/s) and d(unit LOS)/dt in body axes (1/s).
+    ``alpha`` is the fourth-axis angle already advanced to this frame; the drive law is
+    evaluated at it and the sky-Earth commands use the rate it gives.
     """
-    ok = relative_geometry_nb(own_pos, own_vel, own_q, own_omega, own_eye, other_pos, other_vel, other_q, g)
+    ok = relative_geometry_nb(own_pos, own_vel, own_q, own_omega, own_eye, other_pos, other_vel, other_q, f)
     c_bn = dcm_from_quat(own_q)
     c = dcm_transparency_from_mount_nb(c_bn, dcm_body_from_mount, dcm_t_from_ned)
     inner = inner_angles_nb(c, alpha, beta, phi_prev, psi_prev, has_prev)
     alpha_dot = alpha_rate_for_attitude_nb(law, gain, cone, c, beta, inner[1], inner[0])
-    ses = sky_earth_commands_nb(c_bn, own_omega, alpha, alpha_dot, phi_prev, psi_prev, has_prev,
-                                gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, beta, screen_radius,
-                                transparency_radius, separation)
+    sky_earth_commands_nb(c_bn, own_omega, alpha, alpha_dot, phi_prev, psi_prev, has_prev, gimbal_centre,
+                          dcm_body_from_mount, dcm_t_from_ned, beta, screen_radius, transparency_radius,
+                          separation, f)
     # Commanded accelerations: the transparency's angular acceleration relative to the mount
     # is minus the body's (mount axes turned into transparency axes), plus alpha's change.
     omega_dot_t = -mat_vec3(c, mat_t_vec3(dcm_body_from_mount, own_omega_dot))
     alpha_ddot = (alpha_dot - alpha_dot_prev) / dt if dt > 0.0 else 0.0
-    accels = gimbal_accelerations_nb(ses[0:4], ses[4:8], omega_dot_t, alpha_ddot, beta)[:4]
-    w, u = g.los_rate_body, g.los_body
-    los_dot = np.empty(3)
-    los_dot[0] = w[1] * u[2] - w[2] * u[1]
-    los_dot[1] = w[2] * u[0] - w[0] * u[2]
-    los_dot[2] = w[0] * u[1] - w[1] * u[0]
-    return ok, ses, accels, alpha_dot, los_dot
+    accels = gimbal_accelerations_nb(f.gimbal_angles.copy(), f.gimbal_rates.copy(), omega_dot_t, alpha_ddot,
+                                     beta)
+    for i in range(4):
+        f.ses_commanded_accels[i] = accels[i]
+    return ok, alpha_dot, los_dot_body_nb(f)
 
 
-# Persistent interface-computing memory of a station (one float array, kept between frames).
-M_ALPHA, M_ALPHA_DOT, M_PHI, M_PSI, M_HAS_INNER, M_AZIMUTH, M_HAS_AZIMUTH, M_MODEL_PHI, M_MODEL_PSI, \
-    M_HAS_MODEL = range(10)
-N_MEMORY = 10
+# The interface computing's memory of a station, kept between frames (continuity of the
+# drive law's alpha and of the gimbal solutions).
+MEMORY = Record("station_memory", [
+    Field("alpha", (), "rad", "gimbal", "fourth-axis angle"),
+    Field("alpha_dot", (), "rad/s", "gimbal", "fourth-axis rate from the drive law"),
+    Field("phi", (), "rad", "gimbal", "previous commanded roll gimbal angle"),
+    Field("psi", (), "rad", "gimbal", "previous commanded yaw gimbal angle"),
+    Field("azimuth", (), "rad", "mirror", "previous target mirror azimuth (branch continuity)"),
+    Field("model_phi", (), "rad", "gimbal", "previous model roll gimbal angle"),
+    Field("model_psi", (), "rad", "gimbal", "previous model yaw gimbal angle"),
+    Field("has_inner", (), "1", "", "1: phi, psi hold a previous frame's", dtype="i1"),
+    Field("has_azimuth", (), "1", "", "1: azimuth holds a previous frame's", dtype="i1"),
+    Field("has_model", (), "1", "", "1: model_phi, model_psi hold a previous frame's", dtype="i1"),
+])
 
-# Scalar parameters of the frame kernels (one float array).
-P_LAW, P_GAIN, P_CONE, P_BETA, P_SCREEN_RADIUS, P_TRANSPARENCY_RADIUS, P_SEPARATION, P_LENS_TO_MIRROR, \
-    P_HW_DT, P_SUBSTEPS = range(10)
-N_PARAMS = 10
+# The station's fixed numbers the frame kernels need.
+PARAMS = Record("station_params", [
+    Field("gain", (), "rad/s", "", "drive-law gain K"),
+    Field("cone", (), "rad", "", "drive-law cone (90 deg - beta)"),
+    Field("beta", (), "rad", "", "fourth-axis offset"),
+    Field("screen_radius", (), "m", "", "sphere screen radius"),
+    Field("transparency_radius", (), "m", "", "sky-Earth transparency radius"),
+    Field("separation", (), "m", "", "sky-Earth hemisphere centres' separation"),
+    Field("lens_to_mirror", (), "m", "", "target projector lens -> mirror distance"),
+    Field("hw_dt", (), "s", "", "hardware integration step"),
+    Field("law", (), "1", "", "drive-law code (dualdome.gimbal.drive_laws)", dtype="i8"),
+    Field("substeps", (), "1", "", "hardware steps per frame", dtype="i8"),
+])
 
 # One frame of a station: every recorded value but the cockpit's, and what the next frame's
 # hardware needs (the commands sent at its start). Declared once: the log channels, the
 # values by path and the names in the non-finite check come from here. The float fields are
-# in the order the frame is computed, so the first non-finite one names where it began.
+# in the order the frame is computed, so the first non-finite one names where it began. The
+# interface's kernels fill their own records' fields of it (sky-Earth, target, geometry).
 _LAMP = ("x", "y", "z")
 _MIRROR = ("azimuth", "elevation")
 FRAME_COMMANDS = [
-    Field("ses_commanded_angles", (4,), "rad", "gimbal", "commanded sky-Earth gimbal angles", GIMBALS,
-          path=SES_COMMANDED_ANGLES, logged=True),
-    Field("ses_commanded_rates", (4,), "rad/s", "gimbal", "commanded gimbal rates", GIMBALS,
-          path=SES_COMMANDED_RATES, logged=True),
-    Field("cos_theta", (), "1", "", "cos(theta) of the commanded angles (0 at gimbal lock)",
-          path="ses/cos_theta", logged=True),
+    *SKY_EARTH.fields,
     Field("ses_commanded_accels", (4,), "rad/s^2", "gimbal", "commanded gimbal accelerations", GIMBALS,
           path="ses/commanded_accels"),
-    Field("lamp_commanded", (3,), "m", "transparency", "commanded lamp-drive carriage position", _LAMP,
-          path="ses/commanded_lamp", logged=True),
-    Field("mirror_commanded", (2,), "rad", "mirror", "commanded target mirror beam angles", _MIRROR,
-          path="target/commanded_mirror", logged=True),
-    Field("lamp_commanded_rate", (3,), "m/s", "transparency", "commanded lamp-drive carriage rate", _LAMP,
-          path="ses/commanded_lamp_rate"),
-    Field("mirror_commanded_rate", (2,), "rad/s", "mirror", "commanded target mirror beam rates", _MIRROR,
-          path="target/commanded_mirror_rate"),
-    Field("model_angles", (4,), "rad", "gimbal", "target model gimbal angles", GIMBALS,
-          path="target/model_angles", logged=True),
-    Field("zoom", (2,), "1", "", "camera and projector zoom (focal / shortest focal)", ("camera", "projector"),
-          path="target/zoom", logged=True),
-    Field("focus_extension", (), "m", "", "projector focus extension (CRT-to-lens beyond the focal length)",
-          path="target/focus_extension", logged=True),
-    Field("throw", (), "m", "", "projector lens -> screen throw distance along the beam", path="target/throw",
-          logged=True),
-    Field("range_flags", (2,), "1", "", "range clamped to 300-45,000 ft; projector zoom at a stop",
-          ("range_clamped", "zoom_limited"), "i1", path="target/flags", logged=True),
+    *TARGET.fields,
     Field("drive_tiebreak", (), "1", "", "1: the fourth-axis law commanded a nonzero rate whose sign came "
           "from its sin(phi) = 0 tie-break (|sin phi| <= 1e-12), not from sin(phi)", dtype="i1",
           path=DRIVE_TIEBREAK, logged=True),
@@ -195,67 +191,48 @@ FRAME_NO_LINE_OF_SIGHT = -2
 
 @njit(cache=True)
 def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                      other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                      other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                       mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, frame) -> bool:
     """The station's interface computing for one frame: the commands and geometry of ``frame[0]``.
 
-    Advances alpha by ``mem[M_ALPHA_DOT] * dt``, then runs :func:`interface_frame_nb` and
+    Advances alpha by ``mem.alpha_dot * dt``, then runs :func:`interface_frame_nb` and
     :func:`dualdome.interface.target.target_commands_nb`, updating the continuity memory
-    ``mem`` (layout ``M_*``). Returns False (and leaves the commands unset) when there is no
-    line of sight: the geometry is in the frame for the caller's message.
+    ``memory[0]`` (:data:`MEMORY`); ``params``: a :data:`PARAMS` record, ``chain`` a
+    :data:`dualdome.interface.target.CHAIN` one. Returns False (and leaves the commands
+    unset) when there is no line of sight: the geometry is in the frame for the caller's message.
     """
-    f = frame[0]
-    alpha = mem[M_ALPHA] + mem[M_ALPHA_DOT] * dt          # alpha integrated at the frame step
-    mem[M_ALPHA] = alpha
-    ok, ses, accels, alpha_dot, los_dot = interface_frame_nb(
+    f, mem, par = frame[0], memory[0], params[0]
+    alpha = mem.alpha + mem.alpha_dot * dt          # alpha integrated at the frame step
+    mem.alpha = alpha
+    ok, alpha_dot, los_dot = interface_frame_nb(
         own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel, other_q,
-        alpha, mem[M_ALPHA_DOT], dt, mem[M_PHI], mem[M_PSI], mem[M_HAS_INNER] != 0.0, int(par[P_LAW]),
-        par[P_GAIN], par[P_CONE], gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, par[P_BETA],
-        par[P_SCREEN_RADIUS], par[P_TRANSPARENCY_RADIUS], par[P_SEPARATION], f)
+        alpha, mem.alpha_dot, dt, mem.phi, mem.psi, mem.has_inner != 0, par.law, par.gain, par.cone,
+        gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, par.beta, par.screen_radius,
+        par.transparency_radius, par.separation, f)
     if not ok:
         return False
-    mem[M_ALPHA_DOT] = alpha_dot
-    # ses[1], ses[2] are the phi, theta the law was evaluated at (same alpha, same resolution).
-    f.drive_tiebreak = 1 if alpha_dot != 0.0 and direction_tiebreak_nb(ses[2], ses[1]) else 0
-    mem[M_PHI] = ses[1]
-    mem[M_PSI] = ses[3]
-    mem[M_HAS_INNER] = 1.0
-    tgt = target_commands_nb(f.los_body, los_dot, f.range, dcm_target_from_own_body_nb(f),
-                             mem[M_AZIMUTH], mem[M_HAS_AZIMUTH] != 0.0, 0.0, False, mem[M_MODEL_PHI],
-                             mem[M_MODEL_PSI], mem[M_HAS_MODEL] != 0.0, mirror_centre, dcm_sphere_from_q,
-                             par[P_LENS_TO_MIRROR], par[P_SCREEN_RADIUS], chain, dcm_k_from_model_mount)
-    mem[M_AZIMUTH] = tgt[0]
-    mem[M_HAS_AZIMUTH] = 1.0
-    mem[M_MODEL_PHI] = tgt[7]
-    mem[M_MODEL_PSI] = tgt[9]
-    mem[M_HAS_MODEL] = 1.0
-    for i in range(4):
-        f.ses_commanded_angles[i] = ses[i]
-        f.ses_commanded_rates[i] = ses[4 + i]
-        f.ses_commanded_accels[i] = accels[i]
-        f.model_angles[i] = tgt[6 + i]
-    f.cos_theta = ses[8]
-    for i in range(3):
-        f.lamp_commanded[i] = ses[9 + i]
-        f.lamp_commanded_rate[i] = ses[12 + i]
-    for i in range(2):
-        f.mirror_commanded[i] = tgt[i]
-        f.mirror_commanded_rate[i] = tgt[2 + i]
-    # Zooms and focus as TargetInterface.compute_unchecked reports them.
-    f_c, f_p, throw, focus = tgt[10], tgt[11], tgt[4], tgt[12]
-    m = throw / (f_p + focus)
-    f.zoom[0] = f_c / (chain[P_CAMERA_FOCAL_MAX] / chain[P_CAMERA_RATIO])
-    f.zoom[1] = chain[P_MAG_MAX] / m
-    f.focus_extension = focus
-    f.throw = throw
-    f.range_flags[0] = 1 if tgt[14] != 0.0 else 0
-    f.range_flags[1] = 1 if tgt[15] != 0.0 else 0
-    f.lock_flag = 1 if abs(ses[8]) < LOCK_MARGIN_COS else 0
+    mem.alpha_dot = alpha_dot
+    angles = f.gimbal_angles
+    # angles[1], angles[2] are the phi, theta the law was evaluated at (same alpha, same resolution).
+    f.drive_tiebreak = 1 if alpha_dot != 0.0 and direction_tiebreak_nb(angles[2], angles[1]) else 0
+    mem.phi = angles[1]
+    mem.psi = angles[3]
+    mem.has_inner = 1
+    target_commands_nb(f.los_body.copy(), los_dot, f.range, dcm_target_from_own_body_nb(f), mem.azimuth,
+                       mem.has_azimuth != 0, 0.0, False, mem.model_phi, mem.model_psi, mem.has_model != 0,
+                       mirror_centre, dcm_sphere_from_q, par.lens_to_mirror, par.screen_radius, chain,
+                       dcm_k_from_model_mount, f)
+    mem.azimuth = f.mirror_angles[0]
+    mem.has_azimuth = 1
+    mem.model_phi = f.model_angles[1]
+    mem.model_psi = f.model_angles[3]
+    mem.has_model = 1
+    f.lock_flag = 1 if abs(f.cos_theta) < LOCK_MARGIN_COS else 0
     return True
 
 
 @njit(cache=True)
-def optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+def optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                     mirror_centre, dcm_sphere_from_q, eye, frame) -> None:
     """The hardware part of ``frame[0]`` from the hardware state and this frame's commands.
 
@@ -263,21 +240,21 @@ def optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, d
     gimbal angles, lamp position and mirror angles toward this frame's line of sight, and
     see V0 and B from ``eye`` (m, sphere axes: where the buffet mechanism put the pilot's eye).
     """
-    f = frame[0]
+    f, par = frame[0], params[0]
     angles = ses[0:4].copy()
     lamp = ideal_state[0:3, 0].copy()
     mirror = ideal_state[3:5, 0].copy()
     optics = projection_errors_nb(angles, lamp, mirror, f.los_ned.copy(), eye, gimbal_centre,
-                                  dcm_body_from_mount, dcm_t_from_ned, par[P_BETA],
-                                  par[P_TRANSPARENCY_RADIUS], par[P_SEPARATION], mirror_centre,
-                                  dcm_sphere_from_q, par[P_LENS_TO_MIRROR], par[P_SCREEN_RADIUS])
+                                  dcm_body_from_mount, dcm_t_from_ned, par.beta, par.transparency_radius,
+                                  par.separation, mirror_centre, dcm_sphere_from_q, par.lens_to_mirror,
+                                  par.screen_radius)
     for i in range(4):
         f.ses_angles[i] = ses[i]
         f.ses_rates[i] = ses[4 + i]
         f.ses_torques[i] = ses[8 + i]
         f.ses_accels[i] = ses[12 + i]
         f.ses_limit_flags[i] = np.int8(ses[16 + i])
-        f.tracking_errors[i] = f.ses_commanded_angles[i] - angles[i]
+        f.tracking_errors[i] = f.gimbal_angles[i] - angles[i]
     for i in range(3):
         f.lamp[i] = lamp[i]
         f.v0[i] = optics[0, i]
@@ -290,7 +267,7 @@ def optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, d
 
 @njit(cache=True)
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                     other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                     other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, ses, ses_params,
                      ideal_state, ideal_ad, ideal_b0, ideal_b1, start, eye, frame, words, n_float) -> int:
     """One whole frame with the hardware servo models: commands, hardware, optics, into ``frame[0]``.
@@ -305,29 +282,29 @@ def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye,
     over commands, geometry, hardware state and optics).
     """
     if not commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
-                             other_vel, other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount,
+                             other_vel, other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount,
                              dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount,
                              frame):
         return FRAME_NO_LINE_OF_SIGHT
-    s = start[0]
+    s, par = start[0], params[0]
     commands = np.empty(8)
     for i in range(4):
-        commands[i] = s.ses_commanded_angles[i]
-        commands[4 + i] = s.ses_commanded_rates[i]
+        commands[i] = s.gimbal_angles[i]
+        commands[4 + i] = s.gimbal_rates[i]
     commands[4:8] = slew_limited_rates_nb(commands[4:8], ses_params)
-    new_ses = ses_frame_nb(ses, commands, ses_params, par[P_HW_DT], int(par[P_SUBSTEPS]))
+    new_ses = ses_frame_nb(ses, commands, ses_params, par.hw_dt, par.substeps)
     ses[:] = new_ses
     position = np.empty(5)
     rate = np.empty(5)
     for i in range(3):
-        position[i] = s.lamp_commanded[i]
-        rate[i] = s.lamp_commanded_rate[i]
+        position[i] = s.lamp_position[i]
+        rate[i] = s.lamp_rate[i]
     for i in range(2):
-        position[3 + i] = s.mirror_commanded[i]
-        rate[3 + i] = s.mirror_commanded_rate[i]
+        position[3 + i] = s.mirror_angles[i]
+        rate[3 + i] = s.mirror_rates[i]
     new_ideal = ideal_servo_step_nb(ideal_state, position, rate, ideal_ad, ideal_b0, ideal_b1)
     ideal_state[:, :] = new_ideal
-    optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+    optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                     mirror_centre, dcm_sphere_from_q, eye, frame)
     return first_nonfinite_nb(words, n_float)
 
@@ -405,10 +382,14 @@ class DomeStation:
         # The buffet mechanism moves the pilot's eye (sphere axes) on its arm about the screen.
         self.buffet_eye = BuffetEyeMotion(self.frame_dt, self.ses_geometry.screen_radius)
         g, tg = self.ses_geometry, self.target_geometry
-        self._par = np.array([self.law.code, self.law.gain, self.law.cone, self.beta, g.screen_radius,
-                              g.transparency_radius, g.separation, tg.lens_to_mirror, self.hw_dt,
-                              self.substeps], dtype=float)
-        self._mem = np.zeros(N_MEMORY)
+        self._par = PARAMS.new()
+        for field, value in (("law", self.law.code), ("gain", self.law.gain), ("cone", self.law.cone),
+                             ("beta", self.beta), ("screen_radius", g.screen_radius),
+                             ("transparency_radius", g.transparency_radius), ("separation", g.separation),
+                             ("lens_to_mirror", tg.lens_to_mirror), ("hw_dt", self.hw_dt),
+                             ("substeps", self.substeps)):
+            self._par[0][field] = value
+        self._mem = MEMORY.new()
         self._paths = {k: station_path(name, k) for k in _COCKPIT_CHANNELS}
         self._read_frame = FRAME.reader(name)
 
@@ -424,7 +405,7 @@ class DomeStation:
         slew_limit = {"limit": slew, "limit_source": SERVO_SOURCE + ", slew rates"}
         # What the frame's declaration cannot know: limits from the servo file, the servo mode.
         overrides = {
-            "ses_commanded_rates": slew_limit,
+            "gimbal_rates": slew_limit,
             "ses_angles": {"description": f"actual gimbal angles ({how})"},
             "ses_rates": slew_limit,
             "ses_torques": {"description": f"sky-Earth {torque_note}", "limit": stall,
@@ -455,7 +436,7 @@ class DomeStation:
         With ``alpha0`` None the fourth axis starts at the alpha minimising |theta| for
         ``own``'s attitude (:attr:`alpha_start` holds the angle used).
         """
-        mem = self._mem = np.zeros(N_MEMORY)
+        mem = self._mem = MEMORY.new()
         g = self.ses_geometry
         if self.alpha0 is None:
             c = dcm_transparency_from_mount_nb(dcm_from_quat(np.asarray(own.quat_body_from_ned, float)),
@@ -463,7 +444,7 @@ class DomeStation:
             self.alpha_start = float(min_theta_nb(c, self.beta)[1])
         else:
             self.alpha_start = self.alpha0
-        mem[M_ALPHA] = self.alpha_start
+        mem[0]["alpha"] = self.alpha_start
         self.target_interface.reset()
         self.cockpit.attitude_indicator.reset()
         self.cockpit.g_meter.reset()
@@ -476,7 +457,7 @@ class DomeStation:
         # The arguments of station_frame_nb that stay the same object every frame (the
         # arrays are updated in place), bound once.
         self._frame_args = (mem, self._par, g.gimbal_centre, g.dcm_body_from_mount, g.dcm_t_from_ned,
-                            tg.mirror_centre, tg.dcm_sphere_from_q, ti._chain_array,
+                            tg.mirror_centre, tg.dcm_sphere_from_q, ti.chain_record,
                             ti.chain.dcm_k_from_model_mount, self._ses, self._params, self._ideal_state,
                             *self._ideal)
         self._hardware_on_commands(frame)
@@ -521,7 +502,7 @@ class DomeStation:
                                  own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
                                  other.quat_body_from_ned, dt, self._mem, self._par, g.gimbal_centre,
                                  g.dcm_body_from_mount, g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
-                                 ti._chain_array, ti.chain.dcm_k_from_model_mount, frame):
+                                 ti.chain_record, ti.chain.dcm_k_from_model_mount, frame):
             self._no_line_of_sight(own, other, frame)
         return frame
 
@@ -537,17 +518,17 @@ class DomeStation:
     def _hardware_on_commands(self, frame: np.ndarray) -> None:
         """Put the hardware on this frame's commands (the start, or perfect servos), then optics."""
         s, f, ideal = self._ses, frame[0], self._ideal_state
-        s[0:4] = f["ses_commanded_angles"]
-        s[4:8] = f["ses_commanded_rates"]
+        s[0:4] = f["gimbal_angles"]
+        s[4:8] = f["gimbal_rates"]
         s[12:16] = f["ses_commanded_accels"]
         if not self.perfect:
             # The drives cannot start faster than their slew rates (at a lock start the
             # bounded inverse can still ask for ~100 times the body rate).
             s[4:8] = slew_limited_rates_nb(s[4:8].copy(), self._params)
-        ideal[0:3, 0] = f["lamp_commanded"]
-        ideal[3:5, 0] = f["mirror_commanded"]
-        ideal[0:3, 1] = f["lamp_commanded_rate"]
-        ideal[3:5, 1] = f["mirror_commanded_rate"]
+        ideal[0:3, 0] = f["lamp_position"]
+        ideal[3:5, 0] = f["mirror_angles"]
+        ideal[0:3, 1] = f["lamp_rate"]
+        ideal[3:5, 1] = f["mirror_rates"]
         if self.perfect:
             s[8:12] = inverse_dynamics_nb(s[0:4].copy(), s[4:8].copy(), s[12:16].copy(), self._inertias,
                                           self.beta)
@@ -575,8 +556,8 @@ class DomeStation:
 # The channel paths of the frame's fields under their old names (the report reads some).
 SES_ERRORS, SES_FLAGS, SES_COS_THETA, SES_LOCK_FLAG, LAMP_COMMANDED, LAMP, MIRROR_COMMANDED, MIRROR, \
     MODEL_ANGLES, ZOOM, FOCUS, THROW, RANGE_FLAGS, V0, B, ASPECT = (
-        FRAME[n].path for n in ("tracking_errors", "ses_limit_flags", "cos_theta", "lock_flag", "lamp_commanded",
-                                "lamp", "mirror_commanded", "mirror", "model_angles", "zoom", "focus_extension",
+        FRAME[n].path for n in ("tracking_errors", "ses_limit_flags", "cos_theta", "lock_flag", "lamp_position",
+                                "lamp", "mirror_angles", "mirror", "model_angles", "zoom", "focus_extension",
                                 "throw", "range_flags", "v0", "b", "aspect_ata"))
 # The frame's geometry fields, as float64 words (for the check of a frame without a line of sight).
 _GEOMETRY_WORDS = slice(FRAME.offsets[GEOMETRY.fields[0].name] // 8,

@@ -35,8 +35,10 @@ from ..gimbal.kinematics import (dcm_transparency_from_mount_nb, four_gimbal_dcm
                                  min_theta_nb)
 from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry, lamp_offsets_nb
 from ..facility.sphere import field_of_view_grid_nb, load_projection_data
-from ..interface.sky_earth import sky_earth_commands_nb
+from ..interface.sky_earth import SKY_EARTH, sky_earth_commands_nb
 from ..units import DEG, FOOT, INCH
+
+_SKY_EARTH_DTYPE = SKY_EARTH.dtype    # a global, so the njit sweep can make its record
 
 
 @njit(cache=True)
@@ -97,17 +99,17 @@ def pitch_hub_sweep_nb(quats: np.ndarray, directions: np.ndarray, beta: float, g
         c_bn = dcm_from_quat(quats[i])
         c = dcm_transparency_from_mount_nb(c_bn, dcm_body_from_mount, dcm_t_from_ned)
         alpha = static_alpha_nb(c, beta)
-        cmd = sky_earth_commands_nb(c_bn, zero, alpha, 0.0, 0.0, 0.0, False, gimbal_centre,
-                                    dcm_body_from_mount, dcm_t_from_ned, beta, screen_radius,
-                                    transparency_radius, separation)
-        angles = cmd[0:4]
+        cmd = np.empty(1, _SKY_EARTH_DTYPE)[0]
+        sky_earth_commands_nb(c_bn, zero, alpha, 0.0, 0.0, 0.0, False, gimbal_centre, dcm_body_from_mount,
+                              dcm_t_from_ned, beta, screen_radius, transparency_radius, separation, cmd)
+        angles = cmd.gimbal_angles.copy()
         c_act = four_gimbal_dcm_nb(angles[0], angles[1], angles[2], angles[3], beta)
         s_from_t = dcm_body_from_mount @ c_act.T
         pitch = s_from_t @ joint_axes_nb(angles, beta)[2]
         hub_a = gimbal_centre + hub_distance * pitch
         hub_b = gimbal_centre - hub_distance * pitch
-        sky_lamp = gimbal_centre + s_from_t @ (cmd[9:12] + lamps_t[0])
-        earth_lamp = gimbal_centre + s_from_t @ (cmd[9:12] + lamps_t[1])
+        sky_lamp = gimbal_centre + s_from_t @ (cmd.lamp_position + lamps_t[0])
+        earth_lamp = gimbal_centre + s_from_t @ (cmd.lamp_position + lamps_t[1])
         shadowed = 0
         for j in range(directions.shape[0]):
             d = directions[j]
@@ -251,12 +253,14 @@ def projector_reach(sky_earth: SkyEarthGeometry | None = None, target: TargetPro
     else:
         dirs = np.ascontiguousarray(directions, dtype=float)
     c = dcm_transparency_from_mount_nb(c_bn, se.dcm_body_from_mount, se.dcm_t_from_ned)
-    cmd = sky_earth_commands_nb(c_bn, np.zeros(3), static_alpha_nb(c, se.beta), 0.0, 0.0, 0.0, False,
-                                se.gimbal_centre, se.dcm_body_from_mount, se.dcm_t_from_ned, se.beta,
-                                se.screen_radius, se.transparency_radius, se.separation)
-    c_act = four_gimbal_dcm_nb(cmd[0], cmd[1], cmd[2], cmd[3], se.beta)
+    cmd = SKY_EARTH.empty()[0]
+    sky_earth_commands_nb(c_bn, np.zeros(3), static_alpha_nb(c, se.beta), 0.0, 0.0, 0.0, False,
+                          se.gimbal_centre, se.dcm_body_from_mount, se.dcm_t_from_ned, se.beta,
+                          se.screen_radius, se.transparency_radius, se.separation, cmd)
+    a = cmd["gimbal_angles"]
+    c_act = four_gimbal_dcm_nb(a[0], a[1], a[2], a[3], se.beta)
     s_from_t = se.dcm_body_from_mount @ c_act.T
-    lamps = [se.gimbal_centre + s_from_t @ (cmd[9:12] + off) for off in se.lamp_offsets]
+    lamps = [se.gimbal_centre + s_from_t @ (cmd["lamp_position"] + off) for off in se.lamp_offsets]
     z_t = dirs @ (c_bn @ se.dcm_t_from_ned[2])          # scene direction's z_T component
     ses_sources = np.where(z_t[:, None] < 0.0, lamps[0], lamps[1])
     target_solids = np.array([[*tp.lens_position, *tp.mirror_centre, so.projector_body_radius],
