@@ -32,12 +32,10 @@ def main():
     ses = SkyEarthInterface(optics.sky_earth)
     tgt = TargetInterface(optics.target)
     se, tp, ch = optics.sky_earth, optics.target, tgt.chain_record
-    # The kernels fill records; np.record (a recarray's element) also takes the attribute
-    # writes of the interpreted .py_func.
-    s, t = SKY_EARTH.new().view(np.recarray)[0], TARGET.new().view(np.recarray)[0]
-    ch_py = CHAIN.new().view(np.recarray)[0]
-    for name in CHAIN.dtype.names:
-        ch_py[name] = ch[name]
+    # The kernels fill one-element record arrays; the interpreted .py_func gets recarrays
+    # (their elements take attribute reads and writes, as numba's records do).
+    s, t = SKY_EARTH.new(), TARGET.new()
+    s_py, t_py, ch_py = s.view(np.recarray), t.view(np.recarray), ch.view(np.recarray)
     q = np.array([0.9, 0.1, -0.3, 0.2])
     q /= np.linalg.norm(q)
     c_bn = dcm_from_quat(q)
@@ -47,18 +45,18 @@ def main():
     los_dot = np.array([0.0, 0.1, 0.05])
     c_tb = np.eye(3)
 
-    def ses_kernel(f=sky_earth_commands_nb):
+    def ses_kernel(f=sky_earth_commands_nb, out=s):
         return f(c_bn, w, 0.2, 0.0, 0.0, 0.0, False, se.gimbal_centre, se.dcm_body_from_mount, se.dcm_t_from_ned,
-                 se.beta, se.screen_radius, se.transparency_radius, se.separation, s)
+                 se.beta, se.screen_radius, se.transparency_radius, se.separation, out)
 
-    def tgt_kernel(f=target_commands_nb, chain=ch):
+    def tgt_kernel(f=target_commands_nb, chain=ch, out=t):
         return f(los, los_dot, 3000 * FOOT, c_tb, 0.0, False, 0.0, False, 0.0, 0.0, False, tp.mirror_centre,
                  tp.dcm_sphere_from_q, tp.lens_to_mirror, tp.screen_radius, chain, tgt.chain.dcm_k_from_model_mount,
-                 t)
+                 out)
 
     ses_kernel()
     tgt_kernel()
-    angles, lamp, mirror = s.gimbal_angles.copy(), s.lamp_position.copy(), t.mirror_angles.copy()
+    angles, lamp, mirror = s[0]["gimbal_angles"].copy(), s[0]["lamp_position"].copy(), t[0]["mirror_angles"].copy()
 
     def optics_kernel(f=projection_errors_nb):
         return f(angles, lamp, mirror, c_bn.T @ los, np.zeros(3), se.gimbal_centre, se.dcm_body_from_mount,
@@ -68,10 +66,10 @@ def main():
     state = ProjectionHardwareState(angles.copy(), lamp.copy(), mirror.copy())
     rows = [
         ("sky-Earth interface", per_call_us(ses_kernel, 20000),
-         per_call_us(lambda: ses_kernel(sky_earth_commands_nb.py_func), 2000),
+         per_call_us(lambda: ses_kernel(sky_earth_commands_nb.py_func, s_py), 2000),
          per_call_us(lambda: ses.compute(q, w, 0.2), 5000)),
         ("target interface", per_call_us(tgt_kernel, 20000),
-         per_call_us(lambda: tgt_kernel(target_commands_nb.py_func, ch_py), 2000),
+         per_call_us(lambda: tgt_kernel(target_commands_nb.py_func, ch_py, t_py), 2000),
          per_call_us(lambda: tgt.compute(los, 3000 * FOOT, np.eye(3), c_bn, los_dot=los_dot), 5000)),
         ("optics (V0, B, Delta)", per_call_us(optics_kernel, 20000),
          per_call_us(lambda: optics_kernel(projection_errors_nb.py_func), 2000),

@@ -124,13 +124,13 @@ def _finite3(v: np.ndarray) -> bool:
 @njit(cache=True)
 def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.ndarray,
                          own_omega: np.ndarray, own_eye: np.ndarray, tgt_pos: np.ndarray,
-                         tgt_vel: np.ndarray, tgt_q: np.ndarray, g) -> bool:
-    """Relative geometry of a target seen from the own pilot's eye, into the record ``g``.
+                         tgt_vel: np.ndarray, tgt_q: np.ndarray, geometry) -> bool:
+    """Relative geometry of a target seen from the own pilot's eye, into the record ``geometry[0]``.
 
     Inputs are SI: ECEF positions (m) and Earth-relative velocities in ECEF components (m/s) of
     both CGs, quaternions own local NED -> body, own body rates and eye point in own body axes.
-    ``g``: a :data:`GEOMETRY` record (``buf[0]``), or any record holding its fields (the
-    station's frame does); every field is written. Returns True if every value is finite and
+    ``geometry``: a one-element :data:`GEOMETRY` record array, or of any record holding its
+    fields (the station's frame does); every field is written. Returns True if every value is finite and
     the range is not 0 (there is a line of sight).
     """
     c_own = dcm_from_quat(own_q)
@@ -185,6 +185,7 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
         for j in range(3):
             c_los_from_ned[i, j] = c_lb[i, 0] * c_own[0, j] + c_lb[i, 1] * c_own[1, j] + c_lb[i, 2] * c_own[2, j]
     q = quat_from_dcm(mat_mul_t3(c_tgt, c_los_from_ned))
+    g = geometry[0]
     for i in range(3):
         g.los_body[i] = u_b[i]
         g.los_ned[i] = u_n[i]
@@ -210,22 +211,24 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
 
 
 @njit(cache=True)
-def dcm_target_from_own_body_nb(g) -> np.ndarray:
-    """Passive DCM own body -> target body from a :data:`GEOMETRY` record ``g``.
+def dcm_target_from_own_body_nb(geometry) -> np.ndarray:
+    """Passive DCM own body -> target body from a one-element :data:`GEOMETRY` record array.
 
     ``dcm_target_from_los @ dcm_los_from_body``: the target's attitude relative to the own body,
     each relative to its own local NED (what the target model must show).
     """
+    g = geometry[0]
     return mat_mul3(dcm_from_quat(g.quat_target_from_los), _los_dcm(g.azimuth, g.elevation))
 
 
 @njit(cache=True)
-def los_dot_body_nb(g) -> np.ndarray:
-    """d(los_body)/dt relative to the own body, body axes (1/s), from a :data:`GEOMETRY` record.
+def los_dot_body_nb(geometry) -> np.ndarray:
+    """d(los_body)/dt relative to the own body, body axes (1/s), from a one-element :data:`GEOMETRY` record array.
 
     ``los_rate_body x los_body``: the unit LOS turns at its angular velocity (what the
     target mirror's rate commands follow).
     """
+    g = geometry[0]
     w, u = g.los_rate_body, g.los_body
     out = np.empty(3)
     out[0] = w[1] * u[2] - w[2] * u[1]
@@ -310,7 +313,7 @@ def relative_geometry(own, target) -> RelativeGeometry:
     buf = GEOMETRY.empty()
     ok = relative_geometry_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
                               own.eye_body, target.position_ecef, target.velocity_ecef,
-                              target.quat_body_from_ned, buf[0])
+                              target.quat_body_from_ned, buf)
     g = buf[0]
     if not ok:
         if g["range"] == 0.0:

@@ -43,7 +43,7 @@ def fly(servos, accel=None):
 
         def forced(state):
             ck = plain(state)
-            ck[9] = accel[next(frame)]
+            ck[0]["buffet"][1] = accel[next(frame)]     # the buffet acceleration command
             return ck
         st.cockpit.step_array = forced
     rows = []

@@ -82,7 +82,7 @@ def check(own_state, tgt_state, own, tgt, worst):
     for k in range(3):
         worst[k] = max(worst[k], e[k])
     # The target attitude the model gimbals show (the station's dcm_target_from_own_body_nb).
-    geo = GEOMETRY.empty()[0]
+    geo = GEOMETRY.empty()
     relative_geometry_nb(own_state.position_ecef, own_state.velocity_ecef, own_state.quat_body_from_ned,
                          own_state.omega_body, own_state.eye_body, tgt_state.position_ecef,
                          tgt_state.velocity_ecef, tgt_state.quat_body_from_ned, geo)
@@ -293,7 +293,7 @@ def test_flat_mapping_line_of_sight_error_is_the_earths_curvature():
     true_relative = target_from_own_body(ta, tb)
     tilt = math.acos(min(1.0, 0.5 * (np.trace(true_relative) - 1.0)))
     assert tilt == pytest.approx(d / (r_m + h), rel=0.01)
-    geo = GEOMETRY.empty()[0]
+    geo = GEOMETRY.empty()
     relative_geometry_nb(sa.position_ecef, sa.velocity_ecef, sa.quat_body_from_ned, sa.omega_body,
                          sa.eye_body, sb.position_ecef, sb.velocity_ecef, sb.quat_body_from_ned, geo)
     np.testing.assert_allclose(dcm_target_from_own_body_nb(geo), true_relative, atol=1e-12)

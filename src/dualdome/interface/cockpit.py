@@ -35,6 +35,7 @@ from numba import njit
 
 from ..errors import DualdomeInputError, require_positive
 from ..frames import dcm_from_quat, euler321_from_dcm
+from ..records import Field, Record
 from ..units import DEG, G0, PSI
 from ..vehicle.earth import A0, P0, atmosphere_nb
 
@@ -338,11 +339,14 @@ class BuffetModel:
         self.centre_frequency = require_positive("centre_frequency_hz", f0)
         if self.centre_frequency >= self.max_frequency:
             raise DualdomeInputError("centre_frequency_hz: must be below the servo's max_frequency_hz")
-        self._b, self._a = _buffet_filter(self.centre_frequency, require_positive("damping_ratio", zeta),
-                                          self.max_frequency, self.dt)
-        self._gain = 1.0 / _unit_noise_gain(self._b, self._a)
+        # The filter as biquad sections in series (public: the cockpit's frame kernel runs it):
+        # coefficients (n, 3) and states (n, 2), and the gain giving unit RMS for unit noise.
+        self.filter_b, self.filter_a = _buffet_filter(self.centre_frequency,
+                                                      require_positive("damping_ratio", zeta),
+                                                      self.max_frequency, self.dt)
+        self.filter_gain = 1.0 / _unit_noise_gain(self.filter_b, self.filter_a)
         self._rng = np.random.default_rng(seed)
-        self._z = np.zeros((self._b.shape[0], 2))
+        self.filter_state = np.zeros((self.filter_b.shape[0], 2))
         self._noise: list[float] = []
         self._noise_next = 0
         self.severity = 0.0
@@ -350,9 +354,9 @@ class BuffetModel:
     def step(self, angle_of_attack: float, mach: float) -> float:
         """Advance one frame; return the buffet acceleration command (m/s^2, within +-max_accel)."""
         self.severity = self.boundary.severity(angle_of_attack, mach)
-        amplitude = self.severity * self.max_accel / self.peak_factor * self._gain
-        return float(_buffet_sample_nb(self.next_noise(), amplitude, self._b, self._a, self._z,
-                                       self.max_accel))
+        amplitude = self.severity * self.max_accel / self.peak_factor * self.filter_gain
+        return float(_buffet_sample_nb(self.next_noise(), amplitude, self.filter_b, self.filter_a,
+                                       self.filter_state, self.max_accel))
 
     def next_noise(self) -> float:
         """The next unit white-noise sample of the seeded sequence.
@@ -428,56 +432,84 @@ class CockpitCommands:
     gsuit_pressure: float               # Pa (gauge)
 
 
-# Layout of the flat array cockpit_frame_nb writes (and CockpitDrives.step_array returns).
-CK_AIRSPEED = 0                # calibrated airspeed, m/s
-CK_HEADING = 1                 # rad, [0, 2 pi)
-CK_G = slice(2, 5)             # g meter reading, minimum, maximum, g
-CK_AI = slice(5, 8)            # attitude-indicator (roll, pitch, azimuth), rad
-CK_BUFFET = slice(8, 10)       # severity 0..1, acceleration command m/s^2
-CK_GSUIT = 10                  # Pa (gauge)
-CK_STATUS = 11                 # 0 ok, 1 non-finite quaternion, 2 non-finite load factor
-N_CK = 12
+# What cockpit_frame_nb fills: one frame of every cockpit drive. The paths are the station's
+# log channels.
+COCKPIT = Record("cockpit_commands", [
+    Field("attitude_indicator", (3,), "rad", "gimbal", "attitude-indicator gimbal angles (continuous)",
+          ("roll", "pitch", "azimuth"), path="cockpit/attitude_indicator", logged=True),
+    Field("calibrated_airspeed", (), "m/s", "", "airspeed indicator: calibrated airspeed",
+          path="cockpit/calibrated_airspeed", logged=True),
+    Field("heading", (), "rad", "NED", "heading indicator, [0, 2 pi)", path="cockpit/heading", logged=True),
+    Field("g_meter", (3,), "g", "", "g meter: reading, minimum, maximum so far", ("reading", "min", "max"),
+          path="cockpit/g_meter", logged=True),
+    Field("buffet", (2,), "1", "", "buffet severity (0..1) and buffet servo acceleration command (m/s^2, "
+          "within +-1 g)", ("severity", "accel_m_s2"), path="cockpit/buffet", logged=True),
+    Field("gsuit_pressure", (), "Pa", "", "g-suit pressure command (gauge)", path="cockpit/gsuit_pressure",
+          logged=True),
+    Field("status", (), "1", "", "0 ok, 1 non-finite quaternion, 2 non-finite load factor", dtype="i1"),
+])
+
+# What cockpit_frame_nb reads of the aircraft and of the drives' memory, each frame.
+COCKPIT_INPUTS = Record("cockpit_inputs", [
+    Field("mach", (), "1", "", "Mach number"),
+    Field("altitude", (), "m", "MSL", "height above mean sea level"),
+    Field("load_factor", (), "g", "body", "normal load factor"),
+    Field("angle_of_attack", (), "rad", "body", "angle of attack"),
+    Field("noise", (), "1", "", "this frame's unit white-noise sample of the buffet"),
+    Field("g_min", (), "g", "", "g-meter minimum before this frame"),
+    Field("g_max", (), "g", "", "g-meter maximum before this frame"),
+])
+
+# The buffet and g-suit constants of cockpit_frame_nb.
+COCKPIT_PARAMS = Record("cockpit_params", [
+    Field("heavy_delta", (), "rad", "", "heavy-buffet margin beyond onset"),
+    Field("filter_gain", (), "1", "", "unit-noise gain of the buffet filter"),
+    Field("buffet_limit", (), "m/s^2", "", "buffet acceleration limit"),
+    Field("gsuit_onset", (), "g", "", "g-suit onset"),
+    Field("gsuit_slope", (), "Pa/g", "", "g-suit pressure slope"),
+    Field("gsuit_max", (), "Pa", "", "g-suit maximum pressure"),
+    Field("peak_factor", (), "1", "", "buffet peak / RMS"),
+])
 
 
 @njit(cache=True)
-def cockpit_frame_nb(q: np.ndarray, air: np.ndarray, ai_prev: np.ndarray, has_ai_prev: bool,
+def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_prev: bool,
                      boundary_mach: np.ndarray, boundary_alpha: np.ndarray, buffet_b: np.ndarray,
-                     buffet_a: np.ndarray, buffet_z: np.ndarray, consts: np.ndarray, out: np.ndarray) -> None:
-    """One frame of every cockpit drive into ``out`` (layout ``CK_*``); ``buffet_z`` is advanced.
+                     buffet_a: np.ndarray, buffet_z: np.ndarray, cockpit_params, commands) -> None:
+    """One frame of every cockpit drive into ``commands[0]`` (:data:`COCKPIT`); ``buffet_z`` is advanced.
 
-    ``air``: (mach, altitude m, normal load factor g, angle of attack rad, noise sample,
-    g-meter minimum, g-meter maximum before this frame); ``consts``: (heavy-buffet margin rad,
-    unit-noise gain of the buffet filter, buffet limit m/s^2, g-suit onset g, slope Pa/g,
-    maximum Pa, buffet peak factor). The same arithmetic as the classes' methods, in one call.
-    On a non-finite quaternion or load factor it sets ``out[CK_STATUS]`` and stops (state untouched).
+    ``cockpit_inputs``, ``cockpit_params``: one-element :data:`COCKPIT_INPUTS` and
+    :data:`COCKPIT_PARAMS` record arrays. The same arithmetic as the classes' methods, in one
+    call. On a non-finite quaternion or load factor it sets ``status`` and stops (state untouched).
     """
-    mach, altitude, n_z, aoa, noise = air[0], air[1], air[2], air[3], air[4]
+    inputs, params, out = cockpit_inputs[0], cockpit_params[0], commands[0]
+    n_z = inputs.load_factor
     for i in range(4):
         if not math.isfinite(q[i]):
-            out[CK_STATUS] = 1.0
+            out.status = 1
             return
     if not math.isfinite(n_z):
-        out[CK_STATUS] = 2.0
+        out.status = 2
         return
-    out[CK_STATUS] = 0.0
+    out.status = 0
     # Instruments (flight_instruments).
-    out[CK_AIRSPEED] = calibrated_airspeed_nb(mach, min(max(altitude, -1000.0), 32000.0))
-    out[CK_HEADING] = euler321_from_dcm(dcm_from_quat(q))[2] % TWO_PI
+    out.calibrated_airspeed = calibrated_airspeed_nb(inputs.mach, min(max(inputs.altitude, -1000.0), 32000.0))
+    out.heading = euler321_from_dcm(dcm_from_quat(q))[2] % TWO_PI
     # g meter (GMeter.update).
-    out[2] = n_z
-    out[3] = min(air[5], n_z)
-    out[4] = max(air[6], n_z)
-    attitude_indicator_nb(q, ai_prev, has_ai_prev, out[5:8])
+    out.g_meter[0] = n_z
+    out.g_meter[1] = min(inputs.g_min, n_z)
+    out.g_meter[2] = max(inputs.g_max, n_z)
+    attitude_indicator_nb(q, ai_prev, has_ai_prev, out.attitude_indicator)
     # Buffet (BuffetBoundary.severity, BuffetModel.step).
-    onset = np.interp(mach, boundary_mach, boundary_alpha)
-    sev = (abs(aoa) - onset) / consts[0]
+    onset = np.interp(inputs.mach, boundary_mach, boundary_alpha)
+    sev = (abs(inputs.angle_of_attack) - onset) / params.heavy_delta
     sev = 0.0 if sev <= 0.0 else (1.0 if sev >= 1.0 else sev)
-    out[8] = sev
-    out[9] = _buffet_sample_nb(noise, sev * consts[2] / consts[6] * consts[1], buffet_b, buffet_a, buffet_z,
-                               consts[2])
+    out.buffet[0] = sev
+    out.buffet[1] = _buffet_sample_nb(inputs.noise, sev * params.buffet_limit / params.peak_factor
+                                      * params.filter_gain, buffet_b, buffet_a, buffet_z, params.buffet_limit)
     # g suit (GSuitValve.pressure).
-    p = consts[4] * (n_z - consts[3])
-    out[CK_GSUIT] = 0.0 if p <= 0.0 else min(p, consts[5])
+    p = params.gsuit_slope * (n_z - params.gsuit_onset)
+    out.gsuit_pressure = 0.0 if p <= 0.0 else min(p, params.gsuit_max)
 
 
 @dataclass
@@ -496,25 +528,26 @@ class CockpitDrives:
             self.buffet = BuffetModel(self.dt, self.seed)
         if self.gsuit is None:
             self.gsuit = GSuitValve.from_toml()
-        self._air = np.empty(7)
+        self._inputs = COCKPIT_INPUTS.empty()
+        self._input_words = self._inputs.view(np.float64)   # the record's fields, one word each, in order
         self._consts_of = None
 
     def step(self, state) -> CockpitCommands:
         """Commands for the aircraft ``state`` (a VehicleState) at this frame."""
-        out = self.step_array(state)
+        out = self.step_array(state)[0]
         inst = FlightInstruments(
-            calibrated_airspeed=float(out[CK_AIRSPEED]), true_airspeed=state.true_airspeed,
+            calibrated_airspeed=float(out["calibrated_airspeed"]), true_airspeed=state.true_airspeed,
             mach=state.mach, altitude=state.altitude, rate_of_climb=state.rate_of_climb,
-            heading=float(out[CK_HEADING]), load_factor=state.load_factor_normal,
+            heading=float(out["heading"]), load_factor=state.load_factor_normal,
             angle_of_attack=state.angle_of_attack)
         return CockpitCommands(
-            t=state.t, instruments=inst, attitude_indicator=out[CK_AI].copy(),
+            t=state.t, instruments=inst, attitude_indicator=out["attitude_indicator"].copy(),
             g_meter_max=self.g_meter.maximum, g_meter_min=self.g_meter.minimum,
-            buffet_accel=float(out[9]), buffet_severity=float(out[8]),
-            gsuit_pressure=float(out[CK_GSUIT]))
+            buffet_accel=float(out["buffet"][1]), buffet_severity=float(out["buffet"][0]),
+            gsuit_pressure=float(out["gsuit_pressure"]))
 
     def step_array(self, state) -> np.ndarray:
-        """As :meth:`step`, as one flat array (layout ``CK_*``): the simulator's per-frame path.
+        """As :meth:`step`, as a :data:`COCKPIT` record array (one element): the simulator's per-frame path.
 
         Moves the same state as :meth:`step` (attitude indicator, g meter, buffet filter and noise).
         """
@@ -524,33 +557,38 @@ class CockpitDrives:
             q = np.ascontiguousarray(q, dtype=float)
         if q.shape != (4,):
             raise DualdomeInputError(f"quat_body_from_ned: must be 4 finite numbers, got {q!r}")
-        air = self._air
-        air[0] = state.mach
-        air[1] = state.altitude
-        air[2] = state.load_factor_normal
-        air[3] = state.angle_of_attack
-        air[4] = buffet.next_noise()
-        air[5] = gm.minimum
-        air[6] = gm.maximum
+        # One float64 word per input, in COCKPIT_INPUTS' order (a plain array write is the
+        # cheapest from Python).
+        words = self._input_words
+        words[0] = state.mach
+        words[1] = state.altitude
+        words[2] = state.load_factor_normal
+        words[3] = state.angle_of_attack
+        words[4] = buffet.next_noise()
+        words[5] = gm.minimum
+        words[6] = gm.maximum
         prev = ai.angles
-        out = np.empty(N_CK)
-        cockpit_frame_nb(q, air, _NO_PREV if prev is None else prev, prev is not None,
-                         buffet.boundary.mach, buffet.boundary.onset_alpha, buffet._b, buffet._a, buffet._z,
-                         self._consts(), out)
-        if out[CK_STATUS] != 0.0:
+        buf = COCKPIT.empty()
+        cockpit_frame_nb(q, self._inputs, _NO_PREV if prev is None else prev, prev is not None,
+                         buffet.boundary.mach, buffet.boundary.onset_alpha, buffet.filter_b, buffet.filter_a,
+                         buffet.filter_state, self._consts(), buf)
+        out = buf[0]
+        status = out["status"]
+        if status != 0:
             buffet.unread_noise()
-            if out[CK_STATUS] == 1.0:
+            if status == 1:
                 raise DualdomeInputError(f"quat_body_from_ned: must be 4 finite numbers, got {q!r}")
             raise DualdomeInputError(f"load_factor_normal: must be finite, got {state.load_factor_normal!r}")
-        ai.angles = out[CK_AI].copy()
+        ai.angles = out["attitude_indicator"].copy()
+        g = out["g_meter"]
         gm.reading = float(state.load_factor_normal)
-        gm.minimum = float(out[3])
-        gm.maximum = float(out[4])
-        buffet.severity = float(out[8])
-        return out
+        gm.minimum = float(g[1])
+        gm.maximum = float(g[2])
+        buffet.severity = float(out["buffet"][0])
+        return buf
 
-    def _consts(self) -> np.ndarray:
-        """Buffet and g-suit constants of ``cockpit_frame_nb``.
+    def _consts(self):
+        """Buffet and g-suit constants of ``cockpit_frame_nb`` (a :data:`COCKPIT_PARAMS` record).
 
         Rebuilt when ``buffet`` or ``gsuit`` is replaced by another object; built from the
         values they hold then (their data are set at construction).
@@ -558,11 +596,16 @@ class CockpitDrives:
         b, g = self.buffet, self.gsuit
         if self._consts_of is None or self._consts_of[0] is not b or self._consts_of[1] is not g:
             self._consts_of = (b, g)
-            self._consts_array = np.array([b.boundary.heavy_delta, b._gain, b.max_accel, g.onset_g,
-                                           g.slope_pa_per_g, g.max_pa, b.peak_factor])
-        return self._consts_array
+            self._consts_record = COCKPIT_PARAMS.new()
+            for name, value in (("heavy_delta", b.boundary.heavy_delta), ("filter_gain", b.filter_gain),
+                                ("buffet_limit", b.max_accel), ("gsuit_onset", g.onset_g),
+                                ("gsuit_slope", g.slope_pa_per_g), ("gsuit_max", g.max_pa),
+                                ("peak_factor", b.peak_factor)):
+                self._consts_record[0][name] = value
+        return self._consts_record
 
 
 __all__ = ["AttitudeIndicator", "BuffetBoundary", "BuffetModel", "CockpitCommands", "CockpitDrives",
+           "COCKPIT", "COCKPIT_INPUTS", "COCKPIT_PARAMS",
            "FlightInstruments", "GMeter", "GSuitValve", "calibrated_airspeed_nb", "flight_instruments",
            "impact_pressure_nb"]

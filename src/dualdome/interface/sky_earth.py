@@ -70,9 +70,9 @@ def sky_earth_commands_nb(dcm_body_from_ned: np.ndarray, omega_body: np.ndarray,
                           phi_prev: float, psi_prev: float, has_prev: bool,
                           gimbal_centre: np.ndarray, dcm_body_from_mount: np.ndarray,
                           dcm_t_from_ned: np.ndarray, beta: float, screen_radius: float,
-                          transparency_radius: float, separation: float, out) -> None:
-    """One frame of sky-Earth-sun commands into the record ``out`` (a :data:`SKY_EARTH` record,
-    or any record holding its fields: the station's frame does).
+                          transparency_radius: float, separation: float, commands) -> None:
+    """One frame of sky-Earth-sun commands into ``commands[0]``: a one-element :data:`SKY_EARTH`
+    record array, or of any record holding its fields (the station's frame does).
 
     Parameters
     ----------
@@ -92,6 +92,7 @@ def sky_earth_commands_nb(dcm_body_from_ned: np.ndarray, omega_body: np.ndarray,
     # transparency turns relative to the mount at minus the body rate.
     omega_t = -mat_vec3(c, mat_t_vec3(dcm_body_from_mount, omega_body))
     rates = gimbal_rates_nb(angles, omega_t, alpha_dot, beta)
+    out = commands[0]
     for i in range(4):
         out.gimbal_angles[i] = angles[i]
         out.gimbal_rates[i] = rates[i]
@@ -177,10 +178,10 @@ class SkyEarthInterface:
         has_prev = self._prev is not None
         phi_prev, psi_prev = (self._prev if has_prev else (0.0, 0.0))
         buf = SKY_EARTH.empty()
-        out = buf[0]
         sky_earth_commands_nb(dcm_body_from_ned, omega_body, alpha, alpha_dot, phi_prev, psi_prev, has_prev,
                               g.gimbal_centre, g.dcm_body_from_mount, g.dcm_t_from_ned, g.beta, g.screen_radius,
-                              g.transparency_radius, g.separation, out)
+                              g.transparency_radius, g.separation, buf)
+        out = buf[0]
         angles = out["gimbal_angles"]
         self._prev = (float(angles[1]), float(angles[3]))
         return SkyEarthCommands(angles, out["gimbal_rates"], float(out["cos_theta"]), out["lamp_position"],

@@ -263,14 +263,15 @@ def target_commands_nb(los: np.ndarray, los_dot: np.ndarray, range_m: float, dcm
                        azimuth_prev: float, has_prev: bool, model_alpha: float, use_model_alpha: bool,
                        phi_prev: float, psi_prev: float, has_model_prev: bool,
                        mirror_centre: np.ndarray, dcm_sphere_from_q: np.ndarray, lens_to_mirror: float,
-                       screen_radius: float, chain, dcm_k_from_model_mount: np.ndarray, out) -> None:
-    """One frame of target-projector commands into the record ``out`` (a :data:`TARGET`
-    record, or any record holding its fields: the station's frame does).
+                       screen_radius: float, image_chain, dcm_k_from_model_mount: np.ndarray, commands) -> None:
+    """One frame of target-projector commands into ``commands[0]``: a one-element :data:`TARGET`
+    record array, or of any record holding its fields (the station's frame does).
 
     ``los``: unit line of sight from the design eye, sphere axes; ``los_dot`` its rate (1/s);
-    ``dcm_tb_from_sphere``: target body axes from sphere axes; ``chain``: a :data:`CHAIN`
-    record; the rest as in :class:`TargetProjectorGeometry`.
+    ``dcm_tb_from_sphere``: target body axes from sphere axes; ``image_chain``: a one-element
+    :data:`CHAIN` record array; the rest as in :class:`TargetProjectorGeometry`.
     """
+    out, chain = commands[0], image_chain[0]
     mc = mirror_command_nb(los, los_dot, azimuth_prev, has_prev, mirror_centre, dcm_sphere_from_q, screen_radius)
     az, el = mc[0], mc[1]
     throw = lens_to_mirror + mc[4]
@@ -365,14 +366,14 @@ class TargetInterface:
                 f"the projector needs a {needed:.3f}:1 magnification range, "
                 f"margin {needed / c.projector_zoom_ratio:.4f}")
         self.projector_zoom_needed = needed
-        self.chain_record = CHAIN.new()[0]
+        self.chain_record = CHAIN.new()
         for name, value in (("range_min", c.range_min), ("range_max", c.range_max),
                             ("perspective_range", c.perspective_range), ("camera_focal_max", c.camera_focal_max),
                             ("camera_zoom_ratio", c.camera_zoom_ratio), ("raster_scale", self.raster_scale),
                             ("magnification_max", c.projector_magnification_max),
                             ("magnification_min", c.projector_magnification_min),
                             ("model_beta", c.model_gimbal_beta)):
-            self.chain_record[name] = value
+            self.chain_record[0][name] = value
         self._prev_azimuth = None
         self._prev_model = None
 
@@ -439,13 +440,14 @@ class TargetInterface:
         g, c = self.geometry, self.chain
         has_prev = self._prev_azimuth is not None
         prev_model = self._prev_model
-        out = TARGET.empty()[0]
+        buf = TARGET.empty()
         target_commands_nb(los, los_dot, float(range_m), dcm_target_from_ned @ dcm_own_from_ned.T,
                            self._prev_azimuth if has_prev else 0.0, has_prev,
                            0.0 if model_alpha is None else float(model_alpha), model_alpha is not None,
                            prev_model[0] if prev_model else 0.0, prev_model[1] if prev_model else 0.0,
                            prev_model is not None, g.mirror_centre, g.dcm_sphere_from_q, g.lens_to_mirror,
-                           g.screen_radius, self.chain_record, c.dcm_k_from_model_mount, out)
+                           g.screen_radius, self.chain_record, c.dcm_k_from_model_mount, buf)
+        out = buf[0]
         model = out["model_angles"]
         self._prev_azimuth = float(out["mirror_angles"][0])
         self._prev_model = (float(model[1]), float(model[3]))

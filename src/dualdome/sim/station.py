@@ -57,7 +57,7 @@ from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry
 from ..hardware.optics import projection_errors_nb
 from ..hardware.servo import REFERENCE_WN, REFERENCE_ZETA, ideal_discretization, ideal_servo_step_nb
 from ..hardware.ses_gimbals import ses_frame_nb, slew_limited_rates_nb
-from ..interface.cockpit import CK_AI, CK_AIRSPEED, CK_BUFFET, CK_G, CK_GSUIT, CK_HEADING
+from ..interface.cockpit import COCKPIT
 from ..interface.target import TARGET, TargetInterface, target_commands_nb
 from ..facility.lenses import TargetImageChain
 from ..paper_tables import OFFSET_BETA
@@ -75,8 +75,8 @@ SERVO_SOURCE = "servo data file (data/ses_servos.toml)"
 def interface_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
                        other_vel, other_q, alpha, alpha_dot_prev, dt, phi_prev, psi_prev, has_prev,
                        law, gain, cone, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, beta,
-                       screen_radius, transparency_radius, separation, f):
-    """One frame of the station's interface computing, into the frame record ``f``.
+                       screen_radius, transparency_radius, separation, frame):
+    """One frame of the station's interface computing, into the frame record ``frame[0]``.
 
     ``own_pos``, ``own_vel``, ``other_pos``, ``other_vel``: ECEF positions (m) and Earth-relative
     ECEF velocities (m/s) of the CGs (:func:`dualdome.geometry.relative_geometry_nb`). Fills
@@ -89,14 +89,15 @@ def interface_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_ey
     ``alpha`` is the fourth-axis angle already advanced to this frame; the drive law is
     evaluated at it and the sky-Earth commands use the rate it gives.
     """
-    ok = relative_geometry_nb(own_pos, own_vel, own_q, own_omega, own_eye, other_pos, other_vel, other_q, f)
+    ok = relative_geometry_nb(own_pos, own_vel, own_q, own_omega, own_eye, other_pos, other_vel, other_q, frame)
     c_bn = dcm_from_quat(own_q)
     c = dcm_transparency_from_mount_nb(c_bn, dcm_body_from_mount, dcm_t_from_ned)
     inner = inner_angles_nb(c, alpha, beta, phi_prev, psi_prev, has_prev)
     alpha_dot = alpha_rate_for_attitude_nb(law, gain, cone, c, beta, inner[1], inner[0])
     sky_earth_commands_nb(c_bn, own_omega, alpha, alpha_dot, phi_prev, psi_prev, has_prev, gimbal_centre,
                           dcm_body_from_mount, dcm_t_from_ned, beta, screen_radius, transparency_radius,
-                          separation, f)
+                          separation, frame)
+    f = frame[0]
     # Commanded accelerations: the transparency's angular acceleration relative to the mount
     # is minus the body's (mount axes turned into transparency axes), plus alpha's change.
     omega_dot_t = -mat_vec3(c, mat_t_vec3(dcm_body_from_mount, own_omega_dot))
@@ -105,7 +106,7 @@ def interface_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_ey
                                      beta)
     for i in range(4):
         f.ses_commanded_accels[i] = accels[i]
-    return ok, alpha_dot, los_dot_body_nb(f)
+    return ok, alpha_dot, los_dot_body_nb(frame)
 
 
 # The interface computing's memory of a station, kept between frames (continuity of the
@@ -171,6 +172,8 @@ FRAME_HARDWARE = [
           logged=True),
     Field("mirror", (2,), "rad", "mirror", "actual target mirror beam angles", _MIRROR, path="target/mirror",
           logged=True),
+    Field("eye", (3,), "m", "sphere", "pilot's eye moved by the buffet mechanism (on its arm about the screen "
+          "point ahead), from the sphere centre; V0 and B are seen from it", _LAMP, path="cockpit/eye", logged=True),
     Field("v0", (3,), "1", "sphere", "horizon-scene ray V0 from the eye (unit)", _LAMP, path="display/v0",
           logged=True),
     Field("b", (3,), "1", "sphere", "target-image ray B from the eye (unit)", _LAMP, path="display/b",
@@ -208,7 +211,7 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
         own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel, other_q,
         alpha, mem.alpha_dot, dt, mem.phi, mem.psi, mem.has_inner != 0, par.law, par.gain, par.cone,
         gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, par.beta, par.screen_radius,
-        par.transparency_radius, par.separation, f)
+        par.transparency_radius, par.separation, frame)
     if not ok:
         return False
     mem.alpha_dot = alpha_dot
@@ -218,10 +221,10 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
     mem.phi = angles[1]
     mem.psi = angles[3]
     mem.has_inner = 1
-    target_commands_nb(f.los_body.copy(), los_dot, f.range, dcm_target_from_own_body_nb(f), mem.azimuth,
+    target_commands_nb(f.los_body.copy(), los_dot, f.range, dcm_target_from_own_body_nb(frame), mem.azimuth,
                        mem.has_azimuth != 0, 0.0, False, mem.model_phi, mem.model_psi, mem.has_model != 0,
                        mirror_centre, dcm_sphere_from_q, par.lens_to_mirror, par.screen_radius, chain,
-                       dcm_k_from_model_mount, f)
+                       dcm_k_from_model_mount, frame)
     mem.azimuth = f.mirror_angles[0]
     mem.has_azimuth = 1
     mem.model_phi = f.model_angles[1]
@@ -257,6 +260,7 @@ def optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount
         f.tracking_errors[i] = f.gimbal_angles[i] - angles[i]
     for i in range(3):
         f.lamp[i] = lamp[i]
+        f.eye[i] = eye[i]
         f.v0[i] = optics[0, i]
         f.b[i] = optics[1, i]
         f.delta_rotation[i] = optics[2, i]
@@ -390,8 +394,8 @@ class DomeStation:
                              ("substeps", self.substeps)):
             self._par[0][field] = value
         self._mem = MEMORY.new()
-        self._paths = {k: station_path(name, k) for k in _COCKPIT_CHANNELS}
         self._read_frame = FRAME.reader(name)
+        self._read_cockpit = COCKPIT.reader(name)
 
     # ------------------------------------------------------------------ channels
 
@@ -412,21 +416,8 @@ class DomeStation:
                             "limit_source": SERVO_SOURCE + ", stall torques"},
             "lock_flag": {"extra": {"lock_margin_cos": LOCK_MARGIN_COS}},
         }
-        p = self._paths
-        return [Channel(path, **kw) for path, kw in FRAME.channels(self.name, overrides)] + [
-            Channel(p[COCKPIT_AI], (3,), "rad", "gimbal", "attitude-indicator gimbal angles (continuous)",
-                    ("roll", "pitch", "azimuth")),
-            Channel(p[COCKPIT_AIRSPEED], (), "m/s", "", "airspeed indicator: calibrated airspeed"),
-            Channel(p[COCKPIT_HEADING], (), "rad", "NED", "heading indicator, [0, 2 pi)"),
-            Channel(p[COCKPIT_G], (3,), "g", "", "g meter: reading, minimum, maximum so far",
-                    ("reading", "min", "max")),
-            Channel(p[COCKPIT_BUFFET], (2,), "1", "", "buffet severity (0..1) and buffet servo "
-                    "acceleration command (m/s^2, within +-1 g)", ("severity", "accel_m_s2")),
-            Channel(p[COCKPIT_GSUIT], (), "Pa", "", "g-suit pressure command (gauge)"),
-            Channel(p[COCKPIT_EYE], (3,), "m", "sphere", "pilot's eye moved by the buffet mechanism (on its arm "
-                    "about the screen point ahead), from the sphere centre; V0 and B are seen from it",
-                    ("x", "y", "z")),
-        ]
+        return [Channel(path, **kw) for path, kw in FRAME.channels(self.name, overrides)
+                + COCKPIT.channels(self.name)]
 
     # ------------------------------------------------------------------ stepping
 
@@ -540,16 +531,9 @@ class DomeStation:
         """Keep ``frame`` for the next frame's hardware; step the cockpit; the values by channel path."""
         self._start = frame
         ck = self.cockpit.step_array(own)
-        self._buffet_accel = float(ck[CK_BUFFET][1])     # sent to the buffet mechanism next frame
-        p = self._paths
+        self._buffet_accel = float(ck[0]["buffet"][1])     # sent to the buffet mechanism next frame
         values = self._read_frame(frame)
-        values[p[COCKPIT_AI]] = ck[CK_AI]
-        values[p[COCKPIT_AIRSPEED]] = ck[CK_AIRSPEED]
-        values[p[COCKPIT_HEADING]] = ck[CK_HEADING]
-        values[p[COCKPIT_G]] = ck[CK_G]
-        values[p[COCKPIT_BUFFET]] = ck[CK_BUFFET]
-        values[p[COCKPIT_GSUIT]] = ck[CK_GSUIT]
-        values[p[COCKPIT_EYE]] = self._eye
+        values.update(self._read_cockpit(ck))
         return values
 
 
@@ -562,12 +546,3 @@ SES_ERRORS, SES_FLAGS, SES_COS_THETA, SES_LOCK_FLAG, LAMP_COMMANDED, LAMP, MIRRO
 # The frame's geometry fields, as float64 words (for the check of a frame without a line of sight).
 _GEOMETRY_WORDS = slice(FRAME.offsets[GEOMETRY.fields[0].name] // 8,
                         FRAME.offsets[GEOMETRY.fields[-1].name] // 8 + GEOMETRY.fields[-1].size)
-COCKPIT_AI = "cockpit/attitude_indicator"
-COCKPIT_AIRSPEED = "cockpit/calibrated_airspeed"
-COCKPIT_HEADING = "cockpit/heading"
-COCKPIT_G = "cockpit/g_meter"
-COCKPIT_BUFFET = "cockpit/buffet"
-COCKPIT_GSUIT = "cockpit/gsuit_pressure"
-COCKPIT_EYE = "cockpit/eye"
-_COCKPIT_CHANNELS = (COCKPIT_AI, COCKPIT_AIRSPEED, COCKPIT_HEADING, COCKPIT_G, COCKPIT_BUFFET, COCKPIT_GSUIT,
-                     COCKPIT_EYE)

@@ -99,9 +99,10 @@ def pitch_hub_sweep_nb(quats: np.ndarray, directions: np.ndarray, beta: float, g
         c_bn = dcm_from_quat(quats[i])
         c = dcm_transparency_from_mount_nb(c_bn, dcm_body_from_mount, dcm_t_from_ned)
         alpha = static_alpha_nb(c, beta)
-        cmd = np.empty(1, _SKY_EARTH_DTYPE)[0]
+        buf = np.empty(1, _SKY_EARTH_DTYPE)
         sky_earth_commands_nb(c_bn, zero, alpha, 0.0, 0.0, 0.0, False, gimbal_centre, dcm_body_from_mount,
-                              dcm_t_from_ned, beta, screen_radius, transparency_radius, separation, cmd)
+                              dcm_t_from_ned, beta, screen_radius, transparency_radius, separation, buf)
+        cmd = buf[0]
         angles = cmd.gimbal_angles.copy()
         c_act = four_gimbal_dcm_nb(angles[0], angles[1], angles[2], angles[3], beta)
         s_from_t = dcm_body_from_mount @ c_act.T
@@ -253,10 +254,11 @@ def projector_reach(sky_earth: SkyEarthGeometry | None = None, target: TargetPro
     else:
         dirs = np.ascontiguousarray(directions, dtype=float)
     c = dcm_transparency_from_mount_nb(c_bn, se.dcm_body_from_mount, se.dcm_t_from_ned)
-    cmd = SKY_EARTH.empty()[0]
+    buf = SKY_EARTH.empty()
     sky_earth_commands_nb(c_bn, np.zeros(3), static_alpha_nb(c, se.beta), 0.0, 0.0, 0.0, False,
                           se.gimbal_centre, se.dcm_body_from_mount, se.dcm_t_from_ned, se.beta,
-                          se.screen_radius, se.transparency_radius, se.separation, cmd)
+                          se.screen_radius, se.transparency_radius, se.separation, buf)
+    cmd = buf[0]
     a = cmd["gimbal_angles"]
     c_act = four_gimbal_dcm_nb(a[0], a[1], a[2], a[3], se.beta)
     s_from_t = se.dcm_body_from_mount @ c_act.T
