@@ -15,7 +15,7 @@ part of a frame is called again and again on that state, best of ``--repeats``:
 * ``ses_frame``         -- its sky-Earth gimbal hardware part (``ses_frame_nb``, the RK4 substeps);
 * ``optics_kernel``     -- its optics part (V0, B, Delta);
 * ``buffet_eye``        -- ``BuffetEyeMotion.step``: the eye on the buffet mechanism's arm;
-* ``cockpit``           -- ``CockpitDrives.step_array``;
+* ``cockpit``           -- ``CockpitDrives.step_words``;
 * ``record_frame``      -- both vehicles' values and ``Recorder.append`` of one frame, flushes
   included (one flush per simulated second), into a temporary file.
 
@@ -68,8 +68,7 @@ def main() -> None:
     # Station.
     t("station_step", lambda: st.step(own, other, st.frame_dt))
     prev = st._start.copy()
-    words = np.empty(S.FRAME.words)
-    out = words.view(S.FRAME.dtype)
+    out = np.empty(S.FRAME.words)
     mem, ses, ideal = st._mem.copy(), st._ses.copy(), st._ideal_state.copy()
     fixed = list(st._frame_args)
     fixed[0], fixed[9], fixed[11] = mem, ses, ideal
@@ -77,14 +76,13 @@ def main() -> None:
                     own.omega_dot_body, own.eye_body, other.position_ned, other.velocity_ned,
                     other.quat_body_from_ned, st.frame_dt)
     eye = st._eye.copy()
-    t("station_kernel", lambda: S.station_frame_nb(*vehicle_args, *fixed, prev, eye, out, words,
-                                                   S.FRAME.float_words))
+    t("station_kernel", lambda: S.station_frame_nb(*vehicle_args, *fixed, prev, eye, out))
     t("commands_kernel", lambda: S.commands_frame_nb(*vehicle_args, *fixed[:9], out))
-    commands = np.concatenate([prev[0]["gimbal_angles"], prev[0]["gimbal_rates"]])
+    commands = np.concatenate([prev[S.FRAME.words_of("gimbal_angles")], prev[S.FRAME.words_of("gimbal_rates")]])
     t("ses_frame", lambda: ses_frame_nb(ses, commands, st._params, st.hw_dt, st.substeps))
     t("optics_kernel", lambda: S.optics_frame_nb(ses, ideal, *fixed[1:7], eye, out))
     t("buffet_eye", lambda: st.buffet_eye.step(0.0))
-    t("cockpit", lambda: st.cockpit.step_array(own))
+    t("cockpit", lambda: st.cockpit.step_words(own))
     # Recorder: one frame's values, flushes included.
     values: dict = {}
     for station, o, x in sim._pairs:

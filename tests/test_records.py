@@ -44,7 +44,7 @@ def test_a_kernel_fills_fields_by_name_and_the_reader_gives_them_by_path():
     _fill(buf, 2.0)
     r = buf[0]
     np.testing.assert_array_equal(r["vec"], [2.0, 3.0, 4.0])
-    values = DEMO.reader("A")(buf)
+    values = DEMO.reader("A")(buf.view(np.float64))
     assert set(values) == {"A/g/flag", "A/g/vec", "A/g/flags", "A/g/s"}
     np.testing.assert_array_equal(values["A/g/vec"], [2.0, 3.0, 4.0])
     assert values["A/g/s"] == 20.0 and values["A/g/flag"] == 1
@@ -88,3 +88,20 @@ def test_bad_declarations_are_refused():
         Record("x", [Field("a", dtype="f4")])
     with pytest.raises(DualdomeInputError, match="numpy record attribute"):
         Record("x", [Field("flags", (2,), dtype="i1")])
+
+
+
+@njit(cache=True)
+def _fill_words(words, x):
+    _fill(words.view(_DEMO_DTYPE), x)
+
+
+_DEMO_DTYPE = DEMO.dtype
+
+
+def test_a_kernel_may_view_plain_words_as_the_record():
+    words = np.zeros(DEMO.words)
+    _fill_words(words, 3.0)
+    r = words.view(DEMO.dtype)[0]
+    np.testing.assert_array_equal(r["vec"], [3.0, 4.0, 5.0])
+    assert r["pair"][1] == 3 and words[DEMO.words_of("s")][0] == 30.0

@@ -13,6 +13,11 @@ description, dtype and, for a recorded value, its log channel). From it come
   memory, so one isfinite pass over the float64 words ``buf.view(np.float64)[:float_words]``
   (:func:`first_nonfinite_nb`) checks every float field, and the index it returns names the field.
 
+A record that Python makes every frame travels as its float64 words (a plain
+``np.empty(record.words)``) that the kernel views as the record (``words.view(DTYPE)``, a
+global dtype): numpy takes microseconds to make an array of a many-field structured dtype, and
+numba's dispatch of a record scalar (``buf[0]``) takes about 5 us; a plain array costs neither.
+
 Every field is a float64 (``"f8"``) unless declared otherwise (``"i8"`` for counts and codes,
 ``"i1"`` for flags); the record's size is a whole number of float64 words.
 """
@@ -117,6 +122,14 @@ class Record:
         """A one-element record array, uninitialised (every field is written before it is read)."""
         return np.empty(1, self.dtype)
 
+    def words_of(self, name: str) -> slice:
+        """The float64 words of float field ``name`` (reading a frame's words is cheaper than its fields)."""
+        f = self._by_name[name]
+        if f.dtype != "f8":
+            raise DualdomeInputError(f"record {self.name}: field {name} is not a float field")
+        w = self.offsets[name] // 8
+        return slice(w, w + f.size)
+
     def name_of_word(self, i: int) -> str:
         """Label of the field holding float64 word ``i`` of the record (``first_nonfinite_nb``'s index)."""
         for f in self.fields:
@@ -146,7 +159,11 @@ class Record:
         return out
 
     def reader(self, prefix: str):
-        """A function ``buf -> {path: value}`` for the logged fields (views into ``buf``, no copies)."""
+        """A function ``words -> {path: value}`` for the logged fields.
+
+        ``words``: a record's float64 words (``buf.view(np.float64)``, or a float64 array a
+        kernel viewed as the record); the values are views into them, no copies.
+        """
         floats, others = [], []
         for f in self.fields:
             if not f.logged:
@@ -161,11 +178,10 @@ class Record:
             else:
                 raise DualdomeInputError(f"record {self.name}: field {f.name}: only f8 and i1 fields are logged")
 
-        def read(buf: np.ndarray) -> dict:
-            words = buf.view(np.float64)
+        def read(words: np.ndarray) -> dict:
             out = {p: words[k] for p, k in floats}
             if others:
-                octets = buf.view(np.int8)
+                octets = words.view(np.int8)
                 out.update((p, octets[k]) for p, k in others)
             return out
 

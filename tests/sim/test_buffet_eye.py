@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from dualdome.interface.cockpit import COCKPIT
 from dualdome.sim.station import DomeStation
 from dualdome.units import G0
 
@@ -39,13 +40,13 @@ def fly(servos, accel=None):
     st = DomeStation("A", frame_dt=DT, servos=servos, gain=10.0)
     if accel is not None:
         frame = iter(range(N + 1))
-        plain = st.cockpit.step_array
+        plain = st.cockpit.step_words
 
         def forced(state):
-            ck = plain(state)
-            ck[0]["buffet"][1] = accel[next(frame)]     # the buffet acceleration command
-            return ck
-        st.cockpit.step_array = forced
+            words = plain(state)
+            words.view(COCKPIT.dtype)[0]["buffet"][1] = accel[next(frame)]     # the buffet acceleration command
+            return words
+        st.cockpit.step_words = forced
     rows = []
     seq = states()
     values = st.initialize(*seq[0])

@@ -168,7 +168,7 @@ def test_nan_in_the_optics_output_stops_the_run(tmp_path, monkeypatch):
         real(*args)
         calls["n"] += 1
         if calls["n"] == 2 * frame + 1:                # two stations, one call each per frame
-            args[-1][0]["delta_rotation"] = NAN
+            args[-1][station_module.FRAME.words_of("delta_rotation")] = NAN
 
     monkeypatch.setattr(station_module, "optics_frame_nb", optics)
     sim = standin_simulator(servos="perfect", duration=2.0)

@@ -449,6 +449,10 @@ COCKPIT = Record("cockpit_commands", [
     Field("status", (), "1", "", "0 ok, 1 non-finite quaternion, 2 non-finite load factor", dtype="i1"),
 ])
 
+COCKPIT_DTYPE = COCKPIT.dtype      # a global, for the kernel
+_AI, _G_METER, _BUFFET = (COCKPIT.words_of(n) for n in ("attitude_indicator", "g_meter", "buffet"))
+_STATUS_BYTE = COCKPIT.offsets["status"]
+
 # What cockpit_frame_nb reads of the aircraft and of the drives' memory, each frame.
 COCKPIT_INPUTS = Record("cockpit_inputs", [
     Field("mach", (), "1", "", "Mach number"),
@@ -475,14 +479,15 @@ COCKPIT_PARAMS = Record("cockpit_params", [
 @njit(cache=True)
 def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_prev: bool,
                      boundary_mach: np.ndarray, boundary_alpha: np.ndarray, buffet_b: np.ndarray,
-                     buffet_a: np.ndarray, buffet_z: np.ndarray, cockpit_params, commands) -> None:
-    """One frame of every cockpit drive into ``commands[0]`` (:data:`COCKPIT`); ``buffet_z`` is advanced.
+                     buffet_a: np.ndarray, buffet_z: np.ndarray, cockpit_params, words) -> None:
+    """One frame of every cockpit drive into ``words``, the float64 words of a :data:`COCKPIT`
+    record (viewed as it here); ``buffet_z`` is advanced.
 
     ``cockpit_inputs``, ``cockpit_params``: one-element :data:`COCKPIT_INPUTS` and
     :data:`COCKPIT_PARAMS` record arrays. The same arithmetic as the classes' methods, in one
     call. On a non-finite quaternion or load factor it sets ``status`` and stops (state untouched).
     """
-    inputs, params, out = cockpit_inputs[0], cockpit_params[0], commands[0]
+    inputs, params, out = cockpit_inputs[0], cockpit_params[0], words.view(COCKPIT_DTYPE)[0]
     n_z = inputs.load_factor
     for i in range(4):
         if not math.isfinite(q[i]):
@@ -547,10 +552,14 @@ class CockpitDrives:
             gsuit_pressure=float(out["gsuit_pressure"]))
 
     def step_array(self, state) -> np.ndarray:
-        """As :meth:`step`, as a :data:`COCKPIT` record array (one element): the simulator's per-frame path.
+        """As :meth:`step`, as a :data:`COCKPIT` record array (one element).
 
         Moves the same state as :meth:`step` (attitude indicator, g meter, buffet filter and noise).
         """
+        return self.step_words(state).view(COCKPIT.dtype)
+
+    def step_words(self, state) -> np.ndarray:
+        """As :meth:`step_array`, as the record's float64 words: the simulator's per-frame path."""
         buffet, gm, ai = self.buffet, self.g_meter, self.attitude_indicator
         q = state.quat_body_from_ned
         if not isinstance(q, np.ndarray) or q.dtype != np.float64 or not q.flags.c_contiguous:
@@ -568,24 +577,24 @@ class CockpitDrives:
         words[5] = gm.minimum
         words[6] = gm.maximum
         prev = ai.angles
-        buf = COCKPIT.empty()
+        words = np.empty(COCKPIT.words)
         cockpit_frame_nb(q, self._inputs, _NO_PREV if prev is None else prev, prev is not None,
                          buffet.boundary.mach, buffet.boundary.onset_alpha, buffet.filter_b, buffet.filter_a,
-                         buffet.filter_state, self._consts(), buf)
-        out = buf[0]
-        status = out["status"]
+                         buffet.filter_state, self._consts(), words)
+        status = words.view(np.int8)[_STATUS_BYTE]
         if status != 0:
             buffet.unread_noise()
             if status == 1:
                 raise DualdomeInputError(f"quat_body_from_ned: must be 4 finite numbers, got {q!r}")
             raise DualdomeInputError(f"load_factor_normal: must be finite, got {state.load_factor_normal!r}")
-        ai.angles = out["attitude_indicator"].copy()
-        g = out["g_meter"]
+        # The drives' memory, from the record's words (cheaper than its fields from Python).
+        ai.angles = words[_AI].copy()
+        g = words[_G_METER]
         gm.reading = float(state.load_factor_normal)
         gm.minimum = float(g[1])
         gm.maximum = float(g[2])
-        buffet.severity = float(out["buffet"][0])
-        return buf
+        buffet.severity = float(words[_BUFFET.start])
+        return words
 
     def _consts(self):
         """Buffet and g-suit constants of ``cockpit_frame_nb`` (a :data:`COCKPIT_PARAMS` record).

@@ -186,6 +186,8 @@ FRAME_HARDWARE = [
           "first order)", DELTA_COMPONENTS, path=DELTA_DIFFERENCES, logged=True),
 ]
 FRAME = Record("station_frame", FRAME_COMMANDS + list(GEOMETRY.fields) + FRAME_HARDWARE)
+FRAME_DTYPE = FRAME.dtype                 # globals, for the kernels
+FRAME_FLOAT_WORDS = FRAME.float_words
 
 # What station_frame_nb returns besides the index of the first non-finite float word of the frame.
 FRAME_OK = ALL_FINITE
@@ -195,8 +197,11 @@ FRAME_NO_LINE_OF_SIGHT = -2
 @njit(cache=True)
 def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                       other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, frame) -> bool:
-    """The station's interface computing for one frame: the commands and geometry of ``frame[0]``.
+                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, words) -> bool:
+    """The station's interface computing for one frame: the commands and geometry of the frame.
+
+    ``words``: the frame's float64 words (``FRAME.words`` of them; viewed here as the
+    :data:`FRAME` record: numpy takes microseconds to make a record array, numba nothing).
 
     Advances alpha by ``mem.alpha_dot * dt``, then runs :func:`interface_frame_nb` and
     :func:`dualdome.interface.target.target_commands_nb`, updating the continuity memory
@@ -204,6 +209,7 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
     :data:`dualdome.interface.target.CHAIN` one. Returns False (and leaves the commands
     unset) when there is no line of sight: the geometry is in the frame for the caller's message.
     """
+    frame = words.view(FRAME_DTYPE)
     f, mem, par = frame[0], memory[0], params[0]
     alpha = mem.alpha + mem.alpha_dot * dt          # alpha integrated at the frame step
     mem.alpha = alpha
@@ -236,14 +242,14 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
 
 @njit(cache=True)
 def optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, eye, frame) -> None:
-    """The hardware part of ``frame[0]`` from the hardware state and this frame's commands.
+                    mirror_centre, dcm_sphere_from_q, eye, words) -> None:
+    """The hardware part of the frame (its float64 ``words``) from the hardware state and this frame's commands.
 
     The optics (:func:`dualdome.hardware.optics.projection_errors_nb`) trace the actual
     gimbal angles, lamp position and mirror angles toward this frame's line of sight, and
     see V0 and B from ``eye`` (m, sphere axes: where the buffet mechanism put the pilot's eye).
     """
-    f, par = frame[0], params[0]
+    f, par = words.view(FRAME_DTYPE)[0], params[0]
     angles = ses[0:4].copy()
     lamp = ideal_state[0:3, 0].copy()
     mirror = ideal_state[3:5, 0].copy()
@@ -273,24 +279,24 @@ def optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                      other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, ses, ses_params,
-                     ideal_state, ideal_ad, ideal_b0, ideal_b1, start, eye, frame, words, n_float) -> int:
-    """One whole frame with the hardware servo models: commands, hardware, optics, into ``frame[0]``.
+                     ideal_state, ideal_ad, ideal_b0, ideal_b1, start, eye, words) -> int:
+    """One whole frame with the hardware servo models: commands, hardware, optics, into ``words``.
 
-    ``start`` is the previous frame (its commands were sent at the start of this frame and
+    ``words`` are the float64 words of the :data:`FRAME` record to fill; ``start`` those of
+    the previous frame (its commands were sent at the start of this frame and
     ramp at their rates within it; the rate commands are clipped to the drives' slew rates);
     ``ses`` (SES state) and ``ideal_state`` (lamp and mirror servos, (5, 2)) are advanced in
     place; ``eye`` (m, sphere axes) is the pilot's eye at the frame's end, seen from by the
-    optics. ``words`` is ``frame`` seen as float64 words, the first ``n_float`` of which hold
-    its float fields. Returns ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the
+    optics. Returns ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the
     geometry and alpha moved); or the index of the first non-finite word (one isfinite pass
     over commands, geometry, hardware state and optics).
     """
     if not commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
                              other_vel, other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount,
                              dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount,
-                             frame):
+                             words):
         return FRAME_NO_LINE_OF_SIGHT
-    s, par = start[0], params[0]
+    s, par = start.view(FRAME_DTYPE)[0], params[0]
     commands = np.empty(8)
     for i in range(4):
         commands[i] = s.gimbal_angles[i]
@@ -309,8 +315,8 @@ def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye,
     new_ideal = ideal_servo_step_nb(ideal_state, position, rate, ideal_ad, ideal_b0, ideal_b1)
     ideal_state[:, :] = new_ideal
     optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, eye, frame)
-    return first_nonfinite_nb(words, n_float)
+                    mirror_centre, dcm_sphere_from_q, eye, words)
+    return first_nonfinite_nb(words, FRAME_FLOAT_WORDS)
 
 
 class DomeStation:
@@ -441,7 +447,7 @@ class DomeStation:
         self.cockpit.g_meter.reset()
         self._eye = self.buffet_eye.reset()
         self._buffet_accel = 0.0
-        frame = self._commands(own, other, 0.0)
+        words = self._commands(own, other, 0.0)
         self._ses = np.zeros(self._state_size)
         self._ideal_state = np.empty((5, 2))
         g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
@@ -451,9 +457,9 @@ class DomeStation:
                             tg.mirror_centre, tg.dcm_sphere_from_q, ti.chain_record,
                             ti.chain.dcm_k_from_model_mount, self._ses, self._params, self._ideal_state,
                             *self._ideal)
-        self._hardware_on_commands(frame)
-        self._check_finite(first_nonfinite_nb(frame.view(np.float64), FRAME.float_words), own)
-        return self._finish(frame, own)
+        self._hardware_on_commands(words)
+        self._check_finite(first_nonfinite_nb(words, FRAME.float_words), own)
+        return self._finish(words, own)
 
     def step(self, own: VehicleState, other: VehicleState, dt: float) -> dict:
         """Advance the hardware over one frame, then make the commands for the next one."""
@@ -463,22 +469,21 @@ class DomeStation:
         # The cockpit moves under the buffet command sent at the frame's start.
         self._eye = self.buffet_eye.step(self._buffet_accel)
         if self.perfect:
-            frame = self._commands(own, other, dt)
+            words = self._commands(own, other, dt)
             self._ses[20:24] = 0.0
-            self._hardware_on_commands(frame)
-            code = first_nonfinite_nb(frame.view(np.float64), FRAME.float_words)
+            self._hardware_on_commands(words)
+            code = first_nonfinite_nb(words, FRAME.float_words)
         else:
             words = np.empty(FRAME.words)
-            frame = words.view(FRAME.dtype)
             code = station_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
                                     own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
                                     other.quat_body_from_ned, dt, *self._frame_args, self._start, self._eye,
-                                    frame, words, FRAME.float_words)
+                                    words)
             if code == FRAME_NO_LINE_OF_SIGHT:
-                self._no_line_of_sight(own, other, frame)
+                self._no_line_of_sight(own, other, words)
         if code != FRAME_OK:
             self._check_finite(code, own)
-        return self._finish(frame, own)
+        return self._finish(words, own)
 
     def _check_finite(self, code: int, own: VehicleState) -> None:
         """Raise :class:`NonFiniteError` naming the field of the frame's float word ``code`` (``FRAME_OK``: nothing)."""
@@ -486,54 +491,53 @@ class DomeStation:
             raise NonFiniteError(f"{self.name}/{FRAME.name_of_word(code)}", own.t)
 
     def _commands(self, own: VehicleState, other: VehicleState, dt: float) -> np.ndarray:
-        """Interface computing for the state ``own`` (seeing ``other``): a fresh frame record."""
+        """Interface computing for the state ``own`` (seeing ``other``): a fresh frame (its float64 words)."""
         g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
-        frame = FRAME.empty()
+        words = np.empty(FRAME.words)
         if not commands_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
                                  own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
                                  other.quat_body_from_ned, dt, self._mem, self._par, g.gimbal_centre,
                                  g.dcm_body_from_mount, g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
-                                 ti.chain_record, ti.chain.dcm_k_from_model_mount, frame):
-            self._no_line_of_sight(own, other, frame)
-        return frame
+                                 ti.chain_record, ti.chain.dcm_k_from_model_mount, words):
+            self._no_line_of_sight(own, other, words)
+        return words
 
-    def _no_line_of_sight(self, own: VehicleState, other: VehicleState, frame: np.ndarray):
+    def _no_line_of_sight(self, own: VehicleState, other: VehicleState, words: np.ndarray):
         # A non-finite geometry is a non-finite state, not a missing line of sight.
         # (only the geometry is set when there is no line of sight; the rest is uninitialised)
-        words = frame.view(np.float64)
         bad = first_nonfinite_nb(words[_GEOMETRY_WORDS], _GEOMETRY_WORDS.stop - _GEOMETRY_WORDS.start)
         self._check_finite(FRAME_OK if bad == FRAME_OK else _GEOMETRY_WORDS.start + bad, own)
         raise DualdomeInputError(f"vehicles: no line of sight from {own.name} to {other.name} "
-                                 f"at t = {own.t:g} s (range {float(frame[0]['range'])!r} m)")
+                                 f"at t = {own.t:g} s (range {float(words[_W['range']][0])!r} m)")
 
-    def _hardware_on_commands(self, frame: np.ndarray) -> None:
+    def _hardware_on_commands(self, words: np.ndarray) -> None:
         """Put the hardware on this frame's commands (the start, or perfect servos), then optics."""
-        s, f, ideal = self._ses, frame[0], self._ideal_state
-        s[0:4] = f["gimbal_angles"]
-        s[4:8] = f["gimbal_rates"]
-        s[12:16] = f["ses_commanded_accels"]
+        s, f, ideal = self._ses, words, self._ideal_state
+        s[0:4] = f[_W["gimbal_angles"]]
+        s[4:8] = f[_W["gimbal_rates"]]
+        s[12:16] = f[_W["ses_commanded_accels"]]
         if not self.perfect:
             # The drives cannot start faster than their slew rates (at a lock start the
             # bounded inverse can still ask for ~100 times the body rate).
             s[4:8] = slew_limited_rates_nb(s[4:8].copy(), self._params)
-        ideal[0:3, 0] = f["lamp_position"]
-        ideal[3:5, 0] = f["mirror_angles"]
-        ideal[0:3, 1] = f["lamp_rate"]
-        ideal[3:5, 1] = f["mirror_rates"]
+        ideal[0:3, 0] = f[_W["lamp_position"]]
+        ideal[3:5, 0] = f[_W["mirror_angles"]]
+        ideal[0:3, 1] = f[_W["lamp_rate"]]
+        ideal[3:5, 1] = f[_W["mirror_rates"]]
         if self.perfect:
             s[8:12] = inverse_dynamics_nb(s[0:4].copy(), s[4:8].copy(), s[12:16].copy(), self._inertias,
                                           self.beta)
         g, tg = self.ses_geometry, self.target_geometry
         optics_frame_nb(s, ideal, self._par, g.gimbal_centre, g.dcm_body_from_mount,
-                        g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, self._eye, frame)
+                        g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, self._eye, words)
 
-    def _finish(self, frame: np.ndarray, own: VehicleState) -> dict:
-        """Keep ``frame`` for the next frame's hardware; step the cockpit; the values by channel path."""
-        self._start = frame
-        ck = self.cockpit.step_array(own)
-        self._buffet_accel = float(ck[0]["buffet"][1])     # sent to the buffet mechanism next frame
-        values = self._read_frame(frame)
-        values.update(self._read_cockpit(ck))
+    def _finish(self, words: np.ndarray, own: VehicleState) -> dict:
+        """Keep the frame for the next frame's hardware; step the cockpit; the values by channel path."""
+        self._start = words
+        ck_words = self.cockpit.step_words(own)
+        self._buffet_accel = float(ck_words[_BUFFET_ACCEL_WORD])     # sent to the buffet mechanism next frame
+        values = self._read_frame(words)
+        values.update(self._read_cockpit(ck_words))
         return values
 
 
@@ -543,6 +547,10 @@ SES_ERRORS, SES_FLAGS, SES_COS_THETA, SES_LOCK_FLAG, LAMP_COMMANDED, LAMP, MIRRO
         FRAME[n].path for n in ("tracking_errors", "ses_limit_flags", "cos_theta", "lock_flag", "lamp_position",
                                 "lamp", "mirror_angles", "mirror", "model_angles", "zoom", "focus_extension",
                                 "throw", "range_flags", "v0", "b", "aspect_ata"))
+# The float64 words of the frame's float fields, by name (Python reads the frame's words).
+_W = {f.name: FRAME.words_of(f.name) for f in FRAME.fields if f.dtype == "f8"}
+# The buffet acceleration command in the cockpit's record, as a float64 word.
+_BUFFET_ACCEL_WORD = COCKPIT.words_of("buffet").start + 1
 # The frame's geometry fields, as float64 words (for the check of a frame without a line of sight).
 _GEOMETRY_WORDS = slice(FRAME.offsets[GEOMETRY.fields[0].name] // 8,
                         FRAME.offsets[GEOMETRY.fields[-1].name] // 8 + GEOMETRY.fields[-1].size)
