@@ -161,7 +161,7 @@ def test_nan_in_station_commands_or_hardware_state_stops_the_run(tmp_path, what,
 def test_nan_in_the_optics_output_stops_the_run(tmp_path, monkeypatch):
     # Perfect servos call the optics kernel from Python: corrupt its output (Delta) there.
     frame = int(rng.integers(5, 60))
-    real = station_module.optics_frame_nb
+    real = station_module.station_optics_nb
     calls = {"n": 0}
 
     def optics(*args):
@@ -170,7 +170,7 @@ def test_nan_in_the_optics_output_stops_the_run(tmp_path, monkeypatch):
         if calls["n"] == 2 * frame + 1:                # two stations, one call each per frame
             args[-1][station_module.FRAME.words_of("delta_rotation")] = NAN
 
-    monkeypatch.setattr(station_module, "optics_frame_nb", optics)
+    monkeypatch.setattr(station_module, "station_optics_nb", optics)
     sim = standin_simulator(servos="perfect", duration=2.0)
     exc = fly(sim, tmp_path / "log.h5")
     check_failed_log(tmp_path / "log.h5", exc, frame, r"A/display/delta_rotation")

@@ -1,40 +1,39 @@
-"""One station (sphere): interface computing, hardware twin and optics, joined for the simulator.
+"""One station (sphere): the interface computing and the hardware twin wired into one frame.
 
-Per frame, from the own and the other aircraft's states at the end of the frame:
+The station builds the records its kernels need from the data files (:mod:`dualdome.records`:
+memory, parameters, the lens chain) and, each frame, calls two kernels on one :data:`FRAME`
+record, then hands the values to the recorder by the paths the record declares:
 
-1. **Geometry** (:func:`dualdome.geometry.relative_geometry_nb`): line of sight from the
-   pilot's eye, range, range rate, LOS rate.
-2. **Interface computing** (what the paper's central computer ran):
-   the fourth-axis angle alpha follows the drive law (integrated at the frame step);
-   :func:`dualdome.interface.sky_earth.sky_earth_commands_nb` gives the sky-Earth gimbal
-   angles, their rate commands and the lamp-drive position for correct mapping;
-   :class:`dualdome.interface.target.TargetInterface` gives the target mirror angles and
-   rates, the model-gimbal angles, the zoom and focus drives.
-3. **Hardware twin**, from the commands sent at the start of the frame (the commands ramp
-   at their rate within the frame): the four sky-Earth gimbals as rate-augmented servos
-   on the torque-coupled dynamics (:mod:`dualdome.hardware.ses_gimbals`, RK4 at
-   ``frame_dt / substeps``), the lamp drive and the two mirror drives as the ideal
-   25 rad/s, zeta 0.7 second-order servos (:mod:`dualdome.hardware.servo`, exact over the
-   frame). ``servos="perfect"`` puts every drive exactly on its command at the end of the
-   frame; the sky-Earth drive torques are then the inverse dynamics (the torque a drive
-   would need to follow exactly).
-4. **Cockpit drives** (:class:`dualdome.interface.cockpit.CockpitDrives`): instruments,
-   attitude-indicator gimbals, buffet and g-suit commands.
-5. **Optics** (:func:`dualdome.hardware.optics.projection_errors_nb`): from the *actual*
-   hardware state, the horizon ray V0 and the target image ray B seen from the eye (where
-   the buffet mechanism put it, :mod:`dualdome.hardware.buffet_motion`, under the buffet
-   command sent at the frame's start; the interface computing aims from the design eye
-   point, as the facility's did: docs/projection.md); their component differences B - V0
-   (the paper's Delta X, Y, Z of Fig. 10, rad to first order) and the rotation vector
-   taking V0 into B (rad), both on sphere axes.
+1. **Interface computing** (:func:`dualdome.interface.frame.commands_frame_nb`, what the
+   paper's central computer ran): from the own and the other aircraft's states at the end of
+   the frame, the geometry (line of sight from the pilot's eye, range, range rate, LOS rate),
+   the fourth-axis angle alpha following the drive law (integrated at the frame step), the
+   sky-Earth gimbal angles, their rate and acceleration commands and the lamp-drive position
+   for correct mapping, the target mirror angles and rates, the model-gimbal angles, the zoom
+   and focus drives.
+2. **Hardware twin** (:func:`dualdome.hardware.twin.twin_frame_nb`), from the commands sent at
+   the start of the frame (they ramp at their rate within it): the four sky-Earth gimbals as
+   rate-augmented servos on the torque-coupled dynamics (RK4 at ``frame_dt / substeps``), the
+   lamp drive and the two mirror drives as the ideal 25 rad/s, zeta 0.7 second-order servos
+   (exact over the frame); then the optics from the *actual* hardware state: the horizon ray
+   V0 and the target image ray B seen from the eye (where the buffet mechanism put it,
+   :mod:`dualdome.hardware.buffet_motion`, under the buffet command sent at the frame's start;
+   the interface computing aims from the design eye point, as the facility's did:
+   docs/projection.md), their component differences B - V0 (the paper's Delta X, Y, Z of
+   Fig. 10, rad to first order) and the rotation vector taking V0 into B (rad), both on sphere
+   axes. ``servos="perfect"`` puts every drive exactly on its command at the end of the frame;
+   the sky-Earth drive torques are then the inverse dynamics (the torque a drive would need to
+   follow exactly).
+3. **Cockpit drives** (:class:`dualdome.interface.cockpit.CockpitDrives`): instruments,
+   attitude-indicator gimbals, buffet and g-suit commands (their own record).
 
 The fourth axis starts at ``alpha0``, by default the alpha minimising |theta| for the own
 aircraft's initial attitude. Frames whose commanded angles are within the gimbal-lock margin
 (``|cos theta| < LOCK_MARGIN_COS``; the rates there come from the bounded regularised inverse)
 are flagged in ``ses/lock_flag``; the rate commands fed to the sky-Earth servos are clipped to
-the drives' slew rates. One isfinite pass over the frame array (commands, hardware state,
-optics) ends each frame: a NaN or infinity raises :class:`dualdome.errors.NonFiniteError`
-naming its channel.
+the drives' slew rates. One isfinite pass over the frame's float fields (commands, geometry,
+hardware state, optics) ends each frame: a NaN or infinity raises
+:class:`dualdome.errors.NonFiniteError` naming its field's channel from the declaration.
 """
 
 from __future__ import annotations
@@ -45,147 +44,34 @@ import numpy as np
 from numba import njit
 
 from ..errors import DualdomeInputError, NonFiniteError, require_in_range, require_positive
-from ..frames import dcm_from_quat, mat_t_vec3, mat_vec3
-from ..geometry import GEOMETRY, dcm_target_from_own_body_nb, los_dot_body_nb, relative_geometry_nb
-from ..gimbal.drive_laws import alpha_rate_for_attitude_nb, direction_tiebreak_nb, make_law
-from ..gimbal.dynamics import inverse_dynamics_nb
-from ..gimbal.kinematics import (LOCK_MARGIN_COS, dcm_transparency_from_mount_nb, gimbal_accelerations_nb,
-                                 inner_angles_nb, min_theta_nb)
-from ..interface.sky_earth import SKY_EARTH, sky_earth_commands_nb
-from ..hardware.buffet_motion import BuffetEyeMotion
-from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry
-from ..hardware.optics import projection_errors_nb
-from ..hardware.servo import REFERENCE_WN, REFERENCE_ZETA, ideal_discretization, ideal_servo_step_nb
-from ..hardware.ses_gimbals import ses_frame_nb, slew_limited_rates_nb
-from ..interface.cockpit import COCKPIT
-from ..interface.target import TARGET, TargetInterface, target_commands_nb
 from ..facility.lenses import TargetImageChain
+from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry
+from ..frames import dcm_from_quat
+from ..geometry import GEOMETRY
+from ..gimbal.drive_laws import make_law
+from ..gimbal.dynamics import inverse_dynamics_nb
+from ..gimbal.kinematics import LOCK_MARGIN_COS, dcm_transparency_from_mount_nb, min_theta_nb
+from ..hardware.buffet_motion import BuffetEyeMotion
+from ..hardware.servo import REFERENCE_WN, REFERENCE_ZETA, ideal_discretization
+from ..hardware.ses_gimbals import slew_limited_rates_nb
+from ..hardware.twin import TWIN_FIELDS, TWIN_PARAMS, optics_frame_nb, twin_frame_nb
+from ..interface.cockpit import COCKPIT
+from ..interface.frame import COMMANDS, INTERFACE_PARAMS, MEMORY, commands_frame_nb
+from ..interface.target import TargetInterface
 from ..paper_tables import OFFSET_BETA
+from ..records import ALL_FINITE, Record, first_nonfinite_nb
 from ..vehicle.state import VehicleState
-from ..records import ALL_FINITE, Field, Record, first_nonfinite_nb
-from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, SES_ACCELS,
-                       SES_ANGLES, SES_COMMANDED_ANGLES, SES_COMMANDED_RATES, SES_RATES, SES_TORQUES, station_path)
 from .recorder import Channel
 
 SERVO_SOURCE = "servo data file (data/ses_servos.toml)"
 
 
 
-@njit(cache=True)
-def interface_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
-                       other_vel, other_q, alpha, alpha_dot_prev, dt, phi_prev, psi_prev, has_prev,
-                       law, gain, cone, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, beta,
-                       screen_radius, transparency_radius, separation, frame):
-    """One frame of the station's interface computing, into the frame record ``frame[0]``.
-
-    ``own_pos``, ``own_vel``, ``other_pos``, ``other_vel``: ECEF positions (m) and Earth-relative
-    ECEF velocities (m/s) of the CGs (:func:`dualdome.geometry.relative_geometry_nb`). Fills
-    the geometry (:data:`dualdome.geometry.GEOMETRY`), the sky-Earth commands
-    (:data:`dualdome.interface.sky_earth.SKY_EARTH`) and the commanded gimbal accelerations
-    of ``f``.
-
-    Returns ``(line_of_sight, alpha_dot, los_dot)``: whether the geometry is finite with a
-    nonzero range, the new fourth-axis rate (rad/s) and d(unit LOS)/dt in body axes (1/s).
-    ``alpha`` is the fourth-axis angle already advanced to this frame; the drive law is
-    evaluated at it and the sky-Earth commands use the rate it gives.
-    """
-    ok = relative_geometry_nb(own_pos, own_vel, own_q, own_omega, own_eye, other_pos, other_vel, other_q, frame)
-    c_bn = dcm_from_quat(own_q)
-    c = dcm_transparency_from_mount_nb(c_bn, dcm_body_from_mount, dcm_t_from_ned)
-    inner = inner_angles_nb(c, alpha, beta, phi_prev, psi_prev, has_prev)
-    alpha_dot = alpha_rate_for_attitude_nb(law, gain, cone, c, beta, inner[1], inner[0])
-    sky_earth_commands_nb(c_bn, own_omega, alpha, alpha_dot, phi_prev, psi_prev, has_prev, gimbal_centre,
-                          dcm_body_from_mount, dcm_t_from_ned, beta, screen_radius, transparency_radius,
-                          separation, frame)
-    f = frame[0]
-    # Commanded accelerations: the transparency's angular acceleration relative to the mount
-    # is minus the body's (mount axes turned into transparency axes), plus alpha's change.
-    omega_dot_t = -mat_vec3(c, mat_t_vec3(dcm_body_from_mount, own_omega_dot))
-    alpha_ddot = (alpha_dot - alpha_dot_prev) / dt if dt > 0.0 else 0.0
-    accels = gimbal_accelerations_nb(f.gimbal_angles.copy(), f.gimbal_rates.copy(), omega_dot_t, alpha_ddot,
-                                     beta)
-    for i in range(4):
-        f.ses_commanded_accels[i] = accels[i]
-    return ok, alpha_dot, los_dot_body_nb(frame)
-
-
-# The interface computing's memory of a station, kept between frames (continuity of the
-# drive law's alpha and of the gimbal solutions).
-MEMORY = Record("station_memory", [
-    Field("alpha", (), "rad", "gimbal", "fourth-axis angle"),
-    Field("alpha_dot", (), "rad/s", "gimbal", "fourth-axis rate from the drive law"),
-    Field("phi", (), "rad", "gimbal", "previous commanded roll gimbal angle"),
-    Field("psi", (), "rad", "gimbal", "previous commanded yaw gimbal angle"),
-    Field("azimuth", (), "rad", "mirror", "previous target mirror azimuth (branch continuity)"),
-    Field("model_phi", (), "rad", "gimbal", "previous model roll gimbal angle"),
-    Field("model_psi", (), "rad", "gimbal", "previous model yaw gimbal angle"),
-    Field("has_inner", (), "1", "", "1: phi, psi hold a previous frame's", dtype="i1"),
-    Field("has_azimuth", (), "1", "", "1: azimuth holds a previous frame's", dtype="i1"),
-    Field("has_model", (), "1", "", "1: model_phi, model_psi hold a previous frame's", dtype="i1"),
-])
-
-# The station's fixed numbers the frame kernels need.
-PARAMS = Record("station_params", [
-    Field("gain", (), "rad/s", "", "drive-law gain K"),
-    Field("cone", (), "rad", "", "drive-law cone (90 deg - beta)"),
-    Field("beta", (), "rad", "", "fourth-axis offset"),
-    Field("screen_radius", (), "m", "", "sphere screen radius"),
-    Field("transparency_radius", (), "m", "", "sky-Earth transparency radius"),
-    Field("separation", (), "m", "", "sky-Earth hemisphere centres' separation"),
-    Field("lens_to_mirror", (), "m", "", "target projector lens -> mirror distance"),
-    Field("hw_dt", (), "s", "", "hardware integration step"),
-    Field("law", (), "1", "", "drive-law code (dualdome.gimbal.drive_laws)", dtype="i8"),
-    Field("substeps", (), "1", "", "hardware steps per frame", dtype="i8"),
-])
-
-# One frame of a station: every recorded value but the cockpit's, and what the next frame's
-# hardware needs (the commands sent at its start). Declared once: the log channels, the
-# values by path and the names in the non-finite check come from here. The float fields are
-# in the order the frame is computed, so the first non-finite one names where it began. The
-# interface's kernels fill their own records' fields of it (sky-Earth, target, geometry).
-_LAMP = ("x", "y", "z")
-_MIRROR = ("azimuth", "elevation")
-FRAME_COMMANDS = [
-    *SKY_EARTH.fields,
-    Field("ses_commanded_accels", (4,), "rad/s^2", "gimbal", "commanded gimbal accelerations", GIMBALS,
-          path="ses/commanded_accels"),
-    *TARGET.fields,
-    Field("drive_tiebreak", (), "1", "", "1: the fourth-axis law commanded a nonzero rate whose sign came "
-          "from its sin(phi) = 0 tie-break (|sin phi| <= 1e-12), not from sin(phi)", dtype="i1",
-          path=DRIVE_TIEBREAK, logged=True),
-    Field("lock_flag", (), "1", "", f"1: commanded angles within the lock margin, |cos theta| < "
-          f"{LOCK_MARGIN_COS:g} (rates from the regularised, bounded inverse)", dtype="i1",
-          path="ses/lock_flag", logged=True),
-]
-FRAME_HARDWARE = [
-    Field("ses_angles", (4,), "rad", "gimbal", "actual gimbal angles", GIMBALS, path=SES_ANGLES, logged=True),
-    Field("ses_rates", (4,), "rad/s", "gimbal", "actual gimbal rates", GIMBALS, path=SES_RATES, logged=True),
-    Field("ses_torques", (4,), "N m", "gimbal", "sky-Earth drive torque", GIMBALS, path=SES_TORQUES,
-          logged=True),
-    Field("ses_accels", (4,), "rad/s^2", "gimbal", "actual gimbal accelerations", GIMBALS, path=SES_ACCELS,
-          logged=True),
-    Field("ses_limit_flags", (4,), "1", "gimbal", "limit flags: 1 stall torque, 2 slew curve, 3 both",
-          GIMBALS, "i1", path="ses/limit_flags", logged=True),
-    Field("tracking_errors", (4,), "rad", "gimbal", "tracking error: command minus actual angle", GIMBALS,
-          path="ses/tracking_errors", logged=True),
-    Field("lamp", (3,), "m", "transparency", "actual lamp-drive carriage position", _LAMP, path="ses/lamp",
-          logged=True),
-    Field("mirror", (2,), "rad", "mirror", "actual target mirror beam angles", _MIRROR, path="target/mirror",
-          logged=True),
-    Field("eye", (3,), "m", "sphere", "pilot's eye moved by the buffet mechanism (on its arm about the screen "
-          "point ahead), from the sphere centre; V0 and B are seen from it", _LAMP, path="cockpit/eye", logged=True),
-    Field("v0", (3,), "1", "sphere", "horizon-scene ray V0 from the eye (unit)", _LAMP, path="display/v0",
-          logged=True),
-    Field("b", (3,), "1", "sphere", "target-image ray B from the eye (unit)", _LAMP, path="display/b",
-          logged=True),
-    Field("delta_rotation", (3,), "rad", "sphere", "rotation vector of the smallest rotation taking the "
-          "horizon ray V0 into the target-image ray B (its norm: the total separation)", DELTA_COMPONENTS,
-          path=DELTA_ROTATION, logged=True),
-    Field("delta_components", (3,), "rad", "sphere", "the paper's Delta X, Y, Z (Sec. 8.3): component "
-          "differences B - V0 of the unit target-image and horizon rays (dimensionless; an angle in rad to "
-          "first order)", DELTA_COMPONENTS, path=DELTA_DIFFERENCES, logged=True),
-]
-FRAME = Record("station_frame", FRAME_COMMANDS + list(GEOMETRY.fields) + FRAME_HARDWARE)
+# One frame of a station: the interface's commands and the twin's hardware state and optics.
+# Declared once: the log channels, the values by path and the names in the non-finite check
+# come from here. The float fields are in the order the frame is computed, so the first
+# non-finite one names where it began.
+FRAME = Record("station_frame", COMMANDS + TWIN_FIELDS)
 FRAME_DTYPE = FRAME.dtype                 # globals, for the kernels
 FRAME_FLOAT_WORDS = FRAME.float_words
 
@@ -195,127 +81,51 @@ FRAME_NO_LINE_OF_SIGHT = -2
 
 
 @njit(cache=True)
-def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                      other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, words) -> bool:
-    """The station's interface computing for one frame: the commands and geometry of the frame.
+def station_commands_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
+                        other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                        mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, words) -> bool:
+    """:func:`dualdome.interface.frame.commands_frame_nb` into a frame given as its float64 ``words``.
 
-    ``words``: the frame's float64 words (``FRAME.words`` of them; viewed here as the
-    :data:`FRAME` record: numpy takes microseconds to make a record array, numba nothing).
-
-    Advances alpha by ``mem.alpha_dot * dt``, then runs :func:`interface_frame_nb` and
-    :func:`dualdome.interface.target.target_commands_nb`, updating the continuity memory
-    ``memory[0]`` (:data:`MEMORY`); ``params``: a :data:`PARAMS` record, ``chain`` a
-    :data:`dualdome.interface.target.CHAIN` one. Returns False (and leaves the commands
-    unset) when there is no line of sight: the geometry is in the frame for the caller's message.
+    (A frame travels from Python as plain words that the kernels view as the :data:`FRAME`
+    record: numpy takes microseconds to make a many-field record array, numba nothing.)
     """
-    frame = words.view(FRAME_DTYPE)
-    f, mem, par = frame[0], memory[0], params[0]
-    alpha = mem.alpha + mem.alpha_dot * dt          # alpha integrated at the frame step
-    mem.alpha = alpha
-    ok, alpha_dot, los_dot = interface_frame_nb(
-        own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel, other_q,
-        alpha, mem.alpha_dot, dt, mem.phi, mem.psi, mem.has_inner != 0, par.law, par.gain, par.cone,
-        gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, par.beta, par.screen_radius,
-        par.transparency_radius, par.separation, frame)
-    if not ok:
-        return False
-    mem.alpha_dot = alpha_dot
-    angles = f.gimbal_angles
-    # angles[1], angles[2] are the phi, theta the law was evaluated at (same alpha, same resolution).
-    f.drive_tiebreak = 1 if alpha_dot != 0.0 and direction_tiebreak_nb(angles[2], angles[1]) else 0
-    mem.phi = angles[1]
-    mem.psi = angles[3]
-    mem.has_inner = 1
-    target_commands_nb(f.los_body.copy(), los_dot, f.range, dcm_target_from_own_body_nb(frame), mem.azimuth,
-                       mem.has_azimuth != 0, 0.0, False, mem.model_phi, mem.model_psi, mem.has_model != 0,
-                       mirror_centre, dcm_sphere_from_q, par.lens_to_mirror, par.screen_radius, chain,
-                       dcm_k_from_model_mount, frame)
-    mem.azimuth = f.mirror_angles[0]
-    mem.has_azimuth = 1
-    mem.model_phi = f.model_angles[1]
-    mem.model_psi = f.model_angles[3]
-    mem.has_model = 1
-    f.lock_flag = 1 if abs(f.cos_theta) < LOCK_MARGIN_COS else 0
-    return True
+    return commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
+                             other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                             mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount,
+                             words.view(FRAME_DTYPE))
 
 
 @njit(cache=True)
-def optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, eye, words) -> None:
-    """The hardware part of the frame (its float64 ``words``) from the hardware state and this frame's commands.
-
-    The optics (:func:`dualdome.hardware.optics.projection_errors_nb`) trace the actual
-    gimbal angles, lamp position and mirror angles toward this frame's line of sight, and
-    see V0 and B from ``eye`` (m, sphere axes: where the buffet mechanism put the pilot's eye).
-    """
-    f, par = words.view(FRAME_DTYPE)[0], params[0]
-    angles = ses[0:4].copy()
-    lamp = ideal_state[0:3, 0].copy()
-    mirror = ideal_state[3:5, 0].copy()
-    optics = projection_errors_nb(angles, lamp, mirror, f.los_ned.copy(), eye, gimbal_centre,
-                                  dcm_body_from_mount, dcm_t_from_ned, par.beta, par.transparency_radius,
-                                  par.separation, mirror_centre, dcm_sphere_from_q, par.lens_to_mirror,
-                                  par.screen_radius)
-    for i in range(4):
-        f.ses_angles[i] = ses[i]
-        f.ses_rates[i] = ses[4 + i]
-        f.ses_torques[i] = ses[8 + i]
-        f.ses_accels[i] = ses[12 + i]
-        f.ses_limit_flags[i] = np.int8(ses[16 + i])
-        f.tracking_errors[i] = f.gimbal_angles[i] - angles[i]
-    for i in range(3):
-        f.lamp[i] = lamp[i]
-        f.eye[i] = eye[i]
-        f.v0[i] = optics[0, i]
-        f.b[i] = optics[1, i]
-        f.delta_rotation[i] = optics[2, i]
-        f.delta_components[i] = optics[3, i]
-    for i in range(2):
-        f.mirror[i] = mirror[i]
+def station_optics_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                      mirror_centre, dcm_sphere_from_q, eye, words) -> None:
+    """:func:`dualdome.hardware.twin.optics_frame_nb` into a frame given as its float64 ``words``."""
+    optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre,
+                    dcm_sphere_from_q, eye, words.view(FRAME_DTYPE))
 
 
 @njit(cache=True)
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                     other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                     other_q, dt, memory, interface_params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, ses, ses_params,
-                     ideal_state, ideal_ad, ideal_b0, ideal_b1, start, eye, words) -> int:
-    """One whole frame with the hardware servo models: commands, hardware, optics, into ``words``.
+                     ideal_state, ideal_ad, ideal_b0, ideal_b1, twin_params, start, eye, words) -> int:
+    """One whole frame with the hardware servo models: the interface's commands, then the twin.
 
     ``words`` are the float64 words of the :data:`FRAME` record to fill; ``start`` those of
-    the previous frame (its commands were sent at the start of this frame and
-    ramp at their rates within it; the rate commands are clipped to the drives' slew rates);
-    ``ses`` (SES state) and ``ideal_state`` (lamp and mirror servos, (5, 2)) are advanced in
-    place; ``eye`` (m, sphere axes) is the pilot's eye at the frame's end, seen from by the
-    optics. Returns ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the
-    geometry and alpha moved); or the index of the first non-finite word (one isfinite pass
-    over commands, geometry, hardware state and optics).
+    the previous frame (its commands drive the twin over this frame,
+    :func:`dualdome.hardware.twin.twin_frame_nb`); ``ses`` and ``ideal_state`` are advanced in
+    place; ``eye`` (m, sphere axes) is the pilot's eye at the frame's end. Returns
+    ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the geometry and alpha moved); or
+    the index of the first non-finite word (one isfinite pass over commands, geometry,
+    hardware state and optics).
     """
+    frame = words.view(FRAME_DTYPE)
     if not commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
-                             other_vel, other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount,
+                             other_vel, other_q, dt, memory, interface_params, gimbal_centre, dcm_body_from_mount,
                              dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount,
-                             words):
+                             frame):
         return FRAME_NO_LINE_OF_SIGHT
-    s, par = start.view(FRAME_DTYPE)[0], params[0]
-    commands = np.empty(8)
-    for i in range(4):
-        commands[i] = s.gimbal_angles[i]
-        commands[4 + i] = s.gimbal_rates[i]
-    commands[4:8] = slew_limited_rates_nb(commands[4:8], ses_params)
-    new_ses = ses_frame_nb(ses, commands, ses_params, par.hw_dt, par.substeps)
-    ses[:] = new_ses
-    position = np.empty(5)
-    rate = np.empty(5)
-    for i in range(3):
-        position[i] = s.lamp_position[i]
-        rate[i] = s.lamp_rate[i]
-    for i in range(2):
-        position[3 + i] = s.mirror_angles[i]
-        rate[3 + i] = s.mirror_rates[i]
-    new_ideal = ideal_servo_step_nb(ideal_state, position, rate, ideal_ad, ideal_b0, ideal_b1)
-    ideal_state[:, :] = new_ideal
-    optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, eye, words)
+    twin_frame_nb(start.view(FRAME_DTYPE), ses, ses_params, ideal_state, ideal_ad, ideal_b0, ideal_b1, twin_params,
+                  gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, eye, frame)
     return first_nonfinite_nb(words, FRAME_FLOAT_WORDS)
 
 
@@ -392,13 +202,11 @@ class DomeStation:
         # The buffet mechanism moves the pilot's eye (sphere axes) on its arm about the screen.
         self.buffet_eye = BuffetEyeMotion(self.frame_dt, self.ses_geometry.screen_radius)
         g, tg = self.ses_geometry, self.target_geometry
-        self._par = PARAMS.new()
-        for field, value in (("law", self.law.code), ("gain", self.law.gain), ("cone", self.law.cone),
-                             ("beta", self.beta), ("screen_radius", g.screen_radius),
-                             ("transparency_radius", g.transparency_radius), ("separation", g.separation),
-                             ("lens_to_mirror", tg.lens_to_mirror), ("hw_dt", self.hw_dt),
-                             ("substeps", self.substeps)):
-            self._par[0][field] = value
+        shared = {"beta": self.beta, "screen_radius": g.screen_radius, "transparency_radius": g.transparency_radius,
+                  "separation": g.separation, "lens_to_mirror": tg.lens_to_mirror}
+        self._par = _record_of(INTERFACE_PARAMS, law=self.law.code, gain=self.law.gain, cone=self.law.cone,
+                               **shared)
+        self._twin_par = _record_of(TWIN_PARAMS, hw_dt=self.hw_dt, substeps=self.substeps, **shared)
         self._mem = MEMORY.new()
         self._read_frame = FRAME.reader(name)
         self._read_cockpit = COCKPIT.reader(name)
@@ -456,7 +264,7 @@ class DomeStation:
         self._frame_args = (mem, self._par, g.gimbal_centre, g.dcm_body_from_mount, g.dcm_t_from_ned,
                             tg.mirror_centre, tg.dcm_sphere_from_q, ti.chain_record,
                             ti.chain.dcm_k_from_model_mount, self._ses, self._params, self._ideal_state,
-                            *self._ideal)
+                            *self._ideal, self._twin_par)
         self._hardware_on_commands(words)
         self._check_finite(first_nonfinite_nb(words, FRAME.float_words), own)
         return self._finish(words, own)
@@ -494,7 +302,7 @@ class DomeStation:
         """Interface computing for the state ``own`` (seeing ``other``): a fresh frame (its float64 words)."""
         g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
         words = np.empty(FRAME.words)
-        if not commands_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
+        if not station_commands_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
                                  own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
                                  other.quat_body_from_ned, dt, self._mem, self._par, g.gimbal_centre,
                                  g.dcm_body_from_mount, g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
@@ -528,7 +336,7 @@ class DomeStation:
             s[8:12] = inverse_dynamics_nb(s[0:4].copy(), s[4:8].copy(), s[12:16].copy(), self._inertias,
                                           self.beta)
         g, tg = self.ses_geometry, self.target_geometry
-        optics_frame_nb(s, ideal, self._par, g.gimbal_centre, g.dcm_body_from_mount,
+        station_optics_nb(s, ideal, self._twin_par, g.gimbal_centre, g.dcm_body_from_mount,
                         g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, self._eye, words)
 
     def _finish(self, words: np.ndarray, own: VehicleState) -> dict:
@@ -539,6 +347,14 @@ class DomeStation:
         values = self._read_frame(words)
         values.update(self._read_cockpit(ck_words))
         return values
+
+
+def _record_of(record: Record, **values) -> np.ndarray:
+    """A one-element ``record`` array holding ``values`` (field name -> value)."""
+    buf = record.new()
+    for name, value in values.items():
+        buf[name] = value
+    return buf
 
 
 # The channel paths of the frame's fields under their old names (the report reads some).

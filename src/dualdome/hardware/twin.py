@@ -1,0 +1,142 @@
+"""One frame of a station's hardware twin: the drives on the commands, then the optics.
+
+From the commands sent at the start of the frame (they ramp at their rate within it): the four
+sky-Earth gimbals as rate-augmented servos on the torque-coupled dynamics
+(:mod:`dualdome.hardware.ses_gimbals`, RK4 at ``frame_dt / substeps``), the lamp drive and the
+two mirror drives as the ideal 25 rad/s, zeta 0.7 second-order servos
+(:mod:`dualdome.hardware.servo`, exact over the frame); then the optics
+(:func:`dualdome.hardware.optics.projection_errors_nb`) from the *actual* hardware state: the
+horizon ray V0 and the target image ray B seen from the eye (where the buffet mechanism put
+it), their component differences B - V0 (the paper's Delta X, Y, Z of Fig. 10) and the
+rotation vector taking V0 into B, both on sphere axes. :func:`twin_frame_nb` fills the
+:data:`TWIN_FIELDS` of a frame record whose commands the interface computing filled.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..records import Field, Record
+from .optics import projection_errors_nb
+from .servo import ideal_servo_step_nb
+from .ses_gimbals import ses_frame_nb, slew_limited_rates_nb
+
+GIMBALS = ("alpha", "phi", "theta", "psi")
+DELTA_COMPONENTS = ("dX", "dY", "dZ")
+_XYZ = ("x", "y", "z")
+_MIRROR = ("azimuth", "elevation")
+
+# The station's fixed numbers the twin needs.
+TWIN_PARAMS = Record("twin_params", [
+    Field("beta", (), "rad", "", "fourth-axis offset"),
+    Field("screen_radius", (), "m", "", "sphere screen radius"),
+    Field("transparency_radius", (), "m", "", "sky-Earth transparency radius"),
+    Field("separation", (), "m", "", "sky-Earth hemisphere centres' separation"),
+    Field("lens_to_mirror", (), "m", "", "target projector lens -> mirror distance"),
+    Field("hw_dt", (), "s", "", "hardware integration step"),
+    Field("substeps", (), "1", "", "hardware steps per frame", dtype="i8"),
+])
+
+# One frame of the hardware twin and the optics, in the order they are computed.
+TWIN_FIELDS = [
+    Field("ses_angles", (4,), "rad", "gimbal", "actual gimbal angles", GIMBALS, path="ses/angles", logged=True),
+    Field("ses_rates", (4,), "rad/s", "gimbal", "actual gimbal rates", GIMBALS, path="ses/rates", logged=True),
+    Field("ses_torques", (4,), "N m", "gimbal", "sky-Earth drive torque", GIMBALS, path="ses/torques",
+          logged=True),
+    Field("ses_accels", (4,), "rad/s^2", "gimbal", "actual gimbal accelerations", GIMBALS, path="ses/accels",
+          logged=True),
+    Field("ses_limit_flags", (4,), "1", "gimbal", "limit flags: 1 stall torque, 2 slew curve, 3 both",
+          GIMBALS, "i1", path="ses/limit_flags", logged=True),
+    Field("tracking_errors", (4,), "rad", "gimbal", "tracking error: command minus actual angle", GIMBALS,
+          path="ses/tracking_errors", logged=True),
+    Field("lamp", (3,), "m", "transparency", "actual lamp-drive carriage position", _XYZ, path="ses/lamp",
+          logged=True),
+    Field("mirror", (2,), "rad", "mirror", "actual target mirror beam angles", _MIRROR, path="target/mirror",
+          logged=True),
+    Field("eye", (3,), "m", "sphere", "pilot's eye moved by the buffet mechanism (on its arm about the screen "
+          "point ahead), from the sphere centre; V0 and B are seen from it", _XYZ, path="cockpit/eye", logged=True),
+    Field("v0", (3,), "1", "sphere", "horizon-scene ray V0 from the eye (unit)", _XYZ, path="display/v0",
+          logged=True),
+    Field("b", (3,), "1", "sphere", "target-image ray B from the eye (unit)", _XYZ, path="display/b",
+          logged=True),
+    Field("delta_rotation", (3,), "rad", "sphere", "rotation vector of the smallest rotation taking the "
+          "horizon ray V0 into the target-image ray B (its norm: the total separation)", DELTA_COMPONENTS,
+          path="display/delta_rotation", logged=True),
+    Field("delta_components", (3,), "rad", "sphere", "the paper's Delta X, Y, Z (Sec. 8.3): component "
+          "differences B - V0 of the unit target-image and horizon rays (dimensionless; an angle in rad to "
+          "first order)", DELTA_COMPONENTS, path="display/delta_components", logged=True),
+]
+TWIN = Record("twin_frame", TWIN_FIELDS)
+
+
+@njit(cache=True)
+def optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                    mirror_centre, dcm_sphere_from_q, eye, frame) -> None:
+    """The :data:`TWIN_FIELDS` of ``frame[0]`` from the hardware state and this frame's commands.
+
+    ``frame``: a one-element record array holding those fields and the commands' (the
+    station's frame); ``params``: a :data:`TWIN_PARAMS` record array.
+
+    The optics (:func:`dualdome.hardware.optics.projection_errors_nb`) trace the actual
+    gimbal angles, lamp position and mirror angles toward this frame's line of sight, and
+    see V0 and B from ``eye`` (m, sphere axes: where the buffet mechanism put the pilot's eye).
+    """
+    f, par = frame[0], params[0]
+    angles = ses[0:4].copy()
+    lamp = ideal_state[0:3, 0].copy()
+    mirror = ideal_state[3:5, 0].copy()
+    optics = projection_errors_nb(angles, lamp, mirror, f.los_ned.copy(), eye, gimbal_centre,
+                                  dcm_body_from_mount, dcm_t_from_ned, par.beta, par.transparency_radius,
+                                  par.separation, mirror_centre, dcm_sphere_from_q, par.lens_to_mirror,
+                                  par.screen_radius)
+    for i in range(4):
+        f.ses_angles[i] = ses[i]
+        f.ses_rates[i] = ses[4 + i]
+        f.ses_torques[i] = ses[8 + i]
+        f.ses_accels[i] = ses[12 + i]
+        f.ses_limit_flags[i] = np.int8(ses[16 + i])
+        f.tracking_errors[i] = f.gimbal_angles[i] - angles[i]
+    for i in range(3):
+        f.lamp[i] = lamp[i]
+        f.eye[i] = eye[i]
+        f.v0[i] = optics[0, i]
+        f.b[i] = optics[1, i]
+        f.delta_rotation[i] = optics[2, i]
+        f.delta_components[i] = optics[3, i]
+    for i in range(2):
+        f.mirror[i] = mirror[i]
+
+
+@njit(cache=True)
+def twin_frame_nb(start, ses, ses_params, ideal_state, ideal_ad, ideal_b0, ideal_b1, params, gimbal_centre,
+                  dcm_body_from_mount, dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, eye, frame) -> None:
+    """One frame of the hardware twin with the servo models, then the optics, into ``frame[0]``.
+
+    ``start``: the previous frame (a record array holding the interface's commands: they were
+    sent at the start of this frame and ramp at their rates within it; the rate commands are
+    clipped to the drives' slew rates); ``ses`` (SES state) and ``ideal_state`` (lamp and
+    mirror servos, (5, 2)) are advanced in place; ``eye`` (m, sphere axes) is the pilot's eye
+    at the frame's end, seen from by the optics; ``frame``: this frame (its commands and line
+    of sight already computed).
+    """
+    s, par = start[0], params[0]
+    commands = np.empty(8)
+    for i in range(4):
+        commands[i] = s.gimbal_angles[i]
+        commands[4 + i] = s.gimbal_rates[i]
+    commands[4:8] = slew_limited_rates_nb(commands[4:8], ses_params)
+    new_ses = ses_frame_nb(ses, commands, ses_params, par.hw_dt, par.substeps)
+    ses[:] = new_ses
+    position = np.empty(5)
+    rate = np.empty(5)
+    for i in range(3):
+        position[i] = s.lamp_position[i]
+        rate[i] = s.lamp_rate[i]
+    for i in range(2):
+        position[3 + i] = s.mirror_angles[i]
+        rate[3 + i] = s.mirror_rates[i]
+    new_ideal = ideal_servo_step_nb(ideal_state, position, rate, ideal_ad, ideal_b0, ideal_b1)
+    ideal_state[:, :] = new_ideal
+    optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                    mirror_centre, dcm_sphere_from_q, eye, frame)
