@@ -301,11 +301,11 @@ class RelativeGeometry:
         return dcm_y(self.elevation) @ dcm_z(self.azimuth)
 
 
-def relative_geometry(own, target) -> RelativeGeometry:
-    """Relative geometry of ``target`` seen from the pilot of ``own`` (two :class:`VehicleState`).
+def relative_geometry_record(own, target) -> np.ndarray:
+    """The :data:`GEOMETRY` record (one-element array) of ``target`` seen from the pilot of ``own``.
 
-    Raises :class:`DualdomeInputError` if the two states are at different times or the target
-    sits on the own pilot's eye (range 0: no line of sight).
+    What the run computes, checked: raises :class:`DualdomeInputError` if the two states are at
+    different times or the target sits on the own pilot's eye (range 0: no line of sight).
     """
     if own.t != target.t and abs(own.t - target.t) > 1e-9 * max(1.0, abs(own.t)):
         raise DualdomeInputError(f"target: state at t = {target.t!r} s, own at t = {own.t!r} s; "
@@ -314,13 +314,22 @@ def relative_geometry(own, target) -> RelativeGeometry:
     ok = relative_geometry_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
                               own.eye_body, target.position_ecef, target.velocity_ecef,
                               target.quat_body_from_ned, buf)
-    g = buf[0]
     if not ok:
-        if g["range"] == 0.0:
+        if buf[0]["range"] == 0.0:
             raise DualdomeInputError(f"target: no line of sight from {own.name!r} to {target.name!r} "
                                      "(range 0 m)")
         raise DualdomeInputError(f"target: non-finite geometry from {own.name!r} to {target.name!r} "
                                  f"at t = {own.t!r} s: a state holds NaN or inf")
+    return buf
+
+
+def relative_geometry(own, target) -> RelativeGeometry:
+    """Relative geometry of ``target`` seen from the pilot of ``own`` (two :class:`VehicleState`).
+
+    Raises :class:`DualdomeInputError` if the two states are at different times or the target
+    sits on the own pilot's eye (range 0: no line of sight).
+    """
+    g = relative_geometry_record(own, target)[0]
     return RelativeGeometry(own.t, own.name, target.name, g["los_body"], g["los_ned"], float(g["range"]),
                             float(g["range_rate"]), g["los_rate_ned"], g["los_rate_body"], float(g["azimuth"]),
                             float(g["elevation"]), float(g["azimuth_rate"]), float(g["elevation_rate"]),

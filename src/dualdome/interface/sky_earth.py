@@ -173,7 +173,7 @@ class SkyEarthInterface:
 
     def compute_dcm(self, dcm_body_from_ned: np.ndarray, omega_body: np.ndarray, alpha: float,
                     alpha_dot: float) -> SkyEarthCommands:
-        """As :meth:`compute` from a DCM (unchecked arrays; the simulator's per-frame path)."""
+        """As :meth:`compute` from a DCM (unchecked arrays; the run calls the same kernel from its frame)."""
         g = self.geometry
         has_prev = self._prev is not None
         phi_prev, psi_prev = (self._prev if has_prev else (0.0, 0.0))

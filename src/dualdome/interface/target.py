@@ -424,19 +424,19 @@ class TargetInterface:
         :func:`dualdome.geometry.relative_geometry` (the ECEF states, each aircraft's attitude
         relative to its own local NED): the line of sight runs from the own pilot's eye point to
         the other aircraft's CG, its rate in sphere (own body) axes is ``los_rate_body x los_body``,
-        and the two attitudes go to :meth:`compute` relative to the own body axes.
+        and the two attitudes go to :meth:`compute` relative to the own body axes (the run's
+        kernels: :func:`dualdome.geometry.los_dot_body_nb`, ``dcm_target_from_own_body_nb``).
         """
-        from ..geometry import relative_geometry
+        from ..geometry import dcm_target_from_own_body_nb, los_dot_body_nb, relative_geometry_record
 
-        g = relative_geometry(own, other)
-        los_dot = np.cross(g.los_rate_body, g.los_body)
-        dcm_target_from_own = g.dcm_target_from_los @ g.dcm_los_from_body
-        return self.compute(g.los_body, g.range, dcm_target_from_own, np.eye(3), los_dot=los_dot,
-                            model_alpha=model_alpha)
+        # The run's own kernels: the geometry record, its LOS rate and the target's attitude.
+        g = relative_geometry_record(own, other)
+        return self.compute(g[0]["los_body"], float(g[0]["range"]), dcm_target_from_own_body_nb(g), np.eye(3),
+                            los_dot=los_dot_body_nb(g), model_alpha=model_alpha)
 
     def compute_unchecked(self, los, range_m, dcm_target_from_ned, dcm_own_from_ned, los_dot,
                           model_alpha=None) -> TargetCommands:
-        """As :meth:`compute` with arrays already checked (the simulator's per-frame path)."""
+        """As :meth:`compute` with arrays already checked."""
         g, c = self.geometry, self.chain
         has_prev = self._prev_azimuth is not None
         prev_model = self._prev_model
