@@ -70,7 +70,7 @@ def main() -> None:
     t("station_step", lambda: st.step(own, other, st.frame_dt))
     prev = st._start.copy()
     out = np.empty(S.FRAME.words)
-    mem, ses, ideal = st._mem.copy(), st._ses.copy(), st._ideal_state.copy()
+    mem, ses, ideal = st._frame_args[0].copy(), st._ses.copy(), st._ideal_state.copy()
     fixed = list(st._frame_args)
     fixed[0], fixed[9], fixed[11] = mem, ses, ideal
     vehicle_args = (own.position_ned, own.velocity_ned, own.quat_body_from_ned, own.omega_body,
@@ -81,7 +81,7 @@ def main() -> None:
     t("commands_kernel", lambda: S.station_commands_nb(*vehicle_args, *fixed[:9], out))
     commands = np.concatenate([prev[S.FRAME.words_of("gimbal_angles")], prev[S.FRAME.words_of("gimbal_rates")]])
     t("ses_frame", lambda: ses_frame_nb(ses, commands, st._params, st.hw_dt, st.substeps))
-    t("optics_kernel", lambda: S.station_optics_nb(ses, ideal, st._twin_par, *fixed[2:7], eye, out))
+    t("optics_kernel", lambda: S.station_optics_nb(ses, ideal, fixed[-1], *fixed[2:7], eye, out))
     t("buffet_eye", lambda: st.buffet_eye.step(0.0))
     t("cockpit", lambda: st.cockpit.step_words(own))
     # Recorder: one frame's values, flushes included.

@@ -446,12 +446,12 @@ COCKPIT = Record("cockpit_commands", [
           "within +-1 g)", ("severity", "accel_m_s2"), path="cockpit/buffet", logged=True),
     Field("gsuit_pressure", (), "Pa", "", "g-suit pressure command (gauge)", path="cockpit/gsuit_pressure",
           logged=True),
-    Field("status", (), "1", "", "0 ok, 1 non-finite quaternion, 2 non-finite load factor", dtype="i1"),
+    # A float (0.0, 1.0, 2.0): Python reads it as a word, the cheapest read.
+    Field("status", (), "1", "", "0 ok, 1 non-finite quaternion, 2 non-finite load factor"),
 ])
 
-COCKPIT_DTYPE = COCKPIT.dtype      # a global, for the kernel
 _AI, _G_METER, _BUFFET = (COCKPIT.words_of(n) for n in ("attitude_indicator", "g_meter", "buffet"))
-_STATUS_BYTE = COCKPIT.offsets["status"]
+_STATUS = COCKPIT.words_of("status").start
 
 # What cockpit_frame_nb reads of the aircraft and of the drives' memory, each frame.
 COCKPIT_INPUTS = Record("cockpit_inputs", [
@@ -476,6 +476,10 @@ COCKPIT_PARAMS = Record("cockpit_params", [
 ])
 
 
+# Globals, for the kernel.
+COCKPIT_DTYPE, COCKPIT_INPUTS_DTYPE, COCKPIT_PARAMS_DTYPE = COCKPIT.dtype, COCKPIT_INPUTS.dtype, COCKPIT_PARAMS.dtype
+
+
 @njit(cache=True)
 def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_prev: bool,
                      boundary_mach: np.ndarray, boundary_alpha: np.ndarray, buffet_b: np.ndarray,
@@ -483,20 +487,22 @@ def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_
     """One frame of every cockpit drive into ``words``, the float64 words of a :data:`COCKPIT`
     record (viewed as it here); ``buffet_z`` is advanced.
 
-    ``cockpit_inputs``, ``cockpit_params``: one-element :data:`COCKPIT_INPUTS` and
-    :data:`COCKPIT_PARAMS` record arrays. The same arithmetic as the classes' methods, in one
+    ``cockpit_inputs``, ``cockpit_params``: the float64 words of a :data:`COCKPIT_INPUTS` and a
+    :data:`COCKPIT_PARAMS` record (plain arrays cost numba's dispatch least). The same arithmetic as the classes' methods, in one
     call. On a non-finite quaternion or load factor it sets ``status`` and stops (state untouched).
     """
-    inputs, params, out = cockpit_inputs[0], cockpit_params[0], words.view(COCKPIT_DTYPE)[0]
+    inputs = cockpit_inputs.view(COCKPIT_INPUTS_DTYPE)[0]
+    params = cockpit_params.view(COCKPIT_PARAMS_DTYPE)[0]
+    out = words.view(COCKPIT_DTYPE)[0]
     n_z = inputs.load_factor
     for i in range(4):
         if not math.isfinite(q[i]):
-            out.status = 1
+            out.status = 1.0
             return
     if not math.isfinite(n_z):
-        out.status = 2
+        out.status = 2.0
         return
-    out.status = 0
+    out.status = 0.0
     # Instruments (flight_instruments).
     out.calibrated_airspeed = calibrated_airspeed_nb(inputs.mach, min(max(inputs.altitude, -1000.0), 32000.0))
     out.heading = euler321_from_dcm(dcm_from_quat(q))[2] % TWO_PI
@@ -578,13 +584,13 @@ class CockpitDrives:
         words[6] = gm.maximum
         prev = ai.angles
         words = np.empty(COCKPIT.words)
-        cockpit_frame_nb(q, self._inputs, _NO_PREV if prev is None else prev, prev is not None,
+        cockpit_frame_nb(q, self._input_words, _NO_PREV if prev is None else prev, prev is not None,
                          buffet.boundary.mach, buffet.boundary.onset_alpha, buffet.filter_b, buffet.filter_a,
                          buffet.filter_state, self._consts(), words)
-        status = words.view(np.int8)[_STATUS_BYTE]
-        if status != 0:
+        status = words[_STATUS]
+        if status != 0.0:
             buffet.unread_noise()
-            if status == 1:
+            if status == 1.0:
                 raise DualdomeInputError(f"quat_body_from_ned: must be 4 finite numbers, got {q!r}")
             raise DualdomeInputError(f"load_factor_normal: must be finite, got {state.load_factor_normal!r}")
         # The drives' memory, from the record's words (cheaper than its fields from Python).
@@ -596,8 +602,8 @@ class CockpitDrives:
         buffet.severity = float(words[_BUFFET.start])
         return words
 
-    def _consts(self):
-        """Buffet and g-suit constants of ``cockpit_frame_nb`` (a :data:`COCKPIT_PARAMS` record).
+    def _consts(self) -> np.ndarray:
+        """Buffet and g-suit constants of ``cockpit_frame_nb`` (the words of a :data:`COCKPIT_PARAMS` record).
 
         Rebuilt when ``buffet`` or ``gsuit`` is replaced by another object; built from the
         values they hold then (their data are set at construction).
@@ -605,13 +611,14 @@ class CockpitDrives:
         b, g = self.buffet, self.gsuit
         if self._consts_of is None or self._consts_of[0] is not b or self._consts_of[1] is not g:
             self._consts_of = (b, g)
-            self._consts_record = COCKPIT_PARAMS.new()
+            record = COCKPIT_PARAMS.new()
             for name, value in (("heavy_delta", b.boundary.heavy_delta), ("filter_gain", b.filter_gain),
                                 ("buffet_limit", b.max_accel), ("gsuit_onset", g.onset_g),
                                 ("gsuit_slope", g.slope_pa_per_g), ("gsuit_max", g.max_pa),
                                 ("peak_factor", b.peak_factor)):
-                self._consts_record[0][name] = value
-        return self._consts_record
+                record[0][name] = value
+            self._consts_words = record.view(np.float64)
+        return self._consts_words
 
 
 __all__ = ["AttitudeIndicator", "BuffetBoundary", "BuffetModel", "CockpitCommands", "CockpitDrives",

@@ -57,7 +57,7 @@ from ..hardware.ses_gimbals import slew_limited_rates_nb
 from ..hardware.twin import TWIN_FIELDS, TWIN_PARAMS, optics_frame_nb, twin_frame_nb
 from ..interface.cockpit import COCKPIT
 from ..interface.frame import COMMANDS, INTERFACE_PARAMS, MEMORY, commands_frame_nb
-from ..interface.target import TargetInterface
+from ..interface.target import CHAIN, TargetInterface
 from ..paper_tables import OFFSET_BETA
 from ..records import ALL_FINITE, Record, first_nonfinite_nb
 from ..vehicle.state import VehicleState
@@ -72,7 +72,9 @@ SERVO_SOURCE = "servo data file (data/ses_servos.toml)"
 # come from here. The float fields are in the order the frame is computed, so the first
 # non-finite one names where it began.
 FRAME = Record("station_frame", COMMANDS + TWIN_FIELDS)
-FRAME_DTYPE = FRAME.dtype                 # globals, for the kernels
+# Globals, for the kernels: the records that travel as float64 words.
+FRAME_DTYPE, MEMORY_DTYPE, INTERFACE_PARAMS_DTYPE, CHAIN_DTYPE, TWIN_PARAMS_DTYPE = (
+    r.dtype for r in (FRAME, MEMORY, INTERFACE_PARAMS, CHAIN, TWIN_PARAMS))
 FRAME_FLOAT_WORDS = FRAME.float_words
 
 # What station_frame_nb returns besides the index of the first non-finite float word of the frame.
@@ -84,22 +86,26 @@ FRAME_NO_LINE_OF_SIGHT = -2
 def station_commands_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                         other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                         mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, words) -> bool:
-    """:func:`dualdome.interface.frame.commands_frame_nb` into a frame given as its float64 ``words``.
+    """:func:`dualdome.interface.frame.commands_frame_nb` on records given as their float64 words.
 
-    (A frame travels from Python as plain words that the kernels view as the :data:`FRAME`
-    record: numpy takes microseconds to make a many-field record array, numba nothing.)
+    ``memory``, ``params``, ``chain``, ``words``: the words of the :data:`MEMORY`,
+    :data:`INTERFACE_PARAMS`, :data:`CHAIN` and :data:`FRAME` records. (Records travel from
+    Python as plain words that the kernels view as the records: numpy takes microseconds to
+    make a many-field record array, numba's dispatch of a record array costs more than of a
+    plain one, and a view costs numba nothing.)
     """
     return commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                             other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                             mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount,
-                             words.view(FRAME_DTYPE))
+                             other_q, dt, memory.view(MEMORY_DTYPE), params.view(INTERFACE_PARAMS_DTYPE),
+                             gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre, dcm_sphere_from_q,
+                             chain.view(CHAIN_DTYPE), dcm_k_from_model_mount, words.view(FRAME_DTYPE))
 
 
 @njit(cache=True)
 def station_optics_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                       mirror_centre, dcm_sphere_from_q, eye, words) -> None:
-    """:func:`dualdome.hardware.twin.optics_frame_nb` into a frame given as its float64 ``words``."""
-    optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre,
+    """:func:`dualdome.hardware.twin.optics_frame_nb`; ``params``, ``words``: the words of the
+    :data:`TWIN_PARAMS` and :data:`FRAME` records."""
+    optics_frame_nb(ses, ideal_state, params.view(TWIN_PARAMS_DTYPE), gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre,
                     dcm_sphere_from_q, eye, words.view(FRAME_DTYPE))
 
 
@@ -111,7 +117,8 @@ def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye,
     """One whole frame with the hardware servo models: the interface's commands, then the twin.
 
     ``words`` are the float64 words of the :data:`FRAME` record to fill; ``start`` those of
-    the previous frame (its commands drive the twin over this frame,
+    the previous frame; ``memory``, ``interface_params``, ``chain``, ``twin_params`` those of
+    the :data:`MEMORY`, :data:`INTERFACE_PARAMS`, :data:`CHAIN` and :data:`TWIN_PARAMS` records (its commands drive the twin over this frame,
     :func:`dualdome.hardware.twin.twin_frame_nb`); ``ses`` and ``ideal_state`` are advanced in
     place; ``eye`` (m, sphere axes) is the pilot's eye at the frame's end. Returns
     ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the geometry and alpha moved); or
@@ -120,11 +127,13 @@ def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye,
     """
     frame = words.view(FRAME_DTYPE)
     if not commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
-                             other_vel, other_q, dt, memory, interface_params, gimbal_centre, dcm_body_from_mount,
-                             dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount,
-                             frame):
+                             other_vel, other_q, dt, memory.view(MEMORY_DTYPE),
+                             interface_params.view(INTERFACE_PARAMS_DTYPE), gimbal_centre, dcm_body_from_mount,
+                             dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, chain.view(CHAIN_DTYPE),
+                             dcm_k_from_model_mount, frame):
         return FRAME_NO_LINE_OF_SIGHT
-    twin_frame_nb(start.view(FRAME_DTYPE), ses, ses_params, ideal_state, ideal_ad, ideal_b0, ideal_b1, twin_params,
+    twin_frame_nb(start.view(FRAME_DTYPE), ses, ses_params, ideal_state, ideal_ad, ideal_b0, ideal_b1,
+                  twin_params.view(TWIN_PARAMS_DTYPE),
                   gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, eye, frame)
     return first_nonfinite_nb(words, FRAME_FLOAT_WORDS)
 
@@ -261,10 +270,10 @@ class DomeStation:
         g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
         # The arguments of station_frame_nb that stay the same object every frame (the
         # arrays are updated in place), bound once.
-        self._frame_args = (mem, self._par, g.gimbal_centre, g.dcm_body_from_mount, g.dcm_t_from_ned,
-                            tg.mirror_centre, tg.dcm_sphere_from_q, ti.chain_record,
-                            ti.chain.dcm_k_from_model_mount, self._ses, self._params, self._ideal_state,
-                            *self._ideal, self._twin_par)
+        self._frame_args = (mem.view(np.float64), self._par.view(np.float64), g.gimbal_centre,
+                            g.dcm_body_from_mount, g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
+                            ti.chain_record.view(np.float64), ti.chain.dcm_k_from_model_mount, self._ses,
+                            self._params, self._ideal_state, *self._ideal, self._twin_par.view(np.float64))
         self._hardware_on_commands(words)
         self._check_finite(first_nonfinite_nb(words, FRAME.float_words), own)
         return self._finish(words, own)
@@ -304,9 +313,10 @@ class DomeStation:
         words = np.empty(FRAME.words)
         if not station_commands_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
                                  own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
-                                 other.quat_body_from_ned, dt, self._mem, self._par, g.gimbal_centre,
-                                 g.dcm_body_from_mount, g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
-                                 ti.chain_record, ti.chain.dcm_k_from_model_mount, words):
+                                 other.quat_body_from_ned, dt, self._mem.view(np.float64),
+                                 self._par.view(np.float64), g.gimbal_centre, g.dcm_body_from_mount,
+                                 g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
+                                 ti.chain_record.view(np.float64), ti.chain.dcm_k_from_model_mount, words):
             self._no_line_of_sight(own, other, words)
         return words
 
@@ -336,7 +346,7 @@ class DomeStation:
             s[8:12] = inverse_dynamics_nb(s[0:4].copy(), s[4:8].copy(), s[12:16].copy(), self._inertias,
                                           self.beta)
         g, tg = self.ses_geometry, self.target_geometry
-        station_optics_nb(s, ideal, self._twin_par, g.gimbal_centre, g.dcm_body_from_mount,
+        station_optics_nb(s, ideal, self._twin_par.view(np.float64), g.gimbal_centre, g.dcm_body_from_mount,
                         g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, self._eye, words)
 
     def _finish(self, words: np.ndarray, own: VehicleState) -> dict:
