@@ -49,6 +49,8 @@ def test_a_kernel_fills_fields_by_name_and_the_reader_gives_them_by_path():
     np.testing.assert_array_equal(values["A/g/vec"], [2.0, 3.0, 4.0])
     assert values["A/g/s"] == 20.0 and values["A/g/flag"] == 1
     np.testing.assert_array_equal(values["A/g/flags"], [0, 3])
+    more = DEMO.reader("B")(buf.view(np.float64), {"x": 1})     # added to a dict given
+    assert more["x"] == 1 and more["B/g/s"] == 20.0 and len(more) == 5
     # Views, not copies: the reader sees what a later kernel call writes.
     _fill(buf, 5.0)
     assert values["A/g/vec"][0] == 5.0

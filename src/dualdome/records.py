@@ -159,7 +159,7 @@ class Record:
         return out
 
     def reader(self, prefix: str):
-        """A function ``words -> {path: value}`` for the logged fields.
+        """A function ``(words, out=None) -> {path: value}`` for the logged fields.
 
         ``words``: a record's float64 words (``buf.view(np.float64)``, or a float64 array a
         kernel viewed as the record); the values are views into them, no copies.
@@ -178,11 +178,17 @@ class Record:
             else:
                 raise DualdomeInputError(f"record {self.name}: field {f.name}: only f8 and i1 fields are logged")
 
-        def read(words: np.ndarray) -> dict:
-            out = {p: words[k] for p, k in floats}
+        def read(words: np.ndarray, out: dict | None = None) -> dict:
+            """The values of ``words`` by path, added to ``out`` if given (one dict for several records)."""
+            if out is None:
+                out = {p: words[k] for p, k in floats}
+            else:
+                for p, k in floats:
+                    out[p] = words[k]
             if others:
                 octets = words.view(np.int8)
-                out.update((p, octets[k]) for p, k in others)
+                for p, k in others:
+                    out[p] = octets[k]
             return out
 
         return read

@@ -354,9 +354,7 @@ class DomeStation:
         self._start = words
         ck_words = self.cockpit.step_words(own)
         self._buffet_accel = float(ck_words[_BUFFET_ACCEL_WORD])     # sent to the buffet mechanism next frame
-        values = self._read_frame(words)
-        values.update(self._read_cockpit(ck_words))
-        return values
+        return self._read_cockpit(ck_words, self._read_frame(words))
 
 
 def _record_of(record: Record, **values) -> np.ndarray:
