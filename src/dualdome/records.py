@@ -41,7 +41,7 @@ ALL_FINITE = -1
 class Field:
     """One named value of a record.
 
-    ``shape``: ``()`` for a scalar, ``(n,)`` for a vector. ``unit``: SI unit (``"1"``
+    ``name``: what kernels call it; ``description``: one line for the reader. ``shape``: ``()`` for a scalar, ``(n,)`` for a vector. ``unit``: SI unit (``"1"``
     dimensionless). ``frame``: axes of a vector (``"body"``, ``"sphere"``), or ``""``.
     ``components``: names of a vector's components. ``dtype``: ``"f8"``, ``"i8"`` (a count, a
     code) or ``"i1"`` (a flag).
@@ -131,7 +131,7 @@ class Record:
         return slice(w, w + f.size)
 
     def name_of_word(self, i: int) -> str:
-        """Label of the field holding float64 word ``i`` of the record (``first_nonfinite_nb``'s index)."""
+        """Label of the field holding float64 word ``i`` (an index) of the record (``first_nonfinite_nb``'s)."""
         for f in self.fields:
             if f.dtype == "f8" and self.offsets[f.name] <= 8 * i < self.offsets[f.name] + 8 * f.size:
                 return f.label
@@ -140,7 +140,7 @@ class Record:
     def channels(self, prefix: str, overrides: dict | None = None) -> list[tuple[str, dict]]:
         """``(path, keywords)`` of the log channel of each logged field, in declaration order.
 
-        ``path`` is ``<prefix>/<field path>``; ``keywords`` are those of
+        ``path`` is ``<prefix>/<field path>`` (``prefix``: the owner's group, a station's name); ``keywords`` are those of
         :class:`dualdome.sim.recorder.Channel` (shape, unit, frame, description, components,
         dtype), updated by ``overrides``: field name -> keywords known only at run time (a limit
         from a data file, a description that depends on a mode).
@@ -159,7 +159,7 @@ class Record:
         return out
 
     def reader(self, prefix: str):
-        """A function ``(words, out=None) -> {path: value}`` for the logged fields.
+        """A function ``(words, out=None) -> {path: value}`` for the logged fields, paths under ``prefix``.
 
         ``words``: a record's float64 words (``buf.view(np.float64)``, or a float64 array a
         kernel viewed as the record); the values are views into them, no copies.
@@ -196,7 +196,8 @@ class Record:
 
 @njit(cache=True)
 def first_nonfinite_nb(words: np.ndarray, n: int) -> int:
-    """Index of the first NaN or infinity among ``words[:n]``, or ``ALL_FINITE`` (-1)."""
+    """Index of the first NaN or infinity among ``words[:n]`` (``words``: the float64 values
+    checked, dimensionless here: only their finiteness matters; ``n`` a count), or ``ALL_FINITE`` (-1)."""
     for i in range(n):
         if not math.isfinite(words[i]):
             return i

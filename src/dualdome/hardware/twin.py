@@ -75,8 +75,12 @@ def optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount
                     mirror_centre, dcm_sphere_from_q, eye, frame) -> None:
     """The :data:`TWIN_FIELDS` of ``frame[0]`` from the hardware state and this frame's commands.
 
-    ``frame``: a one-element record array holding those fields and the commands' (the
-    station's frame); ``params``: a :data:`TWIN_PARAMS` record array.
+    ``ses``: the sky-Earth gimbals' state (:mod:`dualdome.hardware.ses_gimbals`, SI: rad,
+    rad/s, N m); ``ideal_state``: (5, 2) positions and rates of the lamp (m) and mirror (rad)
+    drives; ``frame``: a one-element record array holding those fields and the commands' (the
+    station's frame); ``params``: a :data:`TWIN_PARAMS` record array; ``gimbal_centre`` (m,
+    sphere axes), ``dcm_body_from_mount``, ``dcm_t_from_ned``, ``mirror_centre`` (m),
+    ``dcm_sphere_from_q``: the projectors' geometry (:mod:`dualdome.facility.projectors`).
 
     The optics (:func:`dualdome.hardware.optics.projection_errors_nb`) trace the actual
     gimbal angles, lamp position and mirror angles toward this frame's line of sight, and
@@ -118,7 +122,12 @@ def twin_frame_nb(start, ses, ses_params, ideal_state, ideal_ad, ideal_b0, ideal
     clipped to the drives' slew rates); ``ses`` (SES state) and ``ideal_state`` (lamp and
     mirror servos, (5, 2)) are advanced in place; ``eye`` (m, sphere axes) is the pilot's eye
     at the frame's end, seen from by the optics; ``frame``: this frame (its commands and line
-    of sight already computed).
+    of sight already computed). ``ses_params``: the gimbal drives' parameter rows
+    (:mod:`dualdome.hardware.ses_gimbals`); ``ideal_ad``, ``ideal_b0``, ``ideal_b1``: the exact
+    discretisation of the ideal servos over a frame (:func:`dualdome.hardware.servo.ideal_discretization`);
+    ``params``: a :data:`TWIN_PARAMS` record array; ``gimbal_centre`` (m, sphere axes),
+    ``dcm_body_from_mount``, ``dcm_t_from_ned``, ``mirror_centre`` (m), ``dcm_sphere_from_q``:
+    the projectors' geometry (:mod:`dualdome.facility.projectors`).
     """
     s, par = start[0], params[0]
     commands = np.empty(8)

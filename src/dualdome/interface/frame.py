@@ -32,10 +32,19 @@ def interface_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_ey
                        other_vel, other_q, alpha, alpha_dot_prev, dt, phi_prev, psi_prev, has_prev,
                        law, gain, cone, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, beta,
                        screen_radius, transparency_radius, separation, frame):
-    """One frame of the station's interface computing, into the frame record ``frame[0]``.
+    """One frame of the station's interface computing, into the record ``frame[0]`` (``frame``: a
+    one-element record array holding the :data:`COMMANDS` fields).
 
     ``own_pos``, ``own_vel``, ``other_pos``, ``other_vel``: ECEF positions (m) and Earth-relative
-    ECEF velocities (m/s) of the CGs (:func:`dualdome.geometry.relative_geometry_nb`). Fills
+    ECEF velocities (m/s) of the CGs; ``own_q``, ``other_q``: quaternions local NED -> body;
+    ``own_omega`` (rad/s), ``own_omega_dot`` (rad/s^2): the own body rates and accelerations;
+    ``own_eye``: the eye point, m, body axes (:func:`dualdome.geometry.relative_geometry_nb`).
+    ``alpha_dot_prev``: the previous frame's fourth-axis rate, rad/s; ``dt``: the frame step, s;
+    ``phi_prev``, ``psi_prev`` (rad), ``has_prev``: the previous commanded roll and yaw angles
+    (continuity); ``law`` (a code), ``gain`` (rad/s), ``cone`` (rad): the drive law
+    (:mod:`dualdome.gimbal.drive_laws`); ``beta``: the fourth-axis offset, rad;
+    ``gimbal_centre`` (m), ``dcm_body_from_mount``, ``dcm_t_from_ned``, ``screen_radius``,
+    ``transparency_radius``, ``separation`` (m): the sky-Earth projector's geometry. Fills
     the geometry (:data:`dualdome.geometry.GEOMETRY`), the sky-Earth commands
     (:data:`dualdome.interface.sky_earth.SKY_EARTH`) and the commanded gimbal accelerations
     of ``f``.
@@ -117,12 +126,18 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
                       mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, frame) -> bool:
     """The station's interface computing for one frame: the :data:`COMMANDS` fields of ``frame[0]``.
 
+    ``own_pos``, ``own_vel``, ``own_q``, ``own_omega``, ``own_omega_dot``, ``own_eye``,
+    ``other_pos``, ``other_vel``, ``other_q``: the two aircraft's states (SI, as in
+    :func:`interface_frame_nb`); ``dt``: the frame step, s; ``gimbal_centre`` (m),
+    ``dcm_body_from_mount``, ``dcm_t_from_ned``, ``mirror_centre`` (m), ``dcm_sphere_from_q``,
+    ``dcm_k_from_model_mount``: the projectors' and the model gimbal's geometry.
+
     ``frame``: a one-element record array holding the :data:`COMMANDS` fields (the station's
     frame does).
 
     Advances alpha by ``mem.alpha_dot * dt``, then runs :func:`interface_frame_nb` and
     :func:`dualdome.interface.target.target_commands_nb`, updating the continuity memory
-    ``memory[0]`` (:data:`MEMORY`); ``params``: an :data:`INTERFACE_PARAMS` record array, ``chain`` a
+    ``memory[0]`` (``memory``: a :data:`MEMORY` record array); ``params``: an :data:`INTERFACE_PARAMS` record array, ``chain`` a
     :data:`dualdome.interface.target.CHAIN` one. Returns False (and leaves the commands
     unset) when there is no line of sight: the geometry is in the frame for the caller's message.
     """
