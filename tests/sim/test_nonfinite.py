@@ -20,7 +20,6 @@ from dualdome.facility.sphere import azimuth_elevation_nb
 from dualdome.sim import station as station_module
 from dualdome.sim.recorder import Recorder, failure, is_complete, n_frames, open_log
 from dualdome.outputs.report import write_report
-from dualdome.sim.station import M_ALPHA
 from standins import SCENARIO_TEXT, ConstantRateVehicle, standin_simulator
 
 NAN = float("nan")
@@ -135,7 +134,7 @@ def inject(station, frame, what):
 
 
 def _commands(st):
-    st._mem[M_ALPHA] = NAN
+    st._mem[0]["alpha"] = NAN
 
 
 def _hardware(st):
@@ -162,16 +161,16 @@ def test_nan_in_station_commands_or_hardware_state_stops_the_run(tmp_path, what,
 def test_nan_in_the_optics_output_stops_the_run(tmp_path, monkeypatch):
     # Perfect servos call the optics kernel from Python: corrupt its output (Delta) there.
     frame = int(rng.integers(5, 60))
-    real = station_module.optics_frame_nb
+    real = station_module.station_optics_nb
     calls = {"n": 0}
 
     def optics(*args):
         real(*args)
         calls["n"] += 1
         if calls["n"] == 2 * frame + 1:                # two stations, one call each per frame
-            args[-1][station_module.F_DELTA] = NAN
+            args[-1][station_module.FRAME.words_of("delta_rotation")] = NAN
 
-    monkeypatch.setattr(station_module, "optics_frame_nb", optics)
+    monkeypatch.setattr(station_module, "station_optics_nb", optics)
     sim = standin_simulator(servos="perfect", duration=2.0)
     exc = fly(sim, tmp_path / "log.h5")
     check_failed_log(tmp_path / "log.h5", exc, frame, r"A/display/delta_rotation")

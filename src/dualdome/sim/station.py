@@ -1,40 +1,39 @@
-"""One station (sphere): interface computing, hardware twin and optics, joined for the simulator.
+"""One station (sphere): the interface computing and the hardware twin wired into one frame.
 
-Per frame, from the own and the other aircraft's states at the end of the frame:
+The station builds the records its kernels need from the data files (:mod:`dualdome.records`:
+memory, parameters, the lens chain) and, each frame, calls two kernels on one :data:`FRAME`
+record, then hands the values to the recorder by the paths the record declares:
 
-1. **Geometry** (:func:`dualdome.geometry.relative_geometry_nb`): line of sight from the
-   pilot's eye, range, range rate, LOS rate.
-2. **Interface computing** (what the paper's central computer ran):
-   the fourth-axis angle alpha follows the drive law (integrated at the frame step);
-   :func:`dualdome.interface.sky_earth.sky_earth_commands_nb` gives the sky-Earth gimbal
-   angles, their rate commands and the lamp-drive position for correct mapping;
-   :class:`dualdome.interface.target.TargetInterface` gives the target mirror angles and
-   rates, the model-gimbal angles, the zoom and focus drives.
-3. **Hardware twin**, from the commands sent at the start of the frame (the commands ramp
-   at their rate within the frame): the four sky-Earth gimbals as rate-augmented servos
-   on the torque-coupled dynamics (:mod:`dualdome.hardware.ses_gimbals`, RK4 at
-   ``frame_dt / substeps``), the lamp drive and the two mirror drives as the ideal
-   25 rad/s, zeta 0.7 second-order servos (:mod:`dualdome.hardware.servo`, exact over the
-   frame). ``servos="perfect"`` puts every drive exactly on its command at the end of the
-   frame; the sky-Earth drive torques are then the inverse dynamics (the torque a drive
-   would need to follow exactly).
-4. **Cockpit drives** (:class:`dualdome.interface.cockpit.CockpitDrives`): instruments,
-   attitude-indicator gimbals, buffet and g-suit commands.
-5. **Optics** (:func:`dualdome.hardware.optics.projection_errors_nb`): from the *actual*
-   hardware state, the horizon ray V0 and the target image ray B seen from the eye (where
-   the buffet mechanism put it, :mod:`dualdome.hardware.buffet_motion`, under the buffet
-   command sent at the frame's start; the interface computing aims from the design eye
-   point, as the facility's did: docs/projection.md); their component differences B - V0
-   (the paper's Delta X, Y, Z of Fig. 10, rad to first order) and the rotation vector
-   taking V0 into B (rad), both on sphere axes.
+1. **Interface computing** (:func:`dualdome.interface.frame.commands_frame_nb`, what the
+   paper's central computer ran): from the own and the other aircraft's states at the end of
+   the frame, the geometry (line of sight from the pilot's eye, range, range rate, LOS rate),
+   the fourth-axis angle alpha following the drive law (integrated at the frame step), the
+   sky-Earth gimbal angles, their rate and acceleration commands and the lamp-drive position
+   for correct mapping, the target mirror angles and rates, the model-gimbal angles, the zoom
+   and focus drives.
+2. **Hardware twin** (:func:`dualdome.hardware.twin.twin_frame_nb`), from the commands sent at
+   the start of the frame (they ramp at their rate within it): the four sky-Earth gimbals as
+   rate-augmented servos on the torque-coupled dynamics (RK4 at ``frame_dt / substeps``), the
+   lamp drive and the two mirror drives as the ideal 25 rad/s, zeta 0.7 second-order servos
+   (exact over the frame); then the optics from the *actual* hardware state: the horizon ray
+   V0 and the target image ray B seen from the eye (where the buffet mechanism put it,
+   :mod:`dualdome.hardware.buffet_motion`, under the buffet command sent at the frame's start;
+   the interface computing aims from the design eye point, as the facility's did:
+   docs/projection.md), their component differences B - V0 (the paper's Delta X, Y, Z of
+   Fig. 10, rad to first order) and the rotation vector taking V0 into B (rad), both on sphere
+   axes. ``servos="perfect"`` puts every drive exactly on its command at the end of the frame;
+   the sky-Earth drive torques are then the inverse dynamics (the torque a drive would need to
+   follow exactly).
+3. **Cockpit drives** (:class:`dualdome.interface.cockpit.CockpitDrives`): instruments,
+   attitude-indicator gimbals, buffet and g-suit commands (their own record).
 
 The fourth axis starts at ``alpha0``, by default the alpha minimising |theta| for the own
 aircraft's initial attitude. Frames whose commanded angles are within the gimbal-lock margin
 (``|cos theta| < LOCK_MARGIN_COS``; the rates there come from the bounded regularised inverse)
 are flagged in ``ses/lock_flag``; the rate commands fed to the sky-Earth servos are clipped to
-the drives' slew rates. One isfinite pass over the frame array (commands, hardware state,
-optics) ends each frame: a NaN or infinity raises :class:`dualdome.errors.NonFiniteError`
-naming its channel.
+the drives' slew rates. One isfinite pass over the frame's float fields (commands, geometry,
+hardware state, optics) ends each frame: a NaN or infinity raises
+:class:`dualdome.errors.NonFiniteError` naming its field's channel from the declaration.
 """
 
 from __future__ import annotations
@@ -45,253 +44,98 @@ import numpy as np
 from numba import njit
 
 from ..errors import DualdomeInputError, NonFiniteError, require_in_range, require_positive
-from ..frames import dcm_from_quat, mat_t_vec3, mat_vec3
-from ..geometry import dcm_target_from_own_body_nb, relative_geometry_nb
-from ..gimbal.drive_laws import alpha_rate_for_attitude_nb, direction_tiebreak_nb, make_law
-from ..gimbal.dynamics import inverse_dynamics_nb
-from ..gimbal.kinematics import (LOCK_MARGIN_COS, dcm_transparency_from_mount_nb, gimbal_accelerations_nb,
-                                 inner_angles_nb, min_theta_nb)
-from ..interface.sky_earth import sky_earth_commands_nb
-from ..hardware.buffet_motion import BuffetEyeMotion
-from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry
-from ..hardware.optics import projection_errors_nb
-from ..hardware.servo import REFERENCE_WN, REFERENCE_ZETA, ideal_discretization, ideal_servo_step_nb
-from ..hardware.ses_gimbals import ses_frame_nb, slew_limited_rates_nb
-from ..interface.cockpit import CK_AI, CK_AIRSPEED, CK_BUFFET, CK_G, CK_GSUIT, CK_HEADING
-from ..interface.target import P_CAMERA_FOCAL_MAX, P_CAMERA_RATIO, P_MAG_MAX, TargetInterface, target_commands_nb
 from ..facility.lenses import TargetImageChain
+from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry
+from ..frames import dcm_from_quat
+from ..geometry import GEOMETRY
+from ..gimbal.drive_laws import make_law
+from ..gimbal.dynamics import inverse_dynamics_nb
+from ..gimbal.kinematics import LOCK_MARGIN_COS, dcm_transparency_from_mount_nb, min_theta_nb
+from ..hardware.buffet_motion import BuffetEyeMotion
+from ..hardware.servo import REFERENCE_WN, REFERENCE_ZETA, ideal_discretization
+from ..hardware.ses_gimbals import slew_limited_rates_nb
+from ..hardware.twin import TWIN_FIELDS, TWIN_PARAMS, optics_frame_nb, twin_frame_nb
+from ..interface.cockpit import COCKPIT
+from ..interface.frame import COMMANDS, INTERFACE_PARAMS, MEMORY, commands_frame_nb
+from ..interface.target import CHAIN, TargetInterface
 from ..paper_tables import OFFSET_BETA
+from ..records import ALL_FINITE, Record, first_nonfinite_nb
 from ..vehicle.state import VehicleState
-from .channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, LOS_BODY,
-                       RANGE, RANGE_RATE, SES_ACCELS, SES_ANGLES, SES_COMMANDED_ANGLES, SES_COMMANDED_RATES,
-                       SES_RATES, SES_TORQUES, station_path)
 from .recorder import Channel
 
 SERVO_SOURCE = "servo data file (data/ses_servos.toml)"
 
 
 
-@njit(cache=True)
-def interface_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
-                       other_vel, other_q, alpha, alpha_dot_prev, dt, phi_prev, psi_prev, has_prev,
-                       law, gain, cone, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, beta,
-                       screen_radius, transparency_radius, separation):
-    """One frame of the station's interface computing.
+# One frame of a station: the interface's commands and the twin's hardware state and optics.
+# Declared once: the log channels, the values by path and the names in the non-finite check
+# come from here. The float fields are in the order the frame is computed, so the first
+# non-finite one names where it began.
+FRAME = Record("station_frame", COMMANDS + TWIN_FIELDS)
+# Globals, for the kernels: the records that travel as float64 words.
+FRAME_DTYPE, MEMORY_DTYPE, INTERFACE_PARAMS_DTYPE, CHAIN_DTYPE, TWIN_PARAMS_DTYPE = (
+    r.dtype for r in (FRAME, MEMORY, INTERFACE_PARAMS, CHAIN, TWIN_PARAMS))
+FRAME_FLOAT_WORDS = FRAME.float_words
 
-    ``own_pos``, ``own_vel``, ``other_pos``, ``other_vel``: ECEF positions (m) and Earth-relative
-    ECEF velocities (m/s) of the CGs (:func:`dualdome.geometry.relative_geometry_nb`).
-
-    Returns ``(geometry, ses, accels, alpha_dot, los_dot)``: the vector of
-    :func:`dualdome.geometry.relative_geometry_nb`, the vector of
-    :func:`dualdome.interface.sky_earth.sky_earth_commands_nb`, the commanded gimbal
-    accelerations (rad/s^2), the new fourth-axis rate (rad/s) and d(unit LOS)/dt in body axes
-    (1/s). ``alpha`` is the fourth-axis angle already advanced to this frame; the drive law
-    is evaluated at it and the sky-Earth commands use the rate it gives.
-    """
-    geo = relative_geometry_nb(own_pos, own_vel, own_q, own_omega, own_eye, other_pos, other_vel, other_q)
-    c_bn = dcm_from_quat(own_q)
-    c = dcm_transparency_from_mount_nb(c_bn, dcm_body_from_mount, dcm_t_from_ned)
-    inner = inner_angles_nb(c, alpha, beta, phi_prev, psi_prev, has_prev)
-    alpha_dot = alpha_rate_for_attitude_nb(law, gain, cone, c, beta, inner[1], inner[0])
-    ses = sky_earth_commands_nb(c_bn, own_omega, alpha, alpha_dot, phi_prev, psi_prev, has_prev,
-                                gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, beta, screen_radius,
-                                transparency_radius, separation)
-    # Commanded accelerations: the transparency's angular acceleration relative to the mount
-    # is minus the body's (mount axes turned into transparency axes), plus alpha's change.
-    omega_dot_t = -mat_vec3(c, mat_t_vec3(dcm_body_from_mount, own_omega_dot))
-    alpha_ddot = (alpha_dot - alpha_dot_prev) / dt if dt > 0.0 else 0.0
-    accels = gimbal_accelerations_nb(ses[0:4], ses[4:8], omega_dot_t, alpha_ddot, beta)[:4]
-    w, u = geo[11:14], geo[0:3]
-    los_dot = np.empty(3)
-    los_dot[0] = w[1] * u[2] - w[2] * u[1]
-    los_dot[1] = w[2] * u[0] - w[0] * u[2]
-    los_dot[2] = w[0] * u[1] - w[1] * u[0]
-    return geo, ses, accels, alpha_dot, los_dot
-
-
-# Persistent interface-computing memory of a station (one float array, kept between frames).
-M_ALPHA, M_ALPHA_DOT, M_PHI, M_PSI, M_HAS_INNER, M_AZIMUTH, M_HAS_AZIMUTH, M_MODEL_PHI, M_MODEL_PSI, \
-    M_HAS_MODEL = range(10)
-N_MEMORY = 10
-
-# Scalar parameters of the frame kernels (one float array).
-P_LAW, P_GAIN, P_CONE, P_BETA, P_SCREEN_RADIUS, P_TRANSPARENCY_RADIUS, P_SEPARATION, P_LENS_TO_MIRROR, \
-    P_HW_DT, P_SUBSTEPS = range(10)
-N_PARAMS = 10
-
-# Layout of the flat array one frame fills (every recorded station value but the cockpit's).
-F_SES_ANGLES = slice(0, 4)        # commanded sky-Earth gimbal angles, rad
-F_SES_RATES = slice(4, 8)         # commanded rates, rad/s
-F_COS_THETA = 8
-F_SES_ACCELS = slice(9, 13)       # commanded accelerations, rad/s^2
-F_IDEAL_POS = slice(13, 18)       # commanded lamp (3, m) and mirror (2, rad) positions
-F_IDEAL_RATE = slice(18, 23)      # their rates
-F_LAMP_COMMANDED = slice(13, 16)
-F_MIRROR_COMMANDED = slice(16, 18)
-F_MODEL = slice(23, 27)           # target model gimbal angles, rad
-F_ZOOM = slice(27, 29)            # camera, projector zoom
-F_FOCUS = 29                      # m
-F_THROW = 30                      # m
-F_RANGE_FLAGS = slice(31, 33)     # range clamped, zoom limited (1.0 / 0.0)
-F_GEO = 33                        # relative_geometry_nb's vector, 31 values
-F_LOS_BODY = slice(F_GEO, F_GEO + 3)
-F_LOS_NED = slice(F_GEO + 3, F_GEO + 6)
-F_RANGE = F_GEO + 6
-F_RANGE_RATE = F_GEO + 7
-F_ASPECT = slice(F_GEO + 18, F_GEO + 20)
-F_HW = 64                         # actual hardware state: the first 20 values of the SES state
-F_ANGLES = slice(64, 68)
-F_RATES = slice(68, 72)
-F_TORQUES = slice(72, 76)
-F_ACCELS = slice(76, 80)
-F_FLAGS = slice(80, 84)
-F_ERRORS = slice(84, 88)          # commanded minus actual angles, rad
-F_LAMP = slice(88, 91)            # actual lamp-drive position, m
-F_MIRROR = slice(91, 93)          # actual mirror angles, rad
-F_V0 = slice(93, 96)
-F_B = slice(96, 99)
-F_DELTA = slice(99, 102)          # rotation vector V0 -> B, rad
-F_TIEBREAK = 102                  # 1.0: the drive law's direction came from its phi = 0 tie-break
-F_DIFFERENCES = slice(103, 106)   # component differences B - V0 (the paper's Delta X, Y, Z)
-F_LOCK = 106                      # 1.0: |cos theta| of the commands within the lock margin
-N_FRAME = 107
-
-# What station_frame_nb returns besides the index of the first non-finite value in ``out``.
-FRAME_OK = -1
+# What station_frame_nb returns besides the index of the first non-finite float word of the frame.
+FRAME_OK = ALL_FINITE
 FRAME_NO_LINE_OF_SIGHT = -2
 
 
 @njit(cache=True)
-def first_nonfinite_nb(out: np.ndarray) -> int:
-    """Index of the first NaN or infinite value of ``out``, or ``FRAME_OK`` (-1) if none."""
-    for i in range(out.shape[0]):
-        if not math.isfinite(out[i]):
-            return i
-    return FRAME_OK
+def station_commands_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
+                        other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                        mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, words) -> bool:
+    """:func:`dualdome.interface.frame.commands_frame_nb` on records given as their float64 words.
+
+    ``memory``, ``params``, ``chain``, ``words``: the words of the :data:`MEMORY`,
+    :data:`INTERFACE_PARAMS`, :data:`CHAIN` and :data:`FRAME` records. (Records travel from
+    Python as plain words that the kernels view as the records: numpy takes microseconds to
+    make a many-field record array, numba's dispatch of a record array costs more than of a
+    plain one, and a view costs numba nothing.)
+    """
+    return commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
+                             other_q, dt, memory.view(MEMORY_DTYPE), params.view(INTERFACE_PARAMS_DTYPE),
+                             gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre, dcm_sphere_from_q,
+                             chain.view(CHAIN_DTYPE), dcm_k_from_model_mount, words.view(FRAME_DTYPE))
 
 
 @njit(cache=True)
-def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                      other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, out) -> bool:
-    """The station's interface computing for one frame: the commands part of ``out`` (``F_*``).
-
-    Advances alpha by ``mem[M_ALPHA_DOT] * dt``, then runs :func:`interface_frame_nb` and
-    :func:`dualdome.interface.target.target_commands_nb`, updating the continuity memory
-    ``mem`` (layout ``M_*``). Returns False (and leaves the commands unset) when there is no
-    line of sight: the geometry is in ``out[F_GEO:]`` for the caller's message.
-    """
-    alpha = mem[M_ALPHA] + mem[M_ALPHA_DOT] * dt          # alpha integrated at the frame step
-    mem[M_ALPHA] = alpha
-    geo, ses, accels, alpha_dot, los_dot = interface_frame_nb(
-        own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel, other_q,
-        alpha, mem[M_ALPHA_DOT], dt, mem[M_PHI], mem[M_PSI], mem[M_HAS_INNER] != 0.0, int(par[P_LAW]),
-        par[P_GAIN], par[P_CONE], gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, par[P_BETA],
-        par[P_SCREEN_RADIUS], par[P_TRANSPARENCY_RADIUS], par[P_SEPARATION])
-    finite = True
-    for i in range(geo.shape[0]):
-        out[F_GEO + i] = geo[i]
-        finite = finite and math.isfinite(geo[i])
-    if not (geo[6] > 0.0 and finite):
-        return False
-    mem[M_ALPHA_DOT] = alpha_dot
-    # ses[1], ses[2] are the phi, theta the law was evaluated at (same alpha, same resolution).
-    out[F_TIEBREAK] = 1.0 if alpha_dot != 0.0 and direction_tiebreak_nb(ses[2], ses[1]) else 0.0
-    mem[M_PHI] = ses[1]
-    mem[M_PSI] = ses[3]
-    mem[M_HAS_INNER] = 1.0
-    tgt = target_commands_nb(geo[0:3], los_dot, geo[6], dcm_target_from_own_body_nb(geo),
-                             mem[M_AZIMUTH], mem[M_HAS_AZIMUTH] != 0.0, 0.0, False, mem[M_MODEL_PHI],
-                             mem[M_MODEL_PSI], mem[M_HAS_MODEL] != 0.0, mirror_centre, dcm_sphere_from_q,
-                             par[P_LENS_TO_MIRROR], par[P_SCREEN_RADIUS], chain, dcm_k_from_model_mount)
-    mem[M_AZIMUTH] = tgt[0]
-    mem[M_HAS_AZIMUTH] = 1.0
-    mem[M_MODEL_PHI] = tgt[7]
-    mem[M_MODEL_PSI] = tgt[9]
-    mem[M_HAS_MODEL] = 1.0
-    for i in range(9):
-        out[i] = ses[i]                   # angles, rates, cos theta
-    for i in range(4):
-        out[9 + i] = accels[i]
-        out[23 + i] = tgt[6 + i]          # model gimbal
-    for i in range(3):
-        out[13 + i] = ses[9 + i]          # lamp position and rate
-        out[18 + i] = ses[12 + i]
-    for i in range(2):
-        out[16 + i] = tgt[i]              # mirror angles and rates
-        out[21 + i] = tgt[2 + i]
-    # Zooms and focus as TargetInterface.compute_unchecked reports them.
-    f_c, f_p, throw, focus = tgt[10], tgt[11], tgt[4], tgt[12]
-    m = throw / (f_p + focus)
-    out[27] = f_c / (chain[P_CAMERA_FOCAL_MAX] / chain[P_CAMERA_RATIO])
-    out[28] = chain[P_MAG_MAX] / m
-    out[F_FOCUS] = focus
-    out[F_THROW] = throw
-    out[31] = tgt[14]
-    out[32] = tgt[15]
-    out[F_LOCK] = 1.0 if abs(ses[8]) < LOCK_MARGIN_COS else 0.0
-    return True
-
-
-@njit(cache=True)
-def optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, eye, out) -> None:
-    """The hardware part of ``out`` (``F_HW`` on) from the hardware state and this frame's commands.
-
-    The optics (:func:`dualdome.hardware.optics.projection_errors_nb`) trace the actual
-    gimbal angles, lamp position and mirror angles toward this frame's line of sight, and
-    see V0 and B from ``eye`` (m, sphere axes: where the buffet mechanism put the pilot's eye).
-    """
-    angles = ses[0:4].copy()
-    lamp = ideal_state[0:3, 0].copy()
-    mirror = ideal_state[3:5, 0].copy()
-    optics = projection_errors_nb(angles, lamp, mirror, out[F_GEO + 3:F_GEO + 6], eye, gimbal_centre,
-                                  dcm_body_from_mount, dcm_t_from_ned, par[P_BETA],
-                                  par[P_TRANSPARENCY_RADIUS], par[P_SEPARATION], mirror_centre,
-                                  dcm_sphere_from_q, par[P_LENS_TO_MIRROR], par[P_SCREEN_RADIUS])
-    for i in range(20):
-        out[F_HW + i] = ses[i]
-    for i in range(4):
-        out[84 + i] = out[i] - angles[i]
-    for i in range(3):
-        out[88 + i] = lamp[i]
-        out[93 + i] = optics[0, i]
-        out[96 + i] = optics[1, i]
-        out[99 + i] = optics[2, i]
-        out[103 + i] = optics[3, i]
-    for i in range(2):
-        out[91 + i] = mirror[i]
+def station_optics_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                      mirror_centre, dcm_sphere_from_q, eye, words) -> None:
+    """:func:`dualdome.hardware.twin.optics_frame_nb`; ``params``, ``words``: the words of the
+    :data:`TWIN_PARAMS` and :data:`FRAME` records."""
+    optics_frame_nb(ses, ideal_state, params.view(TWIN_PARAMS_DTYPE), gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre,
+                    dcm_sphere_from_q, eye, words.view(FRAME_DTYPE))
 
 
 @njit(cache=True)
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                     other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
+                     other_q, dt, memory, interface_params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, ses, ses_params,
-                     ideal_state, ideal_ad, ideal_b0, ideal_b1, start, eye, out) -> int:
-    """One whole frame with the hardware servo models: commands, hardware, optics, into ``out``.
+                     ideal_state, ideal_ad, ideal_b0, ideal_b1, twin_params, start, eye, words) -> int:
+    """One whole frame with the hardware servo models: the interface's commands, then the twin.
 
-    ``start`` is the previous frame's array (its commands were sent at the start of this
-    frame and ramp at their rates within it; the rate commands are clipped to the drives'
-    slew rates); ``ses`` (SES state) and ``ideal_state`` (lamp and mirror servos, (5, 2))
-    are advanced in place; ``eye`` (m, sphere axes) is the pilot's eye at the frame's end,
-    seen from by the optics. Returns ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but
-    the geometry and alpha moved); or the index of the first non-finite value of ``out`` (one
-    isfinite pass over commands, hardware state and optics).
+    ``words`` are the float64 words of the :data:`FRAME` record to fill; ``start`` those of
+    the previous frame; ``memory``, ``interface_params``, ``chain``, ``twin_params`` those of
+    the :data:`MEMORY`, :data:`INTERFACE_PARAMS`, :data:`CHAIN` and :data:`TWIN_PARAMS` records (its commands drive the twin over this frame,
+    :func:`dualdome.hardware.twin.twin_frame_nb`); ``ses`` and ``ideal_state`` are advanced in
+    place; ``eye`` (m, sphere axes) is the pilot's eye at the frame's end. Returns
+    ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the geometry and alpha moved); or
+    the index of the first non-finite word (one isfinite pass over commands, geometry,
+    hardware state and optics).
     """
+    frame = words.view(FRAME_DTYPE)
     if not commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
-                             other_vel, other_q, dt, mem, par, gimbal_centre, dcm_body_from_mount,
-                             dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount,
-                             out):
+                             other_vel, other_q, dt, memory.view(MEMORY_DTYPE),
+                             interface_params.view(INTERFACE_PARAMS_DTYPE), gimbal_centre, dcm_body_from_mount,
+                             dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, chain.view(CHAIN_DTYPE),
+                             dcm_k_from_model_mount, frame):
         return FRAME_NO_LINE_OF_SIGHT
-    commands = start[0:8].copy()
-    commands[4:8] = slew_limited_rates_nb(start[4:8], ses_params)
-    new_ses = ses_frame_nb(ses, commands, ses_params, par[P_HW_DT], int(par[P_SUBSTEPS]))
-    ses[:] = new_ses
-    new_ideal = ideal_servo_step_nb(ideal_state, start[13:18], start[18:23], ideal_ad, ideal_b0, ideal_b1)
-    ideal_state[:, :] = new_ideal
-    optics_frame_nb(ses, ideal_state, par, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, eye, out)
-    return first_nonfinite_nb(out)
+    twin_frame_nb(start.view(FRAME_DTYPE), ses, ses_params, ideal_state, ideal_ad, ideal_b0, ideal_b1,
+                  twin_params.view(TWIN_PARAMS_DTYPE),
+                  gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, eye, frame)
+    return first_nonfinite_nb(words, FRAME_FLOAT_WORDS)
 
 
 class DomeStation:
@@ -367,80 +211,36 @@ class DomeStation:
         # The buffet mechanism moves the pilot's eye (sphere axes) on its arm about the screen.
         self.buffet_eye = BuffetEyeMotion(self.frame_dt, self.ses_geometry.screen_radius)
         g, tg = self.ses_geometry, self.target_geometry
-        self._par = np.array([self.law.code, self.law.gain, self.law.cone, self.beta, g.screen_radius,
-                              g.transparency_radius, g.separation, tg.lens_to_mirror, self.hw_dt,
-                              self.substeps], dtype=float)
-        self._mem = np.zeros(N_MEMORY)
-        self._paths = {k: station_path(name, k) for k in _CHANNEL_NAMES}
+        shared = {"beta": self.beta, "screen_radius": g.screen_radius, "transparency_radius": g.transparency_radius,
+                  "separation": g.separation, "lens_to_mirror": tg.lens_to_mirror}
+        self._par = _record_of(INTERFACE_PARAMS, law=self.law.code, gain=self.law.gain, cone=self.law.cone,
+                               **shared)
+        self._twin_par = _record_of(TWIN_PARAMS, hw_dt=self.hw_dt, substeps=self.substeps, **shared)
+        self._mem = MEMORY.new()
+        self._read_frame = FRAME.reader(name)
+        self._read_cockpit = COCKPIT.reader(name)
 
     # ------------------------------------------------------------------ channels
 
     def channels(self) -> list[Channel]:
         """Every channel this station records (full log paths)."""
-        p = self._paths
         slew = tuple(d.slew_rate for d in self.ses_params.drives)
         stall = tuple(d.stall_torque for d in self.ses_params.drives)
         how = "every drive on its command (perfect servos)" if self.perfect else \
             "rate-augmented servos on the coupled gimbal dynamics"
         torque_note = "inverse dynamics: torque needed to follow exactly" if self.perfect else "drive torque"
-        return [
-            Channel(p[SES_COMMANDED_ANGLES], (4,), "rad", "gimbal", "commanded sky-Earth gimbal angles", GIMBALS),
-            Channel(p[SES_COMMANDED_RATES], (4,), "rad/s", "gimbal", "commanded gimbal rates", GIMBALS, slew,
-                    SERVO_SOURCE + ", slew rates"),
-            Channel(p[SES_ANGLES], (4,), "rad", "gimbal", f"actual gimbal angles ({how})", GIMBALS),
-            Channel(p[SES_RATES], (4,), "rad/s", "gimbal", "actual gimbal rates", GIMBALS, slew,
-                    SERVO_SOURCE + ", slew rates"),
-            Channel(p[SES_ACCELS], (4,), "rad/s^2", "gimbal", "actual gimbal accelerations", GIMBALS),
-            Channel(p[SES_TORQUES], (4,), "N m", "gimbal", f"sky-Earth {torque_note}", GIMBALS, stall,
-                    SERVO_SOURCE + ", stall torques"),
-            Channel(p[SES_ERRORS], (4,), "rad", "gimbal", "tracking error: command minus actual angle", GIMBALS),
-            Channel(p[SES_FLAGS], (4,), "1", "gimbal", "limit flags: 1 stall torque, 2 slew curve, 3 both",
-                    GIMBALS, dtype="i1"),
-            Channel(p[SES_COS_THETA], (), "1", "", "cos(theta) of the commanded angles (0 at gimbal lock)"),
-            Channel(p[SES_LOCK_FLAG], (), "1", "", f"1: commanded angles within the lock margin, |cos theta| < "
-                    f"{LOCK_MARGIN_COS:g} (rates from the regularised, bounded inverse)", dtype="i1",
-                    extra={"lock_margin_cos": LOCK_MARGIN_COS}),
-            Channel(p[LAMP_COMMANDED], (3,), "m", "transparency", "commanded lamp-drive carriage position",
-                    ("x", "y", "z")),
-            Channel(p[LAMP], (3,), "m", "transparency", "actual lamp-drive carriage position", ("x", "y", "z")),
-            Channel(p[MIRROR_COMMANDED], (2,), "rad", "mirror", "commanded target mirror beam angles",
-                    ("azimuth", "elevation")),
-            Channel(p[MIRROR], (2,), "rad", "mirror", "actual target mirror beam angles", ("azimuth", "elevation")),
-            Channel(p[MODEL_ANGLES], (4,), "rad", "gimbal", "target model gimbal angles", GIMBALS),
-            Channel(p[ZOOM], (2,), "1", "", "camera and projector zoom (focal / shortest focal)",
-                    ("camera", "projector")),
-            Channel(p[FOCUS], (), "m", "", "projector focus extension (CRT-to-lens beyond the focal length)"),
-            Channel(p[THROW], (), "m", "", "projector lens -> screen throw distance along the beam"),
-            Channel(p[RANGE_FLAGS], (2,), "1", "", "range clamped to 300-45,000 ft; projector zoom at a stop",
-                    ("range_clamped", "zoom_limited"), dtype="i1"),
-            Channel(p[DELTA_DIFFERENCES], (3,), "rad", "sphere",
-                    "the paper's Delta X, Y, Z (Sec. 8.3): component differences B - V0 of the unit target-image "
-                    "and horizon rays (dimensionless; an angle in rad to first order)", DELTA_COMPONENTS),
-            Channel(p[DELTA_ROTATION], (3,), "rad", "sphere",
-                    "rotation vector of the smallest rotation taking the horizon ray V0 into the target-image "
-                    "ray B (its norm: the total separation)", DELTA_COMPONENTS),
-            Channel(p[DRIVE_TIEBREAK], (), "1", "", "1: the fourth-axis law commanded a nonzero rate whose sign "
-                    "came from its sin(phi) = 0 tie-break (|sin phi| <= 1e-12), not from sin(phi)", dtype="i1"),
-            Channel(p[V0], (3,), "1", "sphere", "horizon-scene ray V0 from the eye (unit)", ("x", "y", "z")),
-            Channel(p[B], (3,), "1", "sphere", "target-image ray B from the eye (unit)", ("x", "y", "z")),
-            Channel(p[LOS_BODY], (3,), "1", "body", "unit line of sight from the eye to the other aircraft",
-                    ("x", "y", "z")),
-            Channel(p[RANGE], (), "m", "", "range from the eye to the other aircraft's CG"),
-            Channel(p[RANGE_RATE], (), "m/s", "", "range rate (negative closing)"),
-            Channel(p[ASPECT], (2,), "rad", "", "aspect and antenna train angles", ("aspect", "antenna_train")),
-            Channel(p[COCKPIT_AI], (3,), "rad", "gimbal", "attitude-indicator gimbal angles (continuous)",
-                    ("roll", "pitch", "azimuth")),
-            Channel(p[COCKPIT_AIRSPEED], (), "m/s", "", "airspeed indicator: calibrated airspeed"),
-            Channel(p[COCKPIT_HEADING], (), "rad", "NED", "heading indicator, [0, 2 pi)"),
-            Channel(p[COCKPIT_G], (3,), "g", "", "g meter: reading, minimum, maximum so far",
-                    ("reading", "min", "max")),
-            Channel(p[COCKPIT_BUFFET], (2,), "1", "", "buffet severity (0..1) and buffet servo "
-                    "acceleration command (m/s^2, within +-1 g)", ("severity", "accel_m_s2")),
-            Channel(p[COCKPIT_GSUIT], (), "Pa", "", "g-suit pressure command (gauge)"),
-            Channel(p[COCKPIT_EYE], (3,), "m", "sphere", "pilot's eye moved by the buffet mechanism (on its arm "
-                    "about the screen point ahead), from the sphere centre; V0 and B are seen from it",
-                    ("x", "y", "z")),
-        ]
+        slew_limit = {"limit": slew, "limit_source": SERVO_SOURCE + ", slew rates"}
+        # What the frame's declaration cannot know: limits from the servo file, the servo mode.
+        overrides = {
+            "gimbal_rates": slew_limit,
+            "ses_angles": {"description": f"actual gimbal angles ({how})"},
+            "ses_rates": slew_limit,
+            "ses_torques": {"description": f"sky-Earth {torque_note}", "limit": stall,
+                            "limit_source": SERVO_SOURCE + ", stall torques"},
+            "lock_flag": {"extra": {"lock_margin_cos": LOCK_MARGIN_COS}},
+        }
+        return [Channel(path, **kw) for path, kw in FRAME.channels(self.name, overrides)
+                + COCKPIT.channels(self.name)]
 
     # ------------------------------------------------------------------ stepping
 
@@ -450,7 +250,7 @@ class DomeStation:
         With ``alpha0`` None the fourth axis starts at the alpha minimising |theta| for
         ``own``'s attitude (:attr:`alpha_start` holds the angle used).
         """
-        mem = self._mem = np.zeros(N_MEMORY)
+        mem = self._mem = MEMORY.new()
         g = self.ses_geometry
         if self.alpha0 is None:
             c = dcm_transparency_from_mount_nb(dcm_from_quat(np.asarray(own.quat_body_from_ned, float)),
@@ -458,25 +258,25 @@ class DomeStation:
             self.alpha_start = float(min_theta_nb(c, self.beta)[1])
         else:
             self.alpha_start = self.alpha0
-        mem[M_ALPHA] = self.alpha_start
+        mem[0]["alpha"] = self.alpha_start
         self.target_interface.reset()
         self.cockpit.attitude_indicator.reset()
         self.cockpit.g_meter.reset()
         self._eye = self.buffet_eye.reset()
         self._buffet_accel = 0.0
-        out = self._commands(own, other, 0.0)
+        words = self._commands(own, other, 0.0)
         self._ses = np.zeros(self._state_size)
         self._ideal_state = np.empty((5, 2))
         g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
         # The arguments of station_frame_nb that stay the same object every frame (the
         # arrays are updated in place), bound once.
-        self._frame_args = (mem, self._par, g.gimbal_centre, g.dcm_body_from_mount, g.dcm_t_from_ned,
-                            tg.mirror_centre, tg.dcm_sphere_from_q, ti._chain_array,
-                            ti.chain.dcm_k_from_model_mount, self._ses, self._params, self._ideal_state,
-                            *self._ideal)
-        self._hardware_on_commands(out)
-        self._check_finite(first_nonfinite_nb(out), own)
-        return self._finish(out, own)
+        self._frame_args = (mem.view(np.float64), self._par.view(np.float64), g.gimbal_centre,
+                            g.dcm_body_from_mount, g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
+                            ti.chain_record.view(np.float64), ti.chain.dcm_k_from_model_mount, self._ses,
+                            self._params, self._ideal_state, *self._ideal, self._twin_par.view(np.float64))
+        self._hardware_on_commands(words)
+        self._check_finite(first_nonfinite_nb(words, FRAME.float_words), own)
+        return self._finish(words, own)
 
     def step(self, own: VehicleState, other: VehicleState, dt: float) -> dict:
         """Advance the hardware over one frame, then make the commands for the next one."""
@@ -486,139 +286,95 @@ class DomeStation:
         # The cockpit moves under the buffet command sent at the frame's start.
         self._eye = self.buffet_eye.step(self._buffet_accel)
         if self.perfect:
-            out = self._commands(own, other, dt)
+            words = self._commands(own, other, dt)
             self._ses[20:24] = 0.0
-            self._hardware_on_commands(out)
-            code = first_nonfinite_nb(out)
+            self._hardware_on_commands(words)
+            code = first_nonfinite_nb(words, FRAME.float_words)
         else:
-            out = np.empty(N_FRAME)
+            words = np.empty(FRAME.words)
             code = station_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
                                     own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
-                                    other.quat_body_from_ned, dt, *self._frame_args, self._out, self._eye, out)
+                                    other.quat_body_from_ned, dt, *self._frame_args, self._start, self._eye,
+                                    words)
             if code == FRAME_NO_LINE_OF_SIGHT:
-                self._no_line_of_sight(own, other, out)
+                self._no_line_of_sight(own, other, words)
         if code != FRAME_OK:
             self._check_finite(code, own)
-        return self._finish(out, own)
+        return self._finish(words, own)
 
     def _check_finite(self, code: int, own: VehicleState) -> None:
-        """Raise :class:`NonFiniteError` naming the channel of ``out[code]`` (``FRAME_OK``: nothing)."""
+        """Raise :class:`NonFiniteError` naming the field of the frame's float word ``code`` (``FRAME_OK``: nothing)."""
         if code != FRAME_OK:
-            raise NonFiniteError(f"{self.name}/{_frame_index_name(code)}", own.t)
+            raise NonFiniteError(f"{self.name}/{FRAME.name_of_word(code)}", own.t)
 
     def _commands(self, own: VehicleState, other: VehicleState, dt: float) -> np.ndarray:
-        """Interface computing for the state ``own`` (seeing ``other``): a fresh frame array."""
+        """Interface computing for the state ``own`` (seeing ``other``): a fresh frame (its float64 words)."""
         g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
-        out = np.empty(N_FRAME)
-        if not commands_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
+        words = np.empty(FRAME.words)
+        if not station_commands_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
                                  own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
-                                 other.quat_body_from_ned, dt, self._mem, self._par, g.gimbal_centre,
-                                 g.dcm_body_from_mount, g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
-                                 ti._chain_array, ti.chain.dcm_k_from_model_mount, out):
-            self._no_line_of_sight(own, other, out)
-        return out
+                                 other.quat_body_from_ned, dt, self._mem.view(np.float64),
+                                 self._par.view(np.float64), g.gimbal_centre, g.dcm_body_from_mount,
+                                 g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
+                                 ti.chain_record.view(np.float64), ti.chain.dcm_k_from_model_mount, words):
+            self._no_line_of_sight(own, other, words)
+        return words
 
-    def _no_line_of_sight(self, own: VehicleState, other: VehicleState, out: np.ndarray):
+    def _no_line_of_sight(self, own: VehicleState, other: VehicleState, words: np.ndarray):
         # A non-finite geometry is a non-finite state, not a missing line of sight.
         # (only the geometry is set when there is no line of sight; the rest is uninitialised)
-        bad = first_nonfinite_nb(out[F_GEO:F_HW])
-        self._check_finite(FRAME_OK if bad == FRAME_OK else F_GEO + bad, own)
+        bad = first_nonfinite_nb(words[_GEOMETRY_WORDS], _GEOMETRY_WORDS.stop - _GEOMETRY_WORDS.start)
+        self._check_finite(FRAME_OK if bad == FRAME_OK else _GEOMETRY_WORDS.start + bad, own)
         raise DualdomeInputError(f"vehicles: no line of sight from {own.name} to {other.name} "
-                                 f"at t = {own.t:g} s (range {out[F_RANGE]!r} m)")
+                                 f"at t = {own.t:g} s (range {float(words[_W['range']][0])!r} m)")
 
-    def _hardware_on_commands(self, out: np.ndarray) -> None:
+    def _hardware_on_commands(self, words: np.ndarray) -> None:
         """Put the hardware on this frame's commands (the start, or perfect servos), then optics."""
-        s = self._ses
-        s[0:4] = out[F_SES_ANGLES]
-        s[4:8] = out[F_SES_RATES]
-        s[12:16] = out[F_SES_ACCELS]
+        s, f, ideal = self._ses, words, self._ideal_state
+        s[0:4] = f[_W["gimbal_angles"]]
+        s[4:8] = f[_W["gimbal_rates"]]
+        s[12:16] = f[_W["ses_commanded_accels"]]
         if not self.perfect:
             # The drives cannot start faster than their slew rates (at a lock start the
             # bounded inverse can still ask for ~100 times the body rate).
-            s[4:8] = slew_limited_rates_nb(out[F_SES_RATES], self._params)
-        self._ideal_state[:, 0] = out[F_IDEAL_POS]
-        self._ideal_state[:, 1] = out[F_IDEAL_RATE]
+            s[4:8] = slew_limited_rates_nb(s[4:8].copy(), self._params)
+        ideal[0:3, 0] = f[_W["lamp_position"]]
+        ideal[3:5, 0] = f[_W["mirror_angles"]]
+        ideal[0:3, 1] = f[_W["lamp_rate"]]
+        ideal[3:5, 1] = f[_W["mirror_rates"]]
         if self.perfect:
             s[8:12] = inverse_dynamics_nb(s[0:4].copy(), s[4:8].copy(), s[12:16].copy(), self._inertias,
                                           self.beta)
         g, tg = self.ses_geometry, self.target_geometry
-        optics_frame_nb(s, self._ideal_state, self._par, g.gimbal_centre, g.dcm_body_from_mount,
-                        g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, self._eye, out)
+        station_optics_nb(s, ideal, self._twin_par.view(np.float64), g.gimbal_centre, g.dcm_body_from_mount,
+                        g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, self._eye, words)
 
-    def _finish(self, out: np.ndarray, own: VehicleState) -> dict:
-        """Keep ``out`` for the next frame's hardware; step the cockpit; the values by channel path."""
-        self._out = out
-        ck = self.cockpit.step_array(own)
-        self._buffet_accel = float(ck[CK_BUFFET][1])     # sent to the buffet mechanism next frame
-        p = self._paths
-        return {
-            p[SES_COMMANDED_ANGLES]: out[F_SES_ANGLES], p[SES_COMMANDED_RATES]: out[F_SES_RATES],
-            p[SES_ANGLES]: out[F_ANGLES], p[SES_RATES]: out[F_RATES], p[SES_ACCELS]: out[F_ACCELS],
-            p[SES_TORQUES]: out[F_TORQUES], p[SES_ERRORS]: out[F_ERRORS], p[SES_FLAGS]: out[F_FLAGS],
-            p[SES_COS_THETA]: out[F_COS_THETA], p[SES_LOCK_FLAG]: out[F_LOCK], p[LAMP_COMMANDED]: out[F_LAMP_COMMANDED], p[LAMP]: out[F_LAMP],
-            p[MIRROR_COMMANDED]: out[F_MIRROR_COMMANDED], p[MIRROR]: out[F_MIRROR],
-            p[MODEL_ANGLES]: out[F_MODEL], p[ZOOM]: out[F_ZOOM], p[FOCUS]: out[F_FOCUS], p[THROW]: out[F_THROW],
-            p[RANGE_FLAGS]: out[F_RANGE_FLAGS], p[DELTA_ROTATION]: out[F_DELTA], p[V0]: out[F_V0], p[B]: out[F_B],
-            p[LOS_BODY]: out[F_LOS_BODY], p[RANGE]: out[F_RANGE], p[RANGE_RATE]: out[F_RANGE_RATE],
-            p[ASPECT]: out[F_ASPECT], p[DELTA_DIFFERENCES]: out[F_DIFFERENCES], p[DRIVE_TIEBREAK]: out[F_TIEBREAK],
-            p[COCKPIT_AI]: ck[CK_AI], p[COCKPIT_AIRSPEED]: ck[CK_AIRSPEED], p[COCKPIT_HEADING]: ck[CK_HEADING],
-            p[COCKPIT_G]: ck[CK_G], p[COCKPIT_BUFFET]: ck[CK_BUFFET], p[COCKPIT_GSUIT]: ck[CK_GSUIT],
-            p[COCKPIT_EYE]: self._eye,
-        }
+    def _finish(self, words: np.ndarray, own: VehicleState) -> dict:
+        """Keep the frame for the next frame's hardware; step the cockpit; the values by channel path."""
+        self._start = words
+        ck_words = self.cockpit.step_words(own)
+        self._buffet_accel = float(ck_words[_BUFFET_ACCEL_WORD])     # sent to the buffet mechanism next frame
+        return self._read_cockpit(ck_words, self._read_frame(words))
 
 
-SES_ERRORS = "ses/tracking_errors"
-SES_FLAGS = "ses/limit_flags"
-SES_COS_THETA = "ses/cos_theta"
-SES_LOCK_FLAG = "ses/lock_flag"
-LAMP_COMMANDED = "ses/commanded_lamp"
-LAMP = "ses/lamp"
-MIRROR_COMMANDED = "target/commanded_mirror"
-MIRROR = "target/mirror"
-MODEL_ANGLES = "target/model_angles"
-ZOOM = "target/zoom"
-FOCUS = "target/focus_extension"
-THROW = "target/throw"
-RANGE_FLAGS = "target/flags"
-V0 = "display/v0"
-B = "display/b"
-ASPECT = "geometry/aspect_ata"
-COCKPIT_AI = "cockpit/attitude_indicator"
-COCKPIT_AIRSPEED = "cockpit/calibrated_airspeed"
-COCKPIT_HEADING = "cockpit/heading"
-COCKPIT_G = "cockpit/g_meter"
-COCKPIT_BUFFET = "cockpit/buffet"
-COCKPIT_GSUIT = "cockpit/gsuit_pressure"
-COCKPIT_EYE = "cockpit/eye"
-_CHANNEL_NAMES = (SES_COMMANDED_ANGLES, SES_COMMANDED_RATES, SES_ANGLES, SES_RATES, SES_ACCELS,
-                  SES_TORQUES, SES_ERRORS, SES_FLAGS, SES_COS_THETA, SES_LOCK_FLAG, LAMP_COMMANDED, LAMP,
-                  MIRROR_COMMANDED, MIRROR, MODEL_ANGLES, ZOOM, FOCUS, THROW, RANGE_FLAGS,
-                  DELTA_ROTATION, V0, B, LOS_BODY, RANGE, RANGE_RATE, ASPECT, COCKPIT_AI, COCKPIT_AIRSPEED,
-                  COCKPIT_HEADING, COCKPIT_G, COCKPIT_BUFFET, COCKPIT_GSUIT, COCKPIT_EYE, DELTA_DIFFERENCES,
-                  DRIVE_TIEBREAK)
+def _record_of(record: Record, **values) -> np.ndarray:
+    """A one-element ``record`` array holding ``values`` (field name -> value)."""
+    buf = record.new()
+    for name, value in values.items():
+        buf[name] = value
+    return buf
 
 
-
-# What each value of the frame array is, for the message of a non-finite value: the
-# recorded channel where there is one, else the interface-computing quantity.
-_FRAME_NAMES = (
-    [(F_SES_ANGLES, SES_COMMANDED_ANGLES), (F_SES_RATES, SES_COMMANDED_RATES), (slice(8, 9), SES_COS_THETA),
-     (F_SES_ACCELS, "ses/commanded_accels"), (F_LAMP_COMMANDED, LAMP_COMMANDED),
-     (F_MIRROR_COMMANDED, MIRROR_COMMANDED), (slice(18, 21), "ses/commanded_lamp_rate"),
-     (slice(21, 23), "target/commanded_mirror_rate"), (F_MODEL, MODEL_ANGLES), (F_ZOOM, ZOOM),
-     (slice(F_FOCUS, F_FOCUS + 1), FOCUS), (slice(F_THROW, F_THROW + 1), THROW), (F_RANGE_FLAGS, RANGE_FLAGS),
-     (F_LOS_BODY, LOS_BODY), (F_LOS_NED, "geometry/los_ned"), (slice(F_RANGE, F_RANGE + 1), RANGE),
-     (slice(F_RANGE_RATE, F_RANGE_RATE + 1), RANGE_RATE), (slice(F_GEO + 8, F_GEO + 18), "geometry"),
-     (F_ASPECT, ASPECT), (slice(F_GEO + 20, F_HW), "geometry"),
-     (F_ANGLES, SES_ANGLES), (F_RATES, SES_RATES), (F_TORQUES, SES_TORQUES), (F_ACCELS, SES_ACCELS),
-     (F_FLAGS, SES_FLAGS), (F_ERRORS, SES_ERRORS), (F_LAMP, LAMP), (F_MIRROR, MIRROR), (F_V0, V0), (F_B, B),
-     (F_DELTA, DELTA_ROTATION), (slice(F_TIEBREAK, F_TIEBREAK + 1), DRIVE_TIEBREAK),
-     (F_DIFFERENCES, DELTA_DIFFERENCES), (slice(F_LOCK, F_LOCK + 1), SES_LOCK_FLAG)])
-
-
-def _frame_index_name(i: int) -> str:
-    """The channel (or quantity) that element ``i`` of the frame array belongs to."""
-    for sl, name in _FRAME_NAMES:
-        if sl.start <= i < sl.stop:
-            return name
-    return f"frame_array[{i}]"
+# The channel paths of the frame's fields under their old names (the report reads some).
+SES_ERRORS, SES_FLAGS, SES_COS_THETA, SES_LOCK_FLAG, LAMP_COMMANDED, LAMP, MIRROR_COMMANDED, MIRROR, \
+    MODEL_ANGLES, ZOOM, FOCUS, THROW, RANGE_FLAGS, V0, B, ASPECT = (
+        FRAME[n].path for n in ("tracking_errors", "ses_limit_flags", "cos_theta", "lock_flag", "lamp_position",
+                                "lamp", "mirror_angles", "mirror", "model_angles", "zoom", "focus_extension",
+                                "throw", "range_flags", "v0", "b", "aspect_ata"))
+# The float64 words of the frame's float fields, by name (Python reads the frame's words).
+_W = {f.name: FRAME.words_of(f.name) for f in FRAME.fields if f.dtype == "f8"}
+# The buffet acceleration command in the cockpit's record, as a float64 word.
+_BUFFET_ACCEL_WORD = COCKPIT.words_of("buffet").start + 1
+# The frame's geometry fields, as float64 words (for the check of a frame without a line of sight).
+_GEOMETRY_WORDS = slice(FRAME.offsets[GEOMETRY.fields[0].name] // 8,
+                        FRAME.offsets[GEOMETRY.fields[-1].name] // 8 + GEOMETRY.fields[-1].size)
