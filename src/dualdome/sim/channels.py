@@ -113,7 +113,7 @@ def vehicle_channels(name: str, fuel: bool = False) -> list[Channel]:
         Channel(f"{g}/sideslip", (), "rad", "body", "sideslip angle"),
         Channel(f"{g}/rate_of_climb", (), "m/s", "NED", "vertical speed, + up",
                 (), TABLE1_RATE_OF_CLIMB, TABLE1_SOURCE + " (individual)", extra=table1_bounds("rate_of_climb")),
-        Channel(f"{g}/phase", (), "1", "", "name of the pilot's manoeuvre phase (empty: none)",
+        Channel(f"{g}/phase", (), "1", "", "name of the pilot's maneuver phase (empty: none)",
                 dtype=PHASE_DTYPE),
     ]
     if fuel:

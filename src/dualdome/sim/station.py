@@ -49,6 +49,7 @@ from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry
 from ..frames import dcm_from_quat
 from ..geometry import GEOMETRY
 from ..gimbal.drive_laws import make_law
+from ..hardware.servo_models import servo_model
 from ..gimbal.dynamics import inverse_dynamics_nb
 from ..gimbal.kinematics import LOCK_MARGIN_COS, dcm_transparency_from_mount_nb, min_theta_nb
 from ..hardware.buffet_motion import BuffetEyeMotion
@@ -151,10 +152,11 @@ class DomeStation:
         Fourth-axis offset, rad (paper: 30 deg).
     law : str
         Fourth-axis drive law (``eq4``, ``eq3``, ``eq2``, ``eq2c``, ``frozen``).
-    gain : float
-        Drive-law gain K, rad/s.
-    servos : {"model", "perfect"}
-        The hardware servo models, or every drive exactly on its command.
+    gain : float or None
+        Drive-law gain K, rad/s; None: the law's default (data/station_defaults.toml).
+    servos : str
+        A servo model of :data:`dualdome.hardware.servo_models.SERVO_MODELS` (``model``: the
+        hardware servo models; ``perfect``: every drive exactly on its command).
     substeps : int
         Hardware integration steps per frame (the sky-Earth gimbal RK4).
     alpha0 : float or None
@@ -168,7 +170,7 @@ class DomeStation:
     """
 
     def __init__(self, name: str, *, frame_dt: float, beta: float = OFFSET_BETA,
-                 law: str = "eq4", gain: float = 1.0, servos: str = "model", substeps: int = 8,
+                 law: str = "eq4", gain: float | None = None, servos: str = "model", substeps: int = 8,
                  alpha0: float | None = None, ses_params=None, projection: dict | None = None):
         from ..hardware.ses_gimbals import STATE_SIZE, SesGimbalParams, check_params_array, check_step
 
@@ -178,10 +180,10 @@ class DomeStation:
         if self.beta >= 0.5 * math.pi:
             raise DualdomeInputError("beta: must be < 90 deg: at 90 deg the drive laws' cone (90 deg - beta) "
                                      "is 0, where Eqs. (3) and (4) are not defined")
-        self.law = make_law(law, require_positive("gain", gain, allow_zero=True), 0.5 * math.pi - self.beta)
-        if servos not in ("model", "perfect"):
-            raise DualdomeInputError(f"servos: must be 'model' or 'perfect', got {servos!r}")
-        self.perfect = servos == "perfect"
+        self.law = make_law(law, None if gain is None else require_positive("gain", gain, allow_zero=True),
+                            0.5 * math.pi - self.beta)
+        self.servo_model = servo_model(servos)
+        self.perfect = self.servo_model.exact
         if not isinstance(substeps, int) or substeps < 1:
             raise DualdomeInputError(f"substeps: must be an integer >= 1, got {substeps!r}")
         self.substeps = substeps
