@@ -60,13 +60,10 @@ NOT_YET_CHECKED = (
     "dualdome.interface.sky_earth",
     "dualdome.interface.target",
     "dualdome.outputs.report",
-    "dualdome.sim.build",
     "dualdome.sim.channels",
     "dualdome.sim.scenario",
-    "dualdome.sim.simulator",
     "dualdome.sim.station",
     "dualdome.studies.maneuvers",
-    "dualdome.vehicle.adapters",
     "dualdome.vehicle.pilots",
     "dualdome.vehicle.prescribed",
 )

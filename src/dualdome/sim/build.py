@@ -26,7 +26,8 @@ def vehicle_pieces(scenario: Scenario) -> dict:
 
 
 def build_vehicle(scenario: Scenario, name: str):
-    """The simulator vehicle of the scenario's vehicle ``name``."""
+    """The simulator vehicle of the scenario's vehicle ``name`` (a key of ``scenario.vehicles``), built by
+    its adapter from the validated ``scenario`` (frame period, origin, folder: :func:`vehicle_pieces`)."""
     return make_vehicle(name, scenario.vehicles[name], **vehicle_pieces(scenario))
 
 
@@ -37,6 +38,9 @@ def station_defaults() -> dict:
 
 def make_station(name: str, config: StationConfig, scenario: Scenario):
     """The station (sphere) of vehicle ``name``; unset fields from the data files.
+
+    ``config`` is the scenario's validated table for that station; ``scenario`` the whole validated
+    scenario (frame period, hardware substeps, and the folder the station's file names are relative to).
 
     Every hardware file the station names (``servo_file``, ``inertia_file``,
     ``projection_file``) is read in full and validated by :mod:`dualdome.data_files`:

@@ -75,24 +75,40 @@ from .recorder import Channel, Recorder
 
 
 class Vehicle(Protocol):
+    """What the loop flies as a vehicle (see the module docstring): a ``name``, its
+    :meth:`initialize`, :meth:`step` and :attr:`phase`, optionally a ``reference`` (another
+    vehicle's name, or None)."""
+
     name: str
 
-    def initialize(self) -> VehicleState: ...
+    def initialize(self) -> VehicleState:
+        """The vehicle's state at t = 0 (the run's first recorded frame)."""
 
-    def step(self, dt: float, other: VehicleState | None) -> VehicleState: ...
+    def step(self, dt: float, other: VehicleState | None) -> VehicleState:
+        """Advance one frame of ``dt`` (s) and return the new state; ``other`` is the state, at the
+        start of the frame, of the vehicle named by ``reference`` (None without one)."""
 
     @property
-    def phase(self) -> str | None: ...
+    def phase(self) -> str | None:
+        """Name of the pilot's present maneuver phase ("" or None for none)."""
 
 
 class Station(Protocol):
+    """What the loop drives as a station (sphere): a ``name`` (its own vehicle's), its log
+    :meth:`channels`, :meth:`initialize` and :meth:`step` (see the module docstring)."""
+
     name: str
 
-    def channels(self) -> list[Channel]: ...
+    def channels(self) -> list[Channel]:
+        """The station's log channels, with full log paths."""
 
-    def initialize(self, own: VehicleState, other: VehicleState) -> dict: ...
+    def initialize(self, own: VehicleState, other: VehicleState) -> dict:
+        """Values by channel path at t = 0, given the ``own`` vehicle's initial state and its target
+        ``other``'s."""
 
-    def step(self, own: VehicleState, other: VehicleState, dt: float) -> dict: ...
+    def step(self, own: VehicleState, other: VehicleState, dt: float) -> dict:
+        """Advance one frame of ``dt`` (s), the ``own`` vehicle's and the target ``other``'s states
+        given at the end of the vehicles' step; values by channel path."""
 
 
 ProgressCallback = Callable[[int, int], None]   # (frames done, frames in all)
@@ -156,7 +172,21 @@ def check_vehicle_state(state: VehicleState) -> None:
 
 @dataclass
 class RunStats:
-    """What a finished (or interrupted) run took."""
+    """What a finished (or interrupted) run took.
+
+    Attributes
+    ----------
+    frames : int
+        Number of frames recorded (a count), the initial one included.
+    simulated_s : float
+        Simulated time, s.
+    wall_s : float
+        Wall-clock time of the loop, s.
+    events : list of Event
+        The events, in the order they happened.
+    stopped_by : Event or None
+        The ground impact that ended the run (``on_ground_impact = "stop"``), else None.
+    """
 
     frames: int            # frames recorded, the initial one included
     simulated_s: float     # simulated time, s
@@ -281,7 +311,8 @@ class Simulator:
         value stops the run with :class:`NonFiniteError` (frame and last logged time filled
         in) after the recorder has flushed the frames before it. A SIGINT or SIGTERM
         (with :mod:`dualdome.interrupt`'s handlers installed) stops it between two frames
-        with :class:`~dualdome.interrupt.Interrupted`.
+        with :class:`~dualdome.interrupt.Interrupted`. ``progress``, if given, is called
+        as ``progress(frames done, frames in all)`` once per simulated second.
         """
         if self._initial is None:
             self.start()

@@ -45,7 +45,10 @@ def substeps_per_frame(frame_dt: float) -> int:
 
 
 def pilot_reference(pilot_config) -> str | None:
-    """The vehicle a pilot table flies against: a pursuit's ``target``, a formation's ``leader``."""
+    """The vehicle a pilot table flies against: a pursuit's ``target``, a formation's ``leader``.
+
+    ``pilot_config`` is the vehicle's pilot table (None for none); the result is a vehicle name, or None
+    for a pilot that needs nobody."""
     return getattr(pilot_config, "target", None) or getattr(pilot_config, "leader", None)
 
 
@@ -104,7 +107,11 @@ class PilotedJSBSim:
         return self.state
 
     def step(self, dt: float, other: VehicleState | None) -> VehicleState:
-        """One frame: the pilot's controls from the start-of-frame states, then JSBSim's substeps."""
+        """One frame: the pilot's controls from the start-of-frame states, then JSBSim's substeps.
+
+        ``dt`` (s) is the frame period, which JSBSim already steps by (``frame_dt`` given at
+        construction; not read here); ``other`` is the reference vehicle's state at the start of the
+        frame (None when ``reference`` is None)."""
         if self.pilot is not None:
             self.fdm.set_controls(**self.pilot.controls(self.state, other).as_kwargs())
         self.state = self.fdm.step()
@@ -112,6 +119,7 @@ class PilotedJSBSim:
 
     @property
     def phase(self) -> str:
+        """Name of the pilot's present maneuver phase, "" for none (and before :meth:`initialize`)."""
         return (self.pilot.phase or "") if self.pilot is not None else ""
 
 
@@ -124,7 +132,7 @@ def make_pilot(config, throttle_trim: float):
         ``kind`` "maneuver", "pursuit", "formation" or "hold" and that kind's fields
         (``max_load_factor_g`` in g, ``offset_ft`` in ft, ``level_leg_s`` in s).
     throttle_trim : float
-        The trimmed throttle setting, 0 to 1 (clipped).
+        The trimmed throttle setting, dimensionless, 0 to 1 (clipped).
     """
     from . import pilots
 
@@ -214,7 +222,8 @@ class PrescribedMotion:
         return self.state
 
     def step(self, dt: float, other: VehicleState | None) -> VehicleState:
-        """One frame of ``substeps`` model steps (``other`` is not used)."""
+        """One frame of ``substeps`` model steps (``other`` is not used; ``dt``, s, is the frame period,
+        which the model steps already make up: ``frame_dt`` given at construction, not read here)."""
         for _ in range(self.substeps):
             self.state = self.vehicle.step()
         return self.state
@@ -222,7 +231,21 @@ class PrescribedMotion:
 
 def make_prescribed(name: str, config, *, frame_dt: float, origin_lat: float, origin_lon: float,
                     base_dir: str | Path = ".") -> PrescribedMotion:
-    """A prescribed-motion vehicle (arguments of :class:`PrescribedMotion`)."""
+    """A prescribed-motion vehicle (arguments of :class:`PrescribedMotion`).
+
+    Parameters
+    ----------
+    name : str
+        Vehicle name.
+    config : prescribed vehicle table
+        ``initial``, and ``body_rates_rad_s`` (rad/s) with ``onset_lag_s`` (s), or ``rates_file``.
+    frame_dt : float
+        Frame period, s.
+    origin_lat, origin_lon : float
+        Geodetic origin of the scenario's NED mapping, rad.
+    base_dir : path
+        Folder a relative ``rates_file`` is read from (the scenario file's).
+    """
     return PrescribedMotion(name, config, frame_dt=frame_dt, origin_lat=origin_lat, origin_lon=origin_lon,
                             base_dir=base_dir)
 
