@@ -63,7 +63,6 @@ NOT_YET_CHECKED = (
     "dualdome.sim.channels",
     "dualdome.sim.scenario",
     "dualdome.sim.station",
-    "dualdome.studies.maneuvers",
     "dualdome.vehicle.pilots",
     "dualdome.vehicle.prescribed",
 )

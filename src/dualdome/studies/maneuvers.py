@@ -86,7 +86,8 @@ class ManeuverCase:
         return f"{self.kind}_{4 * self.amplitude:g}g"
 
     def pilot(self, throttle_trim: float = 0.7) -> Pilot:
-        """A fresh pilot for this case."""
+        """A fresh pilot for this case; ``throttle_trim`` is the trimmed throttle setting it holds,
+        dimensionless, 0 to 1 (:func:`fly` replaces it with the trimmed vehicle's)."""
         if self.kind == "sequence":
             return Sequence.default(self.amplitude, throttle_trim=throttle_trim)
         cls = {"loop": Loop, "split_s": SplitS, "spiral": Spiral}.get(self.kind)
@@ -180,12 +181,13 @@ class ManeuverRecord:
 
     def scaled_rates(self, factor: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(t, omega, omega_dot)`` with the body rates multiplied by ``factor``: the paper's
-        literal "twice the amplitude of p, q, and r" of a recorded profile (kinematics only)."""
+        literal "twice the amplitude of p, q, and r" of a recorded profile (kinematics only).
+        ``factor`` is a dimensionless ratio, > 0; the arrays are in s, rad/s and rad/s^2."""
         factor = require_positive("factor", factor)
         return self.t.copy(), factor * self.omega_body, factor * self.omega_dot_body
 
     def decimated(self, every: int) -> "ManeuverRecord":
-        """Every ``every``-th sample (and the last), phases unchanged."""
+        """Every ``every``-th sample (and the last), phases unchanged; ``every`` is a count of samples, >= 1."""
         if int(every) < 1:
             raise DualdomeInputError(f"every: must be >= 1, got {every!r}")
         idx = np.unique(np.r_[np.arange(0, self.t.size, int(every)), self.t.size - 1])
@@ -199,7 +201,9 @@ class ManeuverRecord:
         """Write the profile as CSV (units in the column names, a text ``phase`` column)
         or NPZ (by suffix). Both are read by ``RecordedRates.from_file`` and :func:`load_profile`.
 
-        ``digits`` significant digits in the CSV (9: ample for a replay; 17 round-trips exactly).
+        ``path`` is the file to write (its suffix, ``.npz`` or else CSV, picks the format) and is
+        returned. ``digits``: number of significant digits in the CSV (9: ample for a replay; 17
+        round-trips exactly).
         """
         path = Path(path)
         if path.suffix == ".npz":
@@ -229,7 +233,7 @@ def load_profile(path) -> ManeuverRecord:
     """Read a profile written by :meth:`ManeuverRecord.save` (CSV or NPZ).
 
     A bare name such as ``"loop_4g"`` is looked up among the shipped profiles
-    (``dualdome/data/profiles/<name>.csv``).
+    (``dualdome/data/profiles/<name>.csv``). ``path``: the file (str or Path) or that bare name.
     """
     path = Path(path)
     if not path.suffix and not path.exists():
@@ -299,9 +303,13 @@ def fly(pilot: Pilot, *, altitude: float, mach: float = 1.0, heading: float = 0.
         Safety stop, s.
     dt : float
         Step, s.
+    name : str
+        Name of the record (and of the run in error messages).
     vehicle : optional
         An object with the :class:`JSBSimVehicle` interface (``initialize``, ``set_controls``,
         ``step``, ``controls``); a new JSBSim ``aircraft`` by default.
+    aircraft : str
+        JSBSim aircraft name, used when ``vehicle`` is None.
     """
     t_max = require_positive("t_max", t_max)
     if vehicle is None:
@@ -347,7 +355,10 @@ def _record(name, states, phases, completed) -> ManeuverRecord:
 
 
 def fly_case(case: ManeuverCase | str, dt: float = 1 / 120, vehicle=None) -> ManeuverRecord:
-    """Fly one of :data:`CASES` (by name or object)."""
+    """Fly one of :data:`CASES` (by name or object).
+
+    ``case`` is a :class:`ManeuverCase` or the name of one of :data:`CASES`; ``dt`` the step, s;
+    ``vehicle`` as in :func:`fly` (None: a new JSBSim F-16)."""
     if isinstance(case, str):
         if case not in CASES:
             raise DualdomeInputError(f"case: unknown {case!r}; known: {', '.join(CASES)}")
@@ -357,7 +368,8 @@ def fly_case(case: ManeuverCase | str, dt: float = 1 / 120, vehicle=None) -> Man
 
 
 def summary(record: ManeuverRecord) -> list[dict]:
-    """Per-phase figures: times (s), peak and least load factor (g), Mach and altitude (m) ranges."""
+    """Per-phase figures of ``record``: times (s), peak and least load factor (g), Mach and altitude (m)
+    ranges, one dict per phase (units in the keys)."""
     rows = []
     for p in record.phases:
         m = (record.t >= p.t_start) & (record.t <= p.t_end)
@@ -374,8 +386,8 @@ def summary(record: ManeuverRecord) -> list[dict]:
 # -------------------------------------------------------------------- plots
 def plot_record(record: ManeuverRecord, path=None):
     """Body rates (deg/s) and normal load factor (g) against time, the phases marked and
-    named along the abscissa as in the paper's Figs. 11-12. Returns the figure; saves it
-    to ``path`` if given."""
+    named along the abscissa as in the paper's Figs. 11-12, for ``record``. Returns the figure;
+    saves it to ``path`` if given."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -417,8 +429,10 @@ def write_profiles(out_dir=PROFILE_DIR, names=SHIPPED, every: int = SHIPPED_EVER
                    digits: int = SHIPPED_DIGITS, report=None) -> list[Path]:
     """Fly the named cases and write ``<name>.csv`` for each into ``out_dir``.
 
-    ``every``-th step is kept (6: 20 Hz at the default 1/120 s step). ``report``, if
-    given, is called with each record (e.g. to print its summary).
+    ``names`` are names of :data:`CASES`. Every ``every``-th step is kept (a count of steps; 6:
+    20 Hz at the default 1/120 s step); ``digits`` is the number of significant digits written.
+    ``report``, if given, is called with each record (e.g. to print its summary). Returns the
+    paths written.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -432,7 +446,7 @@ def write_profiles(out_dir=PROFILE_DIR, names=SHIPPED, every: int = SHIPPED_EVER
 
 
 def print_summary(record: ManeuverRecord) -> None:
-    """Print the per-phase table of a record."""
+    """Print the per-phase table of ``record`` (:func:`summary`)."""
     print(f"{record.name}: completed={record.completed}, peak {record.peak_load_factor():.2f} g, "
           f"{record.t[-1]:.1f} s")
     for row in summary(record):
@@ -446,7 +460,8 @@ def main(argv=None) -> None:  # pragma: no cover - a report for people
     """``python -m dualdome.studies.maneuvers [OUT_DIR] [--all] [--plots]``: fly the cases,
     print their per-phase tables and write the profiles (the shipped six, or all with
     --all) into OUT_DIR (the package's data/profiles by default); --plots also writes
-    ``<name>.png`` (rates and load factor, phases named) beside each profile."""
+    ``<name>.png`` (rates and load factor, phases named) beside each profile. ``argv``: the
+    command-line arguments (None: ``sys.argv[1:]``)."""
     import sys
 
     args = list(sys.argv[1:] if argv is None else argv)
