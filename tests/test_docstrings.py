@@ -59,7 +59,6 @@ NOT_YET_CHECKED = (
     "dualdome.interface.cockpit",
     "dualdome.interface.sky_earth",
     "dualdome.interface.target",
-    "dualdome.outputs.report",
     "dualdome.sim.channels",
     "dualdome.sim.scenario",
     "dualdome.sim.station",

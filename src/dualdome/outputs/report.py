@@ -67,6 +67,31 @@ class Peak:
     the signed extremes, checked against the signed bounds ``lower`` and ``upper`` (Table 1's
     are not all symmetric: n_z from -3 to +10 g). A channel with only a magnitude limit has
     ``lower = -limit``, ``upper = +limit``.
+
+    Attributes
+    ----------
+    channel : str
+        Log path of the channel.
+    component : str
+        Component name ("" for a scalar).
+    label : str
+        What a person reads.
+    unit : str
+        The SI unit of every number below (a name, e.g. "rad/s").
+    peak : float
+        Largest magnitude max |x| over the log, in ``unit``.
+    t_peak : float
+        Time of the peak, s.
+    limit : float or None
+        Magnitude limit, same unit as ``peak`` (None: none recorded).
+    limit_source : str
+        Where the limit comes from (Table 1, a design bound), a name.
+    minimum, maximum : float
+        Signed extremes over the log, same unit as ``peak`` (NaN for a derived magnitude).
+    t_minimum, t_maximum : float
+        Times of the extremes, s.
+    lower, upper : float or None
+        Signed bounds, same unit as ``peak`` (None: unbounded on that side).
     """
 
     channel: str          # log path
@@ -86,6 +111,7 @@ class Peak:
 
     @property
     def exceeded(self) -> bool:
+        """Whether any bound is crossed (:meth:`violations` is not empty)."""
         return bool(self.violations())
 
     def violations(self) -> list[tuple[str, float, float, float]]:
@@ -127,6 +153,17 @@ def envelope(ds, n: int, time_ds, points: int = PLOT_POINTS) -> list[tuple[np.nd
 
     Every extreme of the data is kept (a peak never disappears from a figure); returns one
     ``(t, y)`` per component (the rows themselves when there are few enough).
+
+    Parameters
+    ----------
+    ds : h5py dataset
+        A log channel, one row per frame (SI units).
+    n : int
+        The number of rows (frames) to read.
+    time_ds : h5py dataset
+        The log's ``time`` channel, s.
+    points : int
+        The largest number of points per component returned (a count).
     """
     width = int(np.prod(ds.shape[1:])) if ds.ndim > 1 else 1
     if n <= points:
@@ -290,7 +327,8 @@ def _relative_climb_peak(log, vehicles, t, n, label: str = "relative rate of cli
 
 
 def lock_frames_from_log(log_path) -> dict[str, int]:
-    """Per station, the number of logged frames whose commands were within the gimbal-lock margin."""
+    """Per station, the number of logged frames whose commands were within the gimbal-lock margin,
+    read from the log at ``log_path``."""
     from ..sim.station import SES_LOCK_FLAG
 
     with open_log(log_path) as log:
@@ -300,7 +338,8 @@ def lock_frames_from_log(log_path) -> dict[str, int]:
 
 
 def range_extent(log, station: str, n: int) -> tuple[float, float] | None:
-    """(min, max) range seen by ``station``, m, or None if not recorded."""
+    """(min, max) range seen by ``station``, m, or None if not recorded; from the open ``log``, its
+    first ``n`` frames (a count)."""
     path = station_path(station, RANGE)
     if path not in log or n == 0:
         return None
@@ -312,7 +351,8 @@ def range_extent(log, station: str, n: int) -> tuple[float, float] | None:
 
 
 def phase_intervals(log, vehicle: str, n: int) -> list[tuple[str, float, float]]:
-    """The maneuver phases of ``vehicle``'s pilot: (name, start s, end s)."""
+    """The maneuver phases of ``vehicle``'s pilot: (name, start s, end s), from the open ``log``, its
+    first ``n`` frames (a count)."""
     path = f"{vehicle}/{PHASE}"
     if path not in log or n == 0:
         return []
@@ -347,7 +387,8 @@ def _motion_intervals(t: np.ndarray, alpha_rate: np.ndarray) -> list[tuple[float
 
 
 def fourth_gimbal_motion(log, station: str, n: int) -> list[tuple[float, float]]:
-    """Intervals (s) during which the station's commanded alpha rate is nonzero."""
+    """Intervals (s) during which the commanded alpha rate of ``station`` is nonzero, from the open
+    ``log``, its first ``n`` frames (a count)."""
     path = station_path(station, "ses/commanded_rates")
     if path not in log:
         return []
@@ -367,7 +408,8 @@ def _png(fig) -> str:
 
 
 def maneuvers_of(phases) -> list[tuple[str, float, float]]:
-    """Phases merged by maneuver (the part of ``"loop: pull-up"`` before the colon)."""
+    """Phases merged by maneuver (the part of ``"loop: pull-up"`` before the colon); ``phases`` are
+    ``(name, start s, end s)`` as :func:`phase_intervals` gives them, and so is the result."""
     out: list[list] = []
     for name, t0, t1 in phases:
         head = name.split(":")[0].strip()
@@ -521,7 +563,8 @@ def _table(peaks: list[Peak]) -> str:
 
 
 def exceedance_lines(peaks: list[Peak]) -> list[str]:
-    """One line per Table 1 or design bound crossed: signed value, bound, unit a person reads, time."""
+    """One line per Table 1 or design bound crossed among ``peaks``: signed value, bound, unit a person
+    reads, time."""
     lines = []
     for p in peaks:
         for side, value, bound, t in p.violations():
@@ -649,7 +692,7 @@ def write_report(log_path, html_path) -> Path:
 
 
 def read_report_peaks(html_path) -> list[dict]:
-    """The peaks embedded in a report (SI units), for programs and tests."""
+    """The peaks embedded in the report at ``html_path`` (SI units), for programs and tests."""
     text = Path(html_path).read_text(encoding="utf-8")
     start = text.index("id='dualdome-peaks'>") + len("id='dualdome-peaks'>")
     return json.loads(text[start:text.index("</script>", start)])
