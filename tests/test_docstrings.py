@@ -63,7 +63,6 @@ NOT_YET_CHECKED = (
     "dualdome.sim.scenario",
     "dualdome.sim.station",
     "dualdome.vehicle.pilots",
-    "dualdome.vehicle.prescribed",
 )
 
 # A name ending in ``_<one of these>`` carries its unit (the last ``_`` part, lower case:

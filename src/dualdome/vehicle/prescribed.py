@@ -80,6 +80,19 @@ def lagged_rates_nb(omega_final: np.ndarray, lag: float, t: float) -> tuple:
     """First-order-lag onset ``omega_final (1 - exp(-t / lag))`` and its derivative; 0 before t = 0.
 
     With ``lag = 0`` the rates step to ``omega_final`` at t = 0.
+
+    Parameters
+    ----------
+    omega_final : ndarray (3,)
+        Final body rates (p, q, r), body axes, rad/s.
+    lag : float
+        Time constant of the onset, s (<= 0: a step).
+    t : float
+        Time since the onset, s.
+
+    Returns
+    -------
+    (omega, omega_dot) : ndarray (3,) each, rad/s and rad/s^2, body axes.
     """
     if t < 0.0:
         return np.zeros(3), np.zeros(3)
@@ -91,7 +104,24 @@ def lagged_rates_nb(omega_final: np.ndarray, lag: float, t: float) -> tuple:
 
 @njit(cache=True)
 def hermite_rates_nb(t_knots: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, t: float) -> tuple:
-    """Cubic Hermite interpolation of a rate history and its derivative; held flat outside it."""
+    """Cubic Hermite interpolation of a rate history and its derivative; held flat outside it.
+
+    Parameters
+    ----------
+    t_knots : ndarray (N,)
+        Sample times, s, increasing.
+    omega : ndarray (N, 3)
+        Body rates at the samples, body axes, rad/s.
+    omega_dot : ndarray (N, 3)
+        Their time derivatives (the Hermite slopes), rad/s^2.
+    t : float
+        Time to evaluate at, s.
+
+    Returns
+    -------
+    (omega, omega_dot) at ``t`` : ndarray (3,) each, rad/s and rad/s^2 (the derivative 0 outside
+    the samples, except exactly at the last one).
+    """
     n = t_knots.shape[0]
     if t < t_knots[0]:
         return omega[0].copy(), np.zeros(3)
@@ -131,7 +161,9 @@ class LaggedConstantRates:
 
     @classmethod
     def table2(cls, case: int, lag: float = DEFAULT_LAG) -> "LaggedConstantRates":
-        """Table 2 case 1-4: (0, 3, 0), (6, 3, 0), (4, 2, 1), (8, 0, 0) rad/s."""
+        """Table 2 case 1-4: (0, 3, 0), (6, 3, 0), (4, 2, 1), (8, 0, 0) rad/s.
+
+        ``case`` is the case index (1 to 4); ``lag`` the onset's time constant, s."""
         if case not in TABLE2_RATES:
             raise DualdomeInputError(f"case: Table 2 has cases {sorted(TABLE2_RATES)}, got {case!r}")
         return cls(TABLE2_RATES[case], lag)
@@ -141,7 +173,7 @@ class LaggedConstantRates:
         return lagged_rates_nb(self.omega_final, self.lag, t)
 
     def rotation_angle(self, t: float) -> float:
-        """Closed-form rotation angle about the fixed axis ``omega_final`` at time t (rad)."""
+        """Closed-form rotation angle (rad) about the fixed axis ``omega_final`` at time ``t`` (s)."""
         if t <= 0.0:
             return 0.0
         rate = float(np.linalg.norm(self.omega_final))
@@ -191,7 +223,8 @@ class RecordedRates:
 
     @classmethod
     def from_states(cls, states) -> "RecordedRates":
-        """From a sequence of :class:`VehicleState` (e.g. a JSBSim run): their t, rates, accelerations."""
+        """From ``states``, a sequence of :class:`VehicleState` (e.g. a JSBSim run; at least 2): their t,
+        rates, accelerations."""
         states = list(states)
         if len(states) < 2:
             raise DualdomeInputError("states: need at least 2 states")
@@ -202,7 +235,8 @@ class RecordedRates:
     def from_file(cls, path) -> "RecordedRates":
         """From a CSV (columns ``t_s, p_rad_s, q_rad_s, r_rad_s`` and optionally ``p_dot_rad_s2,
         q_dot_rad_s2, r_dot_rad_s2``; other columns ignored, so a tracker CSV works) or an NPZ
-        (arrays ``t``, ``omega_body`` and optionally ``omega_dot_body``)."""
+        (arrays ``t``, ``omega_body`` and optionally ``omega_dot_body``). ``path``: the file, by its
+        suffix ``.npz`` or else CSV."""
         path = Path(path)
         try:
             return cls._from_file(path)
@@ -251,12 +285,25 @@ class RecordedRates:
         return cls(values[:, 0], values[:, 1:4], values[:, 4:7] if has_dot else None)
 
     def to_file(self, path) -> Path:
-        """Write the history as CSV (``from_file`` reads it back exactly) or NPZ by suffix."""
+        """Write the history to ``path`` as CSV (``from_file`` reads it back exactly) or NPZ by suffix;
+        returns the path."""
         return save_rate_history(path, self.t, self.omega, self.omega_dot)
 
 
 def save_rate_history(path, t, omega_body, omega_dot_body=None) -> Path:
-    """Write a body-rate history (s, rad/s, rad/s^2) as CSV or NPZ (by suffix) for :class:`RecordedRates`."""
+    """Write a body-rate history as CSV or NPZ (by the suffix of ``path``) for :class:`RecordedRates`.
+
+    Parameters
+    ----------
+    path : str or Path
+        File to write (returned).
+    t : array_like (N,)
+        Sample times, s.
+    omega_body : array_like (N, 3)
+        Body rates (p, q, r), body axes, rad/s.
+    omega_dot_body : array_like (N, 3), optional
+        Their derivatives, rad/s^2 (None: not written; :class:`RecordedRates` then derives them).
+    """
     path = Path(path)
     t = np.asarray(t, dtype=float)
     omega = np.asarray(omega_body, dtype=float).reshape(-1, 3)
@@ -300,7 +347,21 @@ def quat_exp_nb(rotation: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def cf4_step_nb(q: np.ndarray, omega_1: np.ndarray, omega_2: np.ndarray, h: float) -> np.ndarray:
-    """One CF4 step of ``q_body_from_ned`` given body rates at the Gauss nodes t + c1 h, t + c2 h."""
+    """One CF4 step of ``q_body_from_ned`` given body rates at the Gauss nodes t + c1 h, t + c2 h.
+
+    Parameters
+    ----------
+    q : ndarray (4,)
+        The attitude quaternion ``q_body_from_ned`` at t (scalar first).
+    omega_1, omega_2 : ndarray (3,)
+        Body rates at t + c1 h and t + c2 h, body axes, rad/s.
+    h : float
+        Step, s.
+
+    Returns
+    -------
+    ndarray (4,) : the quaternion at t + h, renormalised.
+    """
     rot_a = h * (_B1 * omega_1 + _B2 * omega_2)
     rot_b = h * (_B2 * omega_1 + _B1 * omega_2)
     out = quat_multiply(quat_multiply(q, quat_exp_nb(rot_a)), quat_exp_nb(rot_b))
@@ -367,7 +428,23 @@ class PrescribedVehicle:
                    heading: float = 0.0, position_ned=(0.0, 0.0, 0.0), pitch: float | None = None,
                    roll: float = 0.0, trim: bool = True) -> VehicleState:
         """Set the start (t = 0) and return its state. Arguments as :meth:`JSBSimVehicle.initialize`;
-        ``trim`` is accepted for the same call shape and has no effect (the motion is prescribed)."""
+        ``trim`` is accepted for the same call shape and has no effect (the motion is prescribed).
+
+        Parameters
+        ----------
+        altitude : float
+            Start altitude, m (0 to 30000).
+        mach, speed : float or None
+            Start Mach number (dimensionless) or true airspeed, m/s: exactly one of them.
+        heading : float
+            Start heading (yaw psi), rad.
+        position_ned : array_like (2,) or (3,)
+            Start north and east (and down: 0 or -``altitude``) from the origin, NED, m.
+        pitch : float or None
+            Start pitch theta, rad (None: 0, level).
+        roll : float
+            Start roll phi, rad.
+        """
         alt = require_positive("altitude", altitude, allow_zero=True)
         if alt > 30000.0:
             raise DualdomeInputError(f"altitude: must be <= 30000 m (standard atmosphere), got {alt:g}")
