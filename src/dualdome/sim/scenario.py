@@ -83,6 +83,19 @@ class InitialConditions(_Model):
     JSBSim trims the aircraft (engines running, steady flight): the trim finds the pitch
     attitude, so there is no ``pitch_deg`` here; a nonzero ``roll_deg`` is trimmed as a
     steady coordinated turn (``MAX_TRIM_ROLL_DEG``).
+
+    Attributes
+    ----------
+    north_ft, east_ft : float
+        Start position north and east of the origin (NED), ft, within +-1e6.
+    altitude_ft : float
+        Start altitude, ft, > 0 and <= 100000.
+    mach : float
+        Start Mach number (dimensionless), > 0 and <= 3.
+    heading_deg : float
+        Start heading, deg from north, within +-360.
+    roll_deg : float
+        Start bank, deg, within +-``MAX_TRIM_ROLL_DEG`` (a trimmed coordinated turn).
     """
 
     north_ft: Number = Field(0.0, ge=-1.0e6, le=1.0e6)
@@ -94,7 +107,17 @@ class InitialConditions(_Model):
 
 
 class PrescribedInitialConditions(InitialConditions):
-    """Initial state of a prescribed-motion vehicle: any attitude (nothing is trimmed)."""
+    """Initial state of a prescribed-motion vehicle: any attitude (nothing is trimmed).
+
+    Attributes
+    ----------
+    north_ft, east_ft, altitude_ft, mach, heading_deg : float
+        As in :class:`InitialConditions`: ft, ft, ft, Mach number (dimensionless), deg.
+    pitch_deg : float
+        Start pitch, deg, within +-90.
+    roll_deg : float
+        Start roll, deg, within +-180 (no trim: any bank).
+    """
 
     pitch_deg: Number = Field(0.0, ge=-90.0, le=90.0)
     roll_deg: Number = Field(0.0, ge=-180.0, le=180.0)
@@ -104,7 +127,22 @@ Maneuver = Literal["loop", "split_s", "spiral", "level"]
 
 
 class ManeuverPilot(_Model):
-    """Flies a sequence of the paper's maneuvers (Section 8.4), each with named phases."""
+    """Flies a sequence of the paper's maneuvers (Section 8.4), each with named phases.
+
+    Attributes
+    ----------
+    kind : "maneuver"
+        The pilot table's tag.
+    sequence : list of str
+        Maneuver names, flown in order: "loop", "split_s", "spiral", "level" (at least one).
+    max_load_factor_g : float
+        Largest normal load factor of each maneuver, g (> 1, <= 9; times ``amplitude_scale``
+        at most 9 g).
+    amplitude_scale : float
+        Ratio scaling the maneuvers' load factor, roll rate and onset (dimensionless, > 0, <= 3).
+    level_leg_s : float
+        Duration of each "level" leg of the sequence, s.
+    """
 
     kind: Literal["maneuver"]
     sequence: list[Maneuver] = Field(default_factory=lambda: ["loop", "split_s", "spiral"],
@@ -115,7 +153,19 @@ class ManeuverPilot(_Model):
 
 
 class PursuitPilot(_Model):
-    """Chases another vehicle (noncooperative mode): pure or lead pursuit."""
+    """Chases another vehicle (noncooperative mode): pure or lead pursuit.
+
+    Attributes
+    ----------
+    kind : "pursuit"
+        The pilot table's tag.
+    target : str
+        Name of the vehicle chased (another vehicle of the scenario).
+    law : "pure" or "lead"
+        Pursuit law: aim at the target, or ahead of it.
+    max_load_factor_g : float
+        Largest normal load factor the pilot pulls, g (> 1, <= 9).
+    """
 
     kind: Literal["pursuit"]
     target: StrictStr
@@ -127,6 +177,18 @@ class FormationPilot(_Model):
     """Holds a position relative to a leader (cooperative mode).
 
     ``offset_ft`` is in the leader's heading frame: x along its track, y to the right, z down.
+
+    Attributes
+    ----------
+    kind : "formation"
+        The pilot table's tag.
+    leader : str
+        Name of the vehicle followed (another vehicle of the scenario).
+    offset_ft : list of 3 float
+        Station relative to the leader, leader's heading frame, ft (at least
+        ``MIN_SEPARATION_FT`` long).
+    max_load_factor_g : float
+        Largest normal load factor the pilot pulls, g (> 1, <= 9).
     """
 
     kind: Literal["formation"]
@@ -145,7 +207,13 @@ class FormationPilot(_Model):
 
 
 class HoldPilot(_Model):
-    """Holds the trimmed flight condition (no maneuver)."""
+    """Holds the trimmed flight condition (no maneuver).
+
+    Attributes
+    ----------
+    kind : "hold"
+        The pilot table's tag (its only field).
+    """
 
     kind: Literal["hold"]
 
@@ -155,7 +223,21 @@ Pilot = Annotated[Union[ManeuverPilot, PursuitPilot, FormationPilot, HoldPilot],
 
 
 class JSBSimVehicleConfig(_Model):
-    """An aircraft flown by JSBSim (any bundled aircraft by name), with a pilot."""
+    """An aircraft flown by JSBSim (any bundled aircraft by name), with a pilot.
+
+    Attributes
+    ----------
+    kind : "jsbsim"
+        The vehicle table's tag.
+    aircraft : str
+        JSBSim aircraft name ("f16" by default).
+    initial : InitialConditions
+        Start state (trimmed).
+    pilot : ManeuverPilot, PursuitPilot, FormationPilot or HoldPilot
+        Who flies it, by the pilot table's ``kind`` (hold by default).
+    fuel_lbs : float or None
+        Fuel on board at the start, lb (None: the aircraft file's load).
+    """
 
     kind: Literal["jsbsim"]
     aircraft: StrictStr = Field("f16", min_length=1, max_length=64)
@@ -170,7 +252,22 @@ class JSBSimVehicleConfig(_Model):
 class PrescribedVehicleConfig(_Model):
     """Prescribed motion: constant body rates reached through a first-order lag (Table 2),
     or a recorded body-rate history (``rates_file``: CSV or NPZ of
-    :class:`dualdome.vehicle.prescribed.RecordedRates`, relative to the scenario file)."""
+    :class:`dualdome.vehicle.prescribed.RecordedRates`, relative to the scenario file).
+
+    Attributes
+    ----------
+    kind : "prescribed"
+        The vehicle table's tag.
+    initial : PrescribedInitialConditions
+        Start state (any attitude).
+    body_rates_rad_s : list of 3 float or None
+        Final constant body rates (p, q, r), body axes, rad/s (exactly one of this and
+        ``rates_file``).
+    onset_lag_s : float
+        Time constant of the first-order onset of ``body_rates_rad_s``, s (0: a step).
+    rates_file : str or None
+        File name of a recorded body-rate history (CSV or NPZ).
+    """
 
     kind: Literal["prescribed"]
     initial: PrescribedInitialConditions = Field(default_factory=PrescribedInitialConditions)
@@ -206,7 +303,28 @@ def _below_ninety(value):
 class StationConfig(_Model):
     """Hardware of one sphere. ``None`` means "the default from the data files"
     (``data/station_defaults.toml`` for the drive, ``data/ses_servos.toml``,
-    ``data/ses_inertias.toml`` and ``data/projection.toml`` for the hardware)."""
+    ``data/ses_inertias.toml`` and ``data/projection.toml`` for the hardware).
+
+    Attributes
+    ----------
+    beta_deg : float
+        The fixed offset angle beta between the fourth (alpha) gimbal and the inner three of the
+        sky-Earth gimbals (Eq. (1); the paper's 30), deg (> 0, < 90: Eqs. (3) and (4) need
+        90 deg - beta > 0).
+    drive_law : str or None
+        Name of the fourth-gimbal drive law (a registered law of :mod:`dualdome.gimbal.drive_laws`).
+    drive_gain_per_s : float or None
+        Gain of the drive law, 1/s.
+    alpha0_deg : float or None
+        Initial fourth-gimbal angle alpha, deg (None: the data files' default).
+    servos : str
+        Servo model name: "model" (servos integrated, the default) or "perfect" (every drive
+        exactly on its command).
+    servo_file, inertia_file, projection_file : str or None
+        File names of the station's hardware data (relative to the scenario file).
+    target : str or None
+        Name of the vehicle this sphere shows; None: the other vehicle of a two-vehicle scenario.
+    """
 
     beta_deg: Annotated[Number, BeforeValidator(_below_ninety)] = Field(30.0, gt=0.0, lt=90.0)
     drive_law: DriveLaw | None = None
@@ -221,7 +339,15 @@ class StationConfig(_Model):
 
 
 class Origin(_Model):
-    """Geodetic position of the NED origin of the scenario."""
+    """Geodetic position of the NED origin of the scenario.
+
+    Attributes
+    ----------
+    latitude_deg : float
+        Geodetic latitude, deg (within +-89).
+    longitude_deg : float
+        Longitude, deg east (within +-180).
+    """
 
     # NASA Langley Research Center, Hampton, Virginia: a fitting default.
     latitude_deg: Number = Field(37.0862, ge=-89.0, le=89.0)
@@ -229,7 +355,19 @@ class Origin(_Model):
 
 
 class Outputs(_Model):
-    """What a run writes into its folder (the HDF5 log always)."""
+    """What a run writes into its folder (the HDF5 log always).
+
+    Attributes
+    ----------
+    report : bool
+        Write the HTML report.
+    tacview : bool
+        Write the Tacview ACMI file.
+    tacview_rate_hz : float
+        Sample rate of the Tacview file, Hz.
+    flush_interval_s : float
+        Simulated time between two writes of the recorder to the log, s (<= 1).
+    """
 
     report: StrictBool = True
     tacview: StrictBool = True
@@ -238,7 +376,31 @@ class Outputs(_Model):
 
 
 class Scenario(_Model):
-    """One run of the simulator."""
+    """One run of the simulator.
+
+    Attributes
+    ----------
+    title : str
+        A title a person reads.
+    mode : "cooperative" or "noncooperative"
+        The paper's two modes (formation, or one aircraft chasing the other).
+    duration_s : float
+        Simulated time of the run, s (at least one frame).
+    frame_rate_hz : float
+        Frames per simulated second, Hz.
+    hardware_substeps : int
+        Number of hardware (servo) steps per frame (a count, >= 1).
+    on_ground_impact : "stop" or "continue"
+        What a ground impact does (see :mod:`dualdome.sim.simulator`).
+    origin : Origin
+        Geodetic position of the NED origin.
+    vehicles : dict of str to JSBSimVehicleConfig or PrescribedVehicleConfig
+        The vehicles by name (2 to ``MAX_VEHICLES``, plain identifiers).
+    stations : dict of str to StationConfig
+        Station (sphere) tables by their own vehicle's name.
+    outputs : Outputs
+        What the run writes.
+    """
 
     title: StrictStr = Field("dualdome scenario", max_length=200)
     mode: Literal["cooperative", "noncooperative"]
@@ -465,7 +627,7 @@ def with_overrides(scenario: Scenario, options: dict[str, tuple[str, object]]) -
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:
-    """Read and validate a scenario file; ``None`` loads the embedded default."""
+    """Read and validate the scenario file at ``path`` (str or Path); ``None`` loads the embedded default."""
     if path is None:
         return parse_scenario(default_scenario_text(), source=DEFAULT_SCENARIO_NAME)
     path = Path(path)
@@ -479,13 +641,13 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
 
 
 def resolve_path(scenario: Scenario, name: str) -> Path:
-    """A file named in ``scenario``: absolute as given, else relative to the scenario file."""
+    """The file ``name`` that ``scenario`` names: absolute as given, else relative to the scenario file."""
     p = Path(name)
     return p if p.is_absolute() else Path(scenario._base_dir) / p
 
 
 def source_toml(scenario: Scenario) -> str:
-    """The TOML text the scenario was read from (what the run log stores)."""
+    """The TOML text ``scenario`` was read from (what the run log stores)."""
     return scenario._source_toml or _dump_fallback(scenario)
 
 
