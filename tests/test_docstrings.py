@@ -62,7 +62,6 @@ NOT_YET_CHECKED = (
     "dualdome.sim.channels",
     "dualdome.sim.scenario",
     "dualdome.sim.station",
-    "dualdome.vehicle.pilots",
 )
 
 # A name ending in ``_<one of these>`` carries its unit (the last ``_`` part, lower case:

@@ -96,7 +96,17 @@ class Controls:
 
 @dataclass
 class Phase:
-    """A named phase of a maneuver; ``t_end`` is NaN while the phase lasts. Times in s."""
+    """A named phase of a maneuver; ``t_end`` is NaN while the phase lasts.
+
+    Attributes
+    ----------
+    name : str
+        Phase name (e.g. "pull-up"; a :class:`Sequence` prefixes "<label>: ").
+    t_start : float
+        Time the phase began, s.
+    t_end : float
+        Time it ended, s (NaN while it lasts).
+    """
 
     name: str
     t_start: float
@@ -132,7 +142,18 @@ class LoopGains:
 
 @dataclass(frozen=True)
 class LoopMemory:
-    """Integrators of the outer loops. ``t_prev`` is the time of the last call, s (NaN at first)."""
+    """Integrators of the outer loops.
+
+    Attributes
+    ----------
+    nz_integral : float
+        Integral term of the load-factor loop, stick (dimensionless, JSBSim's sign: a pull
+        is > 0 here and enters the elevator with a minus).
+    throttle_integral : float
+        Integral term of the speed loop: the trim throttle, dimensionless, 0 to 1.
+    t_prev : float
+        Time of the last call, s (NaN at first).
+    """
 
     nz_integral: float = 0.0
     throttle_integral: float = 0.7
@@ -141,24 +162,24 @@ class LoopMemory:
 
 # ============================================================================ pure helpers
 def attitude_angles(state: VehicleState) -> np.ndarray:
-    """3-2-1 Euler angles ``(phi, theta, psi)`` of the state's attitude, rad."""
+    """3-2-1 Euler angles ``(phi, theta, psi)`` of the attitude of ``state`` (body from NED), rad."""
     return euler321_from_quat(np.asarray(state.quat_body_from_ned, dtype=float))
 
 
 def flight_path_angle(state: VehicleState) -> float:
-    """Climb angle of the velocity relative to the Earth, rad (> 0 climbing)."""
+    """Climb angle of the velocity of ``state`` relative to the Earth, rad (> 0 climbing)."""
     v = state.velocity_ned
     return math.atan2(-v[2], math.hypot(v[0], v[1]))
 
 
 def track_angle(state: VehicleState) -> float:
-    """Direction of the horizontal velocity from north, rad in (-pi, pi]."""
+    """Direction of the horizontal velocity of ``state`` from north, rad in (-pi, pi]."""
     v = state.velocity_ned
     return math.atan2(v[1], v[0])
 
 
 def wrap_angle(a: float) -> float:
-    """``a`` wrapped to (-pi, pi]."""
+    """The angle ``a`` (rad) wrapped to (-pi, pi]."""
     return math.atan2(math.sin(a), math.cos(a))
 
 
@@ -174,6 +195,24 @@ def elevator_for_load_factor(nz_cmd: float, state: VehicleState, memory: LoopMem
     The integrator stops while the stick is against a limit and the error would push it
     further (conditional anti-windup), so a load factor beyond the FCS's reach leaves
     no wound-up integral behind.
+
+    Parameters
+    ----------
+    nz_cmd : float
+        Commanded normal load factor, g.
+    state : VehicleState
+        The own aircraft now (its ``load_factor_normal``, g).
+    memory : LoopMemory
+        The loops' integrators (not changed).
+    dt : float
+        Time since the last call, s.
+    gains : LoopGains
+        Gains of the outer loops.
+
+    Returns
+    -------
+    (elevator, memory) : the stick, dimensionless in the FCS's limits (JSBSim's sign: < 0
+    pulls), and the loops' memory with the new load-factor integral.
     """
     error = nz_cmd - state.load_factor_normal
     pull = gains.nz_feedforward * (nz_cmd - 1.0) + gains.nz_kp * error + memory.nz_integral
@@ -185,12 +224,14 @@ def elevator_for_load_factor(nz_cmd: float, state: VehicleState, memory: LoopMem
 
 
 def aileron_for_roll_rate(p_cmd: float) -> float:
-    """Lateral stick for a roll-rate command (rad/s), through the FCS's roll-rate channel."""
+    """Lateral stick (dimensionless, -1 to 1) for the roll-rate command ``p_cmd`` (rad/s), through the
+    FCS's roll-rate channel."""
     return _clip(p_cmd / ROLL_RATE_PER_AILERON, -1.0, 1.0)
 
 
 def roll_rate_for_bank(phi_cmd: float, phi: float, p_max: float, gains: LoopGains) -> float:
-    """Roll rate (rad/s) toward the bank ``phi_cmd`` along the shorter way, limited to ``p_max``."""
+    """Roll rate (rad/s) toward the bank ``phi_cmd`` (rad) from the present bank ``phi`` (rad) along the
+    shorter way, limited to ``p_max`` (rad/s); ``gains`` gives the bank-error gain ``roll_kp``."""
     return _clip(gains.roll_kp * wrap_angle(phi_cmd - phi), -p_max, p_max)
 
 
@@ -199,6 +240,9 @@ def throttle_for_speed(v_cmd: float, v: float, memory: LoopMemory, dt: float,
     """Throttle that drives the speed ``v`` to ``v_cmd`` (same unit, m/s or Mach scaled to m/s).
 
     PI with the integrator clamped to the throttle range (it is the trim throttle).
+    ``memory`` holds the integrator (not changed: the new one is returned with the throttle,
+    dimensionless, 0 to 1); ``dt`` is the time since the last call, s; ``gains`` the outer
+    loops' gains.
     """
     error = v_cmd - v
     integral = _clip(memory.throttle_integral + gains.speed_ki * error * dt, 0.0, 1.0)
@@ -220,6 +264,14 @@ def lift_vector_steering(accel_cmd_ned: np.ndarray, state: VehicleState, nz_max:
     accel_cmd_ned : ndarray (3,)
         Commanded acceleration relative to the Earth, NED, m/s^2. Its part along the
         flight path is the throttle's business and is ignored here.
+    state : VehicleState
+        The own aircraft (its attitude, body from NED).
+    nz_max : float
+        Largest load factor commanded, g.
+    p_max : float
+        Largest roll rate commanded, rad/s.
+    gains : LoopGains
+        Outer-loop gains (``roll_kp``: roll rate per rad of bank error, 1/s).
     """
     nz_cmd, p_cmd = _steer_nb(np.asarray(accel_cmd_ned, dtype=float),
                               np.asarray(state.quat_body_from_ned, dtype=float),
@@ -243,7 +295,7 @@ def _steer_nb(accel_cmd_ned, quat, nz_max, p_max, roll_kp):
 
 def level_flight_accel(state: VehicleState, gamma_cmd: float = 0.0, bandwidth: float = 0.5,
                        lateral: float = 0.0) -> np.ndarray:
-    """Acceleration (NED, m/s^2) that steers the flight-path angle to ``gamma_cmd``.
+    """Acceleration (NED, m/s^2) that steers the flight-path angle of ``state`` to ``gamma_cmd`` (rad).
 
     Vertical: ``V * bandwidth * (gamma_cmd - gamma)`` upward (a first-order return of
     gamma at ``bandwidth`` rad/s); horizontal: ``lateral`` m/s^2 to the right of the track.
@@ -272,7 +324,8 @@ def roll_angle_in_plane(state: VehicleState, plane_normal: np.ndarray) -> float:
     The plane is the one the flight path turns in (a loop's vertical plane), given by
     its normal ``plane_normal`` (NED unit vector, the pitch axis when the wings lie in
     the plane). Zero when body y is along the normal; > 0 rolled right of it. Unlike the
-    Euler roll angle it stays defined with the nose vertical.
+    Euler roll angle it stays defined with the nose vertical. ``state``: the own aircraft (its
+    attitude, body from NED).
     """
     return float(_roll_in_plane_nb(np.asarray(state.quat_body_from_ned, dtype=float),
                                    np.asarray(plane_normal, dtype=float)))
@@ -287,7 +340,8 @@ def _roll_in_plane_nb(quat, n):
 
 
 def angle_in_plane(velocity_ned: np.ndarray, e1: np.ndarray, plane_normal: np.ndarray) -> float:
-    """Angle (rad, (-pi, pi]) of the velocity turned from ``e1`` about ``plane_normal``."""
+    """Angle (rad, (-pi, pi]) of the velocity ``velocity_ned`` (NED, any units) turned from ``e1`` about
+    ``plane_normal`` (both NED unit vectors, ``plane_normal`` perpendicular to ``e1``)."""
     return float(_angle_in_plane_nb(np.asarray(velocity_ned, dtype=float), np.asarray(e1, dtype=float),
                                     np.asarray(plane_normal, dtype=float)))
 
@@ -305,6 +359,11 @@ class Pilot:
 
     Subclasses implement :meth:`initial_memory` and :meth:`law`; their memory is a frozen
     dataclass with at least ``phase`` (str) and ``done`` (bool) fields.
+
+    Parameters
+    ----------
+    gains : LoopGains, optional
+        Gains of the outer loops (None: :class:`LoopGains`' defaults, the aircraft file's).
     """
 
     #: Phase name reported once the pilot has finished (it keeps flying level).
@@ -317,15 +376,19 @@ class Pilot:
 
     # -- to implement
     def initial_memory(self, state: VehicleState, other: VehicleState | None):
+        """The memory at the first call, from the own ``state`` and the reference aircraft's ``other``
+        (None for a pilot that needs none)."""
         raise NotImplementedError
 
     def law(self, state: VehicleState, other: VehicleState | None, memory):
-        """Pure: ``(Controls, new memory)`` for this state; ``memory`` is not changed."""
+        """Pure: ``(Controls, new memory)`` for the own ``state`` and the reference aircraft's ``other``
+        (at the start of the frame; None for a pilot that needs none); ``memory`` is not changed."""
         raise NotImplementedError
 
     # -- stateful wrapper
     def controls(self, state: VehicleState, other_state: VehicleState | None = None) -> Controls:
-        """Commands for this state; keeps the new memory and records phase changes."""
+        """Commands for the own ``state`` and the reference aircraft's ``other_state`` (None for a pilot
+        that needs none); keeps the new memory and records phase changes."""
         memory = self.memory if self.memory is not None else self.initial_memory(state, other_state)
         ctrl, new_memory = self.law(state, other_state, memory)
         self._record_phase(new_memory.phase, state.t)
@@ -428,8 +491,10 @@ class Maneuver(Pilot):
         Straight and level flight before and after, s (the exit also lasts until the
         flight path is within ``LEVEL_TOLERANCE`` of level, at most three times as long).
     throttle_trim : float
-        Throttle to start from (the trimmed one); the throttle then holds the entry
-        Mach number, saturating at idle or full afterburner.
+        Throttle to start from (the trimmed one), dimensionless, 0 to 1; the throttle then
+        holds the entry Mach number, saturating at idle or full afterburner.
+    gains : LoopGains, optional
+        Gains of the outer loops (None: :class:`LoopGains`' defaults, the aircraft file's).
     """
 
     PHASES: tuple[str, ...] = ()
@@ -460,6 +525,8 @@ class Maneuver(Pilot):
                    onset=cls.BASE_ONSET * amplitude, **kwargs)
 
     def initial_memory(self, state, other=None) -> ManeuverMemory:
+        """Memory at the first call: ``level entry`` from the own ``state`` (its Mach number is the
+        one held; ``other`` is not used)."""
         return ManeuverMemory(phase="level entry", t_phase=state.t,
                               loops=LoopMemory(throttle_integral=self.throttle_trim),
                               mach_ref=state.mach, nz_cmd=state.load_factor_normal)
@@ -565,6 +632,8 @@ class Loop(Maneuver):
     PHASES = ("level entry", "pull-up", "over the top", "pull-out", "level exit")
 
     def law(self, state, other, memory: ManeuverMemory):
+        """Pure law of the loop: ``(Controls, new memory)`` for the own ``state`` and the maneuver's
+        ``memory`` (not changed); ``other`` is not used."""
         dt = _step_dt(memory.loops, state.t)
         flown = self._entry_or_exit(state, memory, dt)
         if flown is not None:
@@ -601,6 +670,8 @@ class SplitS(Maneuver):
     PULL_THROTTLE = 0.0
 
     def law(self, state, other, memory: ManeuverMemory):
+        """Pure law of the split S: ``(Controls, new memory)`` for the own ``state`` and the maneuver's
+        ``memory`` (not changed); ``other`` is not used."""
         dt = _step_dt(memory.loops, state.t)
         flown = self._entry_or_exit(state, memory, dt)
         if flown is not None:
@@ -633,12 +704,20 @@ class Spiral(Maneuver):
 
     Parameters
     ----------
+    load_factor : float
+        Normal load factor held in the spiral, g.
+    roll_rate : float
+        Roll rate of the roll-in and roll-out, rad/s.
+    onset : float
+        Rate at which the load factor command moves, g/s.
     turn_angle : float
         Heading change of the spiral, rad (one full turn by default).
     descent_angle : float
         Flight-path angle held in the spiral, rad (< 0, descending).
     direction : int
-        +1 turns right, -1 left.
+        Turn direction, a sign (dimensionless): +1 turns right, -1 left.
+
+    The other keywords are :class:`Maneuver`'s.
     """
 
     PHASES = ("level entry", "roll-in", "spiral", "roll-out", "level exit")
@@ -658,12 +737,15 @@ class Spiral(Maneuver):
         self.direction = direction
 
     def spiral_bank(self, gamma: float) -> float:
-        """Bank (rad, > 0) that holds ``descent_angle`` at ``load_factor``, with feedback on gamma."""
+        """Bank (rad, > 0) that holds ``descent_angle`` at ``load_factor``, with feedback on the present
+        flight-path angle ``gamma`` (rad)."""
         level = math.acos(min(math.cos(self.descent_angle) / self.load_factor, 1.0))
         bank = level + self.GAMMA_TO_BANK * (gamma - self.descent_angle)
         return _clip(bank, 0.0, math.radians(88.0))
 
     def law(self, state, other, memory: ManeuverMemory):
+        """Pure law of the spiral: ``(Controls, new memory)`` for the own ``state`` and the maneuver's
+        ``memory`` (not changed); ``other`` is not used."""
         dt = _step_dt(memory.loops, state.t)
         flown = self._entry_or_exit(state, memory, dt)
         if flown is not None:
@@ -704,7 +786,19 @@ class Spiral(Maneuver):
 # ============================================================================ sequence
 @dataclass(frozen=True)
 class SequenceMemory:
-    """Index of the maneuver being flown and its memory."""
+    """Index of the maneuver being flown and its memory.
+
+    Attributes
+    ----------
+    index : int
+        The index of the maneuver being flown in :attr:`Sequence.maneuvers`.
+    child : object
+        That maneuver's own memory (e.g. :class:`ManeuverMemory`).
+    phase : str
+        Phase name, ``"<label>: <child phase>"`` (or ``Pilot.DONE``).
+    done : bool
+        The last maneuver has flown all its phases.
+    """
 
     index: int
     child: object
@@ -725,6 +819,8 @@ class Sequence(Pilot):
         The maneuvers (each with its own memory; they are not used elsewhere).
     labels : sequence of str, optional
         Names for the phase prefixes (class names, lower case, by default).
+    gains : LoopGains, optional
+        Gains of the outer loops (None: :class:`LoopGains`' defaults, the aircraft file's).
     """
 
     def __init__(self, maneuvers, labels=None, gains: LoopGains | None = None):
@@ -740,7 +836,8 @@ class Sequence(Pilot):
 
     @classmethod
     def default(cls, amplitude: float = 1.0, throttle_trim: float = 0.7) -> "Sequence":
-        """Loop, split S and spiral at ``amplitude`` times the paper's 4 g case."""
+        """Loop, split S and spiral at ``amplitude`` (a ratio) times the paper's 4 g case, each starting
+        from the throttle ``throttle_trim`` (dimensionless, 0 to 1)."""
         return cls([Loop.scaled(amplitude, throttle_trim=throttle_trim),
                     SplitS.scaled(amplitude, throttle_trim=throttle_trim),
                     Spiral.scaled(amplitude, throttle_trim=throttle_trim)],
@@ -750,10 +847,13 @@ class Sequence(Pilot):
         return f"{self.labels[index]}: {child_phase}"
 
     def initial_memory(self, state, other=None) -> SequenceMemory:
+        """Memory at the first call: the first maneuver's, from the own ``state`` and ``other``."""
         child = self.maneuvers[0].initial_memory(state, other)
         return SequenceMemory(0, child, self._label(0, child.phase))
 
     def law(self, state, other, memory: SequenceMemory):
+        """Pure law of the sequence: the present maneuver's law for the own ``state`` and ``other``,
+        moving to the next maneuver once it is done; ``memory`` is not changed."""
         index, child = memory.index, memory.child
         if child.done and index + 1 < len(self.maneuvers):
             index += 1
@@ -776,9 +876,23 @@ class Sequence(Pilot):
 # ============================================================================ two-aircraft pilots
 @dataclass(frozen=True)
 class TrackingMemory:
-    """Explicit state of the cruise, pursuit and formation pilots: phase, outer-loop
-    integrators, the formation's position-error integral (leader heading frame, m s),
-    the start time (s) and the cruise's held (altitude m, track rad, speed m/s)."""
+    """Explicit state of the cruise, pursuit and formation pilots.
+
+    Attributes
+    ----------
+    phase : str
+        Current phase name.
+    loops : LoopMemory
+        Integrators of the outer loops.
+    done : bool
+        The pilot has finished (a cruise leg of given duration).
+    position_integral : ndarray (3,)
+        The formation's position-error integral, leader's heading frame, m s.
+    t_start : float
+        Start time, s.
+    reference : tuple
+        The cruise's held (altitude m, track rad, speed m/s); empty for the others.
+    """
 
     phase: str
     loops: LoopMemory
@@ -799,9 +913,13 @@ class Cruise(Pilot):
     bank : float
         0 for straight flight; otherwise a level turn at this bank (rad, > 0 right)
         and ``track`` is ignored.
+    throttle_trim : float
+        Throttle to start from (the trimmed one), dimensionless, 0 to 1.
     duration : float or None
         With a duration (s) the pilot is ``done`` after it (a leg of a :class:`Sequence`);
         None flies on for ever.
+    gains : LoopGains, optional
+        Gains of the outer loops (None: :class:`LoopGains`' defaults, the aircraft file's).
 
     Phases: ``cruise`` (or ``level turn``).
     """
@@ -820,6 +938,8 @@ class Cruise(Pilot):
         self.p_max = math.radians(90.0)
 
     def initial_memory(self, state, other=None) -> TrackingMemory:
+        """Memory at the first call: the held altitude, track and speed, from the own ``state`` where
+        not given (``other`` is not used)."""
         # The held values are part of the memory: the pilot object itself never changes.
         reference = (state.altitude if self.altitude is None else self.altitude,
                      track_angle(state) if self.track is None else self.track,
@@ -829,6 +949,8 @@ class Cruise(Pilot):
                               reference=reference)
 
     def law(self, state, other, memory: TrackingMemory):
+        """Pure law of the cruise: ``(Controls, new memory)`` for the own ``state`` and ``memory`` (not
+        changed); ``other`` is not used."""
         dt = _step_dt(memory.loops, state.t)
         altitude_ref, track_ref, speed_ref = memory.reference
         # Altitude hold: a climb angle proportional to the error (about 30 s time constant).
@@ -899,8 +1021,16 @@ class Pursuit(Pilot):
         For lead pursuit, m/s (about the M61 cannon's muzzle speed).
     pointing_gain : float
         Rate at which the nose is turned onto the aim direction, 1/s.
+    closing_gain : float
+        Closing speed per m of range error, 1/s.
+    max_closing_speed : float
+        Largest closing speed commanded, m/s.
     nz_max : float
         Load factor the chaser may pull, g.
+    throttle_trim : float
+        Throttle to start from (the trimmed one), dimensionless, 0 to 1.
+    gains : LoopGains, optional
+        Gains of the outer loops (None: :class:`LoopGains`' defaults, the aircraft file's).
     """
 
     def __init__(self, mode: str = "pure", tracking_range: float = 457.2,
@@ -921,10 +1051,13 @@ class Pursuit(Pilot):
         self.p_max = math.radians(150.0)
 
     def initial_memory(self, state, other=None) -> TrackingMemory:
+        """Memory at the first call: ``closing``, the throttle integrator at the trim (the own ``state``
+        and the target's ``other`` are not used)."""
         return TrackingMemory("closing", LoopMemory(throttle_integral=self.throttle_trim))
 
     def aim_vector(self, state: VehicleState, target: VehicleState) -> np.ndarray:
-        """Aim direction (NED, not normalized, m): the target (pure) or the lead point."""
+        """Aim direction (NED, not normalized, m) from the own ``state``'s eye: the ``target``'s position
+        (pure) or the lead point."""
         r = target.position_ned - state.eye_position_ned
         return self._aim(r, target.velocity_ned - state.velocity_ned)
 
@@ -934,6 +1067,8 @@ class Pursuit(Pilot):
         return r + rel_v * (_norm(r) / self.projectile_speed)
 
     def law(self, state, other, memory: TrackingMemory):
+        """Pure law of the pursuit: ``(Controls, new memory)`` for the own ``state`` and the target's
+        ``other`` (required); ``memory`` is not changed."""
         if other is None:
             raise DualdomeInputError("other_state: the pursuit pilot needs the target's state")
         dt = _step_dt(memory.loops, state.t)
@@ -976,7 +1111,7 @@ def _pursuit_nb(quat, position, velocity, eye_body, target_position, target_velo
 
 
 def heading_frame_offset(leader: VehicleState, offset: np.ndarray) -> np.ndarray:
-    """An offset given in the leader's heading frame (x along its horizontal track,
+    """The ``offset`` (m) given in the heading frame of ``leader`` (x along its horizontal track,
     y to the right, z down), in NED components, m."""
     chi = track_angle(leader)
     c, s = math.cos(chi), math.sin(chi)
@@ -992,7 +1127,7 @@ def _ned_to_heading(v_ned: np.ndarray, chi: float) -> np.ndarray:
 
 
 def track_rate(state: VehicleState) -> float:
-    """Rate of change of the track angle, rad/s, from the body rates via the Euler rates."""
+    """Rate of change of the track angle of ``state``, rad/s, from the body rates via the Euler rates."""
     phi, theta, _ = attitude_angles(state)
     p, q, r = state.omega_body
     return (q * math.sin(phi) + r * math.cos(phi)) / max(math.cos(theta), 1e-3)
@@ -1062,6 +1197,23 @@ class Formation(Pilot):
     body -z, thrust and drag components).
 
     Phases: ``joining`` until within 30 m of the station, then ``station``.
+
+    Parameters
+    ----------
+    offset : array_like (3,)
+        The station, leader's heading frame, m.
+    bandwidth : float
+        Natural frequency of the return to station, rad/s.
+    damping : float
+        Its damping ratio.
+    integral_ratio : float
+        Ratio setting the integral gain, ``integral_ratio * bandwidth**3`` (dimensionless).
+    nz_max : float
+        Load factor the wingman may pull, g.
+    throttle_trim : float
+        Throttle to start from (the trimmed one), dimensionless, 0 to 1.
+    gains : LoopGains, optional
+        Gains of the outer loops (None: :class:`LoopGains`' defaults, the aircraft file's).
     """
 
     INTEGRAL_LIMIT = 0.2 * G0   # m/s^2, most the integral term may command
@@ -1084,10 +1236,12 @@ class Formation(Pilot):
         self.join_radius = 30.0
 
     def initial_memory(self, state, other=None) -> TrackingMemory:
+        """Memory at the first call: ``joining``, the throttle integrator at the trim (the own ``state``
+        and the leader's ``other`` are not used)."""
         return TrackingMemory("joining", LoopMemory(throttle_integral=self.throttle_trim))
 
     def station(self, leader: VehicleState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Station position (m), velocity (m/s) and acceleration (m/s^2), NED."""
+        """Station position (m), velocity (m/s) and acceleration (m/s^2), NED, for the ``leader``'s state."""
         rel = heading_frame_offset(leader, self.offset)
         omega = np.array([0.0, 0.0, track_rate(leader)])
         velocity = leader.velocity_ned + cross3(omega, rel)
@@ -1095,10 +1249,12 @@ class Formation(Pilot):
         return leader.position_ned + rel, velocity, accel
 
     def station_error(self, state: VehicleState, leader: VehicleState) -> np.ndarray:
-        """Station minus own CG position, NED, m."""
+        """Station (for the ``leader``'s state) minus the own CG position of ``state``, NED, m."""
         return self.station(leader)[0] - state.position_ned
 
     def law(self, state, other, memory: TrackingMemory):
+        """Pure law of the formation: ``(Controls, new memory)`` for the own ``state`` and the leader's
+        ``other`` (required); ``memory`` is not changed."""
         if other is None:
             raise DualdomeInputError("other_state: the formation pilot needs the leader's state")
         dt = _step_dt(memory.loops, state.t)
