@@ -78,7 +78,7 @@ def _problem(err: dict) -> str:
 
 def validate_data(model: type[Model], data: dict, where: str) -> Model:
     """``data`` (a parsed file) validated as ``model``; problems raised one a line, each
-    ``"<where>: <field>: <problem>"``."""
+    ``"<where>: <field>: <problem>"`` (``where`` names the file in the messages)."""
     try:
         return model.model_validate(data)
     except ValidationError as exc:
@@ -111,14 +111,42 @@ GIMBALS = ("alpha", "phi", "theta", "psi")   # outer to inner (= dualdome.gimbal
 
 
 class LoopDesign(DataTable):
-    """The second-order response every sky-Earth servo loop is tuned to."""
+    """The second-order response every sky-Earth servo loop is tuned to.
+
+    Attributes
+    ----------
+    natural_frequency_rad_s : float
+        Natural frequency, rad/s (> 0).
+    damping_ratio : float
+        Damping ratio (dimensionless, > 0, <= 2).
+    """
 
     natural_frequency_rad_s: Positive
     damping_ratio: Annotated[Number, Field(gt=0.0, le=2.0)]
 
 
 class DriveTable(DataTable):
-    """One gimbal drive, in the file's units (see :class:`dualdome.hardware.servo.DriveParams`)."""
+    """One gimbal drive, in the file's units (see :class:`dualdome.hardware.servo.DriveParams`).
+
+    Attributes
+    ----------
+    kind : "hydraulic" or "torque_motor"
+        The drive's kind (the paper's Sec. 2.4: hydraulic outer gimbals, torque-motor inner ones).
+    stall_torque_ft_lb : float
+        Torque at zero speed, ft lb.
+    slew_rate_rad_s : float
+        No-load speed of the torque-speed curve, rad/s.
+    torque_speed_exponent : float
+        Exponent n of the torque-speed curve ``T_stall (1 - (w / w_slew)^n)`` (dimensionless).
+    torque_lag_s : float
+        Time constant of the first-order lag from torque command to torque, s.
+    coulomb_friction_ft_lb : float
+        Coulomb friction torque, ft lb.
+    viscous_friction_ft_lb_s : float
+        Viscous friction torque per rad/s, ft lb s.
+    friction_smoothing_rate_rad_s : float
+        Speed over which the Coulomb friction is smoothed, rad/s.
+    """
 
     kind: Literal["hydraulic", "torque_motor"]
     stall_torque_ft_lb: Positive
@@ -139,7 +167,15 @@ class DriveTable(DataTable):
 
 
 class ServoFile(DataTable):
-    """``ses_servos.toml``: the loop design and the four drives."""
+    """``ses_servos.toml``: the loop design and the four drives.
+
+    Attributes
+    ----------
+    loop : LoopDesign
+        The response every sky-Earth loop is tuned to.
+    alpha, phi, theta, psi : DriveTable
+        The drives of the fourth (alpha), roll, pitch and yaw gimbals.
+    """
 
     loop: LoopDesign
     alpha: DriveTable
@@ -167,11 +203,35 @@ class ServoFile(DataTable):
 
 
 class Materials(DataTable):
+    """Densities of the gimbals' materials.
+
+    Attributes
+    ----------
+    acrylic_density_kg_m3 : float
+        Density of the acrylic transparencies, kg/m^3.
+    aluminium_density_kg_m3 : float
+        Density of the aluminium rings and flanges, kg/m^3.
+    """
+
     acrylic_density_kg_m3: Positive
     aluminium_density_kg_m3: Positive
 
 
 class YawGimbalGeometry(DataTable):
+    """The yaw gimbal: the transparency pair (two hemispheres) on its mounting flanges.
+
+    Attributes
+    ----------
+    hemisphere_outer_diameter_in : float
+        Outer diameter of each hemisphere, in (the paper's 18).
+    hemisphere_wall_in : float
+        Wall thickness, in (less than the outer radius).
+    hemisphere_separation_in : float
+        Distance between the two hemispheres' centres along the yaw axis, in.
+    flange_mean_radius_in, flange_radial_width_in, flange_axial_height_in : float
+        Each rim flange ring's mean radius, radial width and axial height, in.
+    """
+
     hemisphere_outer_diameter_in: Positive
     hemisphere_wall_in: Positive
     hemisphere_separation_in: NonNegative
@@ -187,6 +247,16 @@ class YawGimbalGeometry(DataTable):
 
 
 class RingGimbalGeometry(DataTable):
+    """A ring gimbal (pitch, roll or alpha) with the bearing hubs of the gimbal inside it.
+
+    Attributes
+    ----------
+    ring_mean_radius_in, ring_radial_width_in, ring_axial_height_in : float
+        The ring's mean radius, radial width (less than twice the radius) and axial height, in.
+    hub_mass_lb : float
+        Mass of each of its two bearing hubs, lb (point masses at the inner gimbal's pivots).
+    """
+
     ring_mean_radius_in: Positive
     ring_radial_width_in: Positive
     ring_axial_height_in: Positive
@@ -200,7 +270,14 @@ class RingGimbalGeometry(DataTable):
 
 
 class PrincipalMoments(DataTable):
-    """(Ix, Iy, Iz) of each gimbal about its own axes, slug ft^2 (= ft-lb-sec^2, the paper's unit)."""
+    """(Ix, Iy, Iz) of each gimbal about its own axes, slug ft^2 (= ft-lb-sec^2, the paper's unit).
+
+    Attributes
+    ----------
+    alpha_slug_ft2, phi_slug_ft2, theta_slug_ft2, psi_slug_ft2 : list of 3 float
+        Principal moments of the fourth (alpha), roll, pitch and yaw gimbals, slug ft^2, each
+        triple satisfying the triangle inequality.
+    """
 
     alpha_slug_ft2: Annotated[list[Positive], Field(min_length=3, max_length=3)]
     phi_slug_ft2: Annotated[list[Positive], Field(min_length=3, max_length=3)]
@@ -218,7 +295,19 @@ class PrincipalMoments(DataTable):
 
 
 class InertiaFile(DataTable):
-    """``ses_inertias.toml``: the four gimbals' principal moments (and the geometry behind them)."""
+    """``ses_inertias.toml``: the four gimbals' principal moments (and the geometry behind them).
+
+    Attributes
+    ----------
+    materials : Materials or None
+        Densities the moments were estimated from.
+    yaw_gimbal : YawGimbalGeometry or None
+        Geometry of the transparency pair.
+    pitch_gimbal, roll_gimbal, alpha_gimbal : RingGimbalGeometry or None
+        Geometry of the ring gimbals.
+    inertias : PrincipalMoments
+        The moments the simulator uses.
+    """
 
     materials: Materials | None = None
     yaw_gimbal: YawGimbalGeometry | None = None
@@ -233,7 +322,8 @@ class InertiaFile(DataTable):
 
 
 def triangle_problem(moments) -> str | None:
-    """None, or what is wrong when principal moments break ``I_a <= I_b + I_c``.
+    """None, or what is wrong when the principal ``moments`` (3 numbers, any unit) break
+    ``I_a <= I_b + I_c``.
 
     A rigid body's moments obey it (``I_x + I_y - I_z = 2 int z^2 dm >= 0``); only a body with
     no extent along one axis reaches equality, and no real gimbal is one. Only rounding
@@ -251,6 +341,18 @@ def triangle_problem(moments) -> str | None:
 
 
 class SphereTable(DataTable):
+    """The projection sphere and its field of view (sphere axes: x forward, y right, z down).
+
+    Attributes
+    ----------
+    diameter_ft : float
+        Sphere diameter, ft (the paper's 40).
+    fov_horizontal_deg : float
+        Horizontal field of view, deg (the paper's 340).
+    fov_elevation_max_deg, fov_elevation_min_deg : float
+        Highest and lowest elevation shown, deg (the paper's 90 and -60).
+    """
+
     diameter_ft: Positive
     fov_horizontal_deg: Annotated[Number, Field(gt=0.0, le=360.0)]
     fov_elevation_max_deg: Annotated[Number, Field(ge=-90.0, le=90.0)]
@@ -264,6 +366,30 @@ class SphereTable(DataTable):
 
 
 class SkyEarthTable(DataTable):
+    """The sky-Earth projector: where it sits in the sphere and its optics.
+
+    Attributes
+    ----------
+    gimbal_centre_ft : list of 3 float
+        Gimbal centre from the sphere centre, sphere axes, ft.
+    mount_euler321_deg : list of 3 float
+        3-2-1 Euler angles (roll, pitch, yaw) of the mount axes from the sphere axes, deg.
+    beta_deg : float
+        Fourth-axis offset beta, deg (the paper's 30).
+    transparency_diameter_in : float
+        Diameter of the hemispherical transparencies, in (the paper's 18).
+    hemisphere_separation_in : float
+        Distance between the sky and Earth hemisphere centres, along transparency z, in.
+    sun_disk_diameter_deg : float
+        Angular diameter of the sun's disk on the screen, deg.
+    pitch_hub_radius_in, pitch_hub_distance_in : float
+        Radius of the pitch-gimbal hubs and their distance from the gimbal centre, in
+        (occlusion study).
+    head_radius_ft : float
+        Radius of the whole projector head taken as a sphere, ft (its shadow on the target
+        projector).
+    """
+
     gimbal_centre_ft: Vector3
     mount_euler321_deg: Vector3
     beta_deg: Annotated[Number, Field(gt=0.0, le=90.0)]
@@ -276,6 +402,32 @@ class SkyEarthTable(DataTable):
 
 
 class TargetImageTable(DataTable):
+    """The target image chain: scale model, TV camera zoom and projector magnification.
+
+    Attributes
+    ----------
+    model_scale : float
+        Scale ratio of the target model (the paper's 120).
+    perspective_range_ft : float
+        Range at which the model's perspective is correct, ft.
+    range_min_ft, range_max_ft : float
+        Range span shown, ft (the paper's 300 and 45000).
+    target_size_ft : float
+        Size of the target aircraft, ft (its length: the visual-angle check).
+    camera_zoom_ratio : float
+        The camera's useful zoom ratio (>= 1, the paper's 15).
+    camera_focal_max_mm : float
+        Longest focal length of the camera zoom, mm.
+    projector_zoom_ratio : float
+        The projector's magnification ratio (>= 1, the paper's 10).
+    projector_zoom_margin : float
+        The ratio of magnification travel beyond ``projector_zoom_ratio`` (>= 1) for oblique incidence.
+    projector_magnification_max : float
+        The ratio of screen image to CRT image at the shortest range (sets the raster scale).
+    model_gimbal_beta_deg : float
+        Fourth-axis offset of the model's four-axis gimbal, deg.
+    """
+
     model_scale: Positive
     perspective_range_ft: Positive
     range_min_ft: Positive
@@ -296,6 +448,24 @@ class TargetImageTable(DataTable):
 
 
 class TargetTable(DataTable):
+    """The target projector: its mirror's mounting and the image chain.
+
+    Attributes
+    ----------
+    mirror_centre_ft : list of 3 float
+        Mirror centre (on both drive axes) from the sphere centre, sphere axes, ft.
+    tilt_deg : float
+        Lean of the mirror's azimuth axis from the sphere vertical, deg (the paper's 25).
+    tilt_azimuth_deg : float
+        Azimuth toward which that axis leans, deg.
+    lens_to_mirror_in : float
+        Projector lens (exit pupil) to mirror centre along the azimuth axis, in.
+    projector_body_radius_ft, mirror_head_radius_ft : float
+        Radii of the projector body (a capsule) and mirror head (a sphere), ft (occlusion study).
+    image : TargetImageTable
+        The image chain.
+    """
+
     mirror_centre_ft: Vector3
     tilt_deg: Annotated[Number, Field(ge=0.0, le=90.0)]
     tilt_azimuth_deg: Annotated[Number, Field(ge=-360.0, le=360.0)]
@@ -306,7 +476,17 @@ class TargetTable(DataTable):
 
 
 class ProjectionFile(DataTable):
-    """``projection.toml``: sphere, sky-Earth projector and target projector geometry."""
+    """``projection.toml``: sphere, sky-Earth projector and target projector geometry.
+
+    Attributes
+    ----------
+    sphere : SphereTable
+        The projection sphere.
+    sky_earth : SkyEarthTable
+        The sky-Earth projector.
+    target : TargetTable
+        The target projector.
+    """
 
     sphere: SphereTable
     sky_earth: SkyEarthTable
@@ -353,7 +533,18 @@ def read_projection_file(path: str | Path | None = None) -> dict:
 
 
 class StationDefaultsFile(DataTable):
-    """``station_defaults.toml``: a station's fourth-axis drive where a scenario gives none."""
+    """``station_defaults.toml``: a station's fourth-axis drive where a scenario gives none.
+
+    Attributes
+    ----------
+    drive_law : str
+        Name of the drive law (a registered law of :mod:`dualdome.gimbal.drive_laws`).
+    drive_gain_per_s : float
+        Its gain K, 1/s.
+    alpha0_deg : float or "min_theta"
+        Initial fourth-axis angle, deg, or "min_theta": the alpha that minimises |theta| for the
+        own aircraft's initial attitude.
+    """
 
     drive_law: str
     drive_gain_per_s: NonNegative
@@ -369,11 +560,33 @@ def station_defaults_file() -> StationDefaultsFile:
 
 
 class BuffetServoTable(DataTable):
+    """The buffet servo's reach.
+
+    Attributes
+    ----------
+    max_accel_g : float
+        Largest acceleration, g (the paper's 1).
+    max_frequency_hz : float
+        Highest frequency, Hz (the paper's 20).
+    """
+
     max_accel_g: Positive
     max_frequency_hz: Positive
 
 
 class BuffetBoundaryTable(DataTable):
+    """Buffet onset boundary: angle of attack against Mach number.
+
+    Attributes
+    ----------
+    mach : list of float
+        Mach numbers (dimensionless), increasing, at least 2.
+    onset_alpha_deg : list of float
+        Onset angle of attack at each Mach number, deg.
+    heavy_delta_deg : float
+        Angle of attack beyond onset at which the severity reaches 1, deg.
+    """
+
     mach: Annotated[list[NonNegative], Field(min_length=2)]
     onset_alpha_deg: Annotated[list[Number], Field(min_length=2)]
     heavy_delta_deg: Positive
@@ -388,12 +601,36 @@ class BuffetBoundaryTable(DataTable):
 
 
 class BuffetSpectrumTable(DataTable):
+    """The buffet's band-limited spectrum.
+
+    Attributes
+    ----------
+    centre_frequency_hz : float
+        Centre frequency, Hz.
+    damping_ratio : float
+        Damping ratio setting the width of the band (dimensionless).
+    peak_factor : float
+        Ratio of full amplitude to RMS (dimensionless).
+    """
+
     centre_frequency_hz: Positive
     damping_ratio: Positive
     peak_factor: Positive
 
 
 class BuffetMechanismTable(DataTable):
+    """The mechanism that moves the eye point: its pivot and centring loop.
+
+    Attributes
+    ----------
+    pivot_azimuth_deg, pivot_elevation_deg : float
+        Direction of the pivot (a screen point) from the sphere centre (the design eye point), deg.
+    centring_frequency_hz : float
+        Natural frequency of the centring loop, Hz.
+    centring_damping_ratio : float
+        Its damping ratio (dimensionless).
+    """
+
     pivot_azimuth_deg: Number
     pivot_elevation_deg: Annotated[Number, Field(ge=-90.0, le=90.0)]
     centring_frequency_hz: Positive
@@ -401,7 +638,19 @@ class BuffetMechanismTable(DataTable):
 
 
 class BuffetFile(DataTable):
-    """``buffet.toml``: the buffet servo, onset boundary, spectrum and the eye's mechanism."""
+    """``buffet.toml``: the buffet servo, onset boundary, spectrum and the eye's mechanism.
+
+    Attributes
+    ----------
+    servo : BuffetServoTable
+        The buffet servo.
+    boundary : BuffetBoundaryTable
+        The onset boundary.
+    spectrum : BuffetSpectrumTable
+        The spectrum.
+    mechanism : BuffetMechanismTable
+        The eye's mechanism.
+    """
 
     servo: BuffetServoTable
     boundary: BuffetBoundaryTable
@@ -410,13 +659,31 @@ class BuffetFile(DataTable):
 
 
 class GSuitScheduleTable(DataTable):
+    """The anti-g valve's pressure schedule.
+
+    Attributes
+    ----------
+    onset_g : float
+        Normal load factor at which the valve starts to open, g.
+    slope_psi_per_g : float
+        Suit pressure per g above onset, psi/g.
+    max_psi : float
+        Largest suit pressure the valve meters, psi (gauge).
+    """
+
     onset_g: Number
     slope_psi_per_g: Positive
     max_psi: Positive
 
 
 class GSuitFile(DataTable):
-    """``gsuit.toml``: the anti-g valve schedule."""
+    """``gsuit.toml``: the anti-g valve schedule.
+
+    Attributes
+    ----------
+    schedule : GSuitScheduleTable
+        The valve's schedule.
+    """
 
     schedule: GSuitScheduleTable
 
@@ -435,7 +702,27 @@ def gsuit_file() -> GSuitFile:
 
 
 class ProfileEntry(DataTable):
-    """One shipped body-rate profile: its CSV file and how it was flown."""
+    """One shipped body-rate profile: its CSV file and how it was flown.
+
+    Attributes
+    ----------
+    file : str
+        The CSV file's name (the profile's name with ``.csv``).
+    start_altitude_ft : float
+        Altitude of the trimmed start, ft.
+    start_mach : float
+        Mach number of the start (dimensionless).
+    load_factor_command_g : float
+        Load factor the pilot commands, g.
+    roll_rate_command_deg_s : float
+        Roll rate the pilot commands, deg/s.
+    g_onset_g_s : float
+        Onset rate of the load-factor command, g/s.
+    turn_deg : float or None
+        Heading change of a spiral, deg.
+    descent_angle_deg : float or None
+        Flight-path angle held in a spiral, deg (<= 0).
+    """
 
     file: Annotated[str, Field(pattern=r"^[A-Za-z0-9_]+\.csv$")]
     start_altitude_ft: Positive
@@ -448,7 +735,13 @@ class ProfileEntry(DataTable):
 
 
 class ProfileIndexFile(RootModel[dict[str, ProfileEntry]]):
-    """``profiles/index.toml``: one table per shipped profile, named as the profile."""
+    """``profiles/index.toml``: one table per shipped profile, named as the profile.
+
+    Attributes
+    ----------
+    root : dict of str to ProfileEntry
+        The entries by profile name.
+    """
 
     model_config = ConfigDict(frozen=True)
 
@@ -469,7 +762,17 @@ def profile_index() -> dict[str, ProfileEntry]:
 
 
 class FlightControlTable(DataTable):
-    """What the pilots need of the aircraft's flight-control system."""
+    """What the pilots need of the aircraft's flight-control system.
+
+    Attributes
+    ----------
+    roll_rate_norm_per_rad_s : float
+        Aileron per rad/s of commanded roll rate (JSBSim's ``fcs/roll-rate-norm``), 1/(rad/s).
+    elevator_min, elevator_max : float
+        The stick limits the FCS clips to, dimensionless (JSBSim's sign: < 0 pulls).
+    full_aft_stick_load_factor_g : float
+        Normal load factor of full aft stick, g (the g-command scaling).
+    """
 
     roll_rate_norm_per_rad_s: Positive
     elevator_min: Annotated[Number, Field(ge=-1.0, lt=0.0)]
@@ -478,7 +781,23 @@ class FlightControlTable(DataTable):
 
 
 class PilotLoopsTable(DataTable):
-    """The pilots' outer-loop gains tuned on the aircraft."""
+    """The pilots' outer-loop gains tuned on the aircraft.
+
+    Attributes
+    ----------
+    nz_kp_per_g : float
+        Stick per g of load-factor error, 1/g.
+    nz_ki_per_g_s : float
+        Stick per g s of its integral, 1/(g s).
+    roll_kp_per_s : float
+        Roll-rate command per rad of bank error, 1/s.
+    speed_kp_per_m_s : float
+        Throttle per m/s of speed error, s/m.
+    speed_ki_per_m : float
+        Throttle per m of its integral, 1/m.
+    response_lag_s : float
+        Lag of the load factor behind its command, s.
+    """
 
     nz_kp_per_g: NonNegative
     nz_ki_per_g_s: NonNegative
@@ -489,14 +808,22 @@ class PilotLoopsTable(DataTable):
 
 
 class AircraftFile(DataTable):
-    """``aircraft/<name>.toml``: an aircraft's flight-control system and the pilots' gains on it."""
+    """``aircraft/<name>.toml``: an aircraft's flight-control system and the pilots' gains on it.
+
+    Attributes
+    ----------
+    fcs : FlightControlTable
+        The flight-control system.
+    loops : PilotLoopsTable
+        The pilots' outer-loop gains.
+    """
 
     fcs: FlightControlTable
     loops: PilotLoopsTable
 
 
 def aircraft_file(name: str = "f16") -> AircraftFile:
-    """The packaged aircraft file ``aircraft/<name>.toml``."""
+    """The packaged aircraft file ``aircraft/<name>.toml``; ``name`` is the aircraft's (JSBSim's) name."""
     path = packaged_path(f"aircraft/{name}.toml")
     if not path.is_file():
         shipped = sorted(p.stem for p in path.parent.glob("*.toml"))
