@@ -53,16 +53,9 @@ NOT_YET_CHECKED = (
     "dualdome.interface.cockpit",
     "dualdome.interface.sky_earth",
     "dualdome.interface.target",
-    "dualdome.outputs.report",
-    "dualdome.sim.build",
     "dualdome.sim.channels",
     "dualdome.sim.scenario",
-    "dualdome.sim.simulator",
     "dualdome.sim.station",
-    "dualdome.studies.maneuvers",
-    "dualdome.vehicle.adapters",
-    "dualdome.vehicle.pilots",
-    "dualdome.vehicle.prescribed",
 )
 
 # A name ending in ``_<one of these>`` carries its unit (the last ``_`` part, lower case:
