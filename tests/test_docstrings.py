@@ -45,7 +45,6 @@ import dualdome
 
 # Modules being rewritten on other branches: checked once those are merged and this tuple emptied.
 NOT_YET_CHECKED = (
-    "dualdome.data_files",
     "dualdome.geometry",
     "dualdome.hardware.buffet_motion",
     "dualdome.hardware.optics",
@@ -54,7 +53,6 @@ NOT_YET_CHECKED = (
     "dualdome.interface.sky_earth",
     "dualdome.interface.target",
     "dualdome.sim.channels",
-    "dualdome.sim.scenario",
     "dualdome.sim.station",
 )
 
@@ -128,7 +126,7 @@ def _function(obj):
 def _members(module):
     """(qualified name, object) of the public classes and functions defined in ``module``."""
     for name, obj in sorted(vars(module).items()):
-        if name.startswith("_") or not _defined_in(obj, module.__name__):
+        if name.startswith("_") or not name.isidentifier() or not _defined_in(obj, module.__name__):
             continue
         if inspect.isclass(obj) or _is_function(obj):
             yield name, obj
@@ -294,7 +292,7 @@ def _check_class(where: str, cls) -> list[str]:
                 problems.append(f"{where}.{name}: no docstring")
             continue
         func = _function(attr)
-        if inspect.isfunction(func):
+        if inspect.isfunction(func) and func.__module__ == cls.__module__:
             problems += _check_function(f"{where}.{name}", func)
     return problems
 
