@@ -46,13 +46,11 @@ import dualdome
 # Modules being rewritten on other branches: checked once those are merged and this tuple emptied.
 NOT_YET_CHECKED = (
     "dualdome.geometry",
-    "dualdome.hardware.buffet_motion",
     "dualdome.hardware.optics",
     "dualdome.hardware.ses_gimbals",
     "dualdome.interface.cockpit",
     "dualdome.interface.sky_earth",
     "dualdome.interface.target",
-    "dualdome.sim.channels",
     "dualdome.sim.station",
 )
 

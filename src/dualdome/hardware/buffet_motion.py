@@ -48,8 +48,35 @@ from ..facility.sphere import direction_from_azimuth_elevation_nb
 @njit(cache=True)
 def buffet_eye_step_nb(state: np.ndarray, accel: float, ad: np.ndarray, b0: np.ndarray, inv_wc2: float,
                        radius: float, pivot_dir: np.ndarray, arc_dir: np.ndarray, eye: np.ndarray) -> None:
-    """Advance the arc state ``(s m, s_dot m/s)`` one frame under ``accel`` (m/s^2, held); write
-    the eye position (m, sphere axes, from the centre) into ``eye``."""
+    """Advance the arc state one frame under ``accel`` (m/s^2, held); write the eye position into ``eye``.
+
+    The centring loop ``s'' = a - 2 zeta_c w_c s' - w_c^2 s`` is the servo form
+    ``s'' = w_c^2 (u - s) - 2 zeta_c w_c s'`` with ``u = a / w_c^2``, stepped exactly.
+
+    Parameters
+    ----------
+    state : ndarray
+        Arc state ``(s, s_dot)``: displacement along the arc, m, and its rate, m/s; shape (2,),
+        updated in place.
+    accel : float
+        Commanded acceleration along the arc, m/s^2, held over the frame.
+    ad : ndarray
+        Exact state transition of the centring loop over one frame, shape (2, 2), entries in
+        ``[[1, s], [1/s, 1]]``: :func:`dualdome.hardware.servo.ideal_discretization`.
+    b0 : ndarray
+        Its input vector of the held ``u = accel / w_c^2`` (m), shape (2,), entries in ``(1, 1/s)``.
+    inv_wc2 : float
+        ``1 / w_c^2``, the inverse square of the centring loop's natural frequency, s^2.
+    radius : float
+        Radius of the arm = of the screen, m.
+    pivot_dir : ndarray
+        Direction from the sphere centre to the pivot, a unit vector, sphere axes, shape (3,).
+    arc_dir : ndarray
+        Direction along the arc at the design eye point, a unit vector (down, orthogonal to ``pivot_dir``),
+        sphere axes, shape (3,).
+    eye : ndarray
+        Output: the eye position, m, sphere axes, from the sphere centre; shape (3,), written in place.
+    """
     u = accel * inv_wc2
     s0, s1 = state[0], state[1]
     state[0] = ad[0, 0] * s0 + ad[0, 1] * s1 + b0[0] * u

@@ -129,7 +129,19 @@ _STATE_FIELDS = ("position_ned", "position_ecef", "latitude", "longitude", "alti
 
 
 def vehicle_values(name: str, state: VehicleState, phase: str, out: dict) -> None:
-    """Put the recorded values of ``state`` into ``out`` under the paths of :func:`vehicle_channels`."""
+    """Put the recorded values of ``state`` into ``out`` under the paths of :func:`vehicle_channels`.
+
+    Parameters
+    ----------
+    name : str
+        The vehicle's name (``"A"`` or ``"B"``), the first part of each channel path.
+    state : VehicleState
+        The vehicle's state at this frame (SI: m, m/s, rad, rad/s; NED and body axes).
+    phase : str
+        Name of the pilot's current maneuver phase, recorded as text (empty: none).
+    out : dict
+        Channel path -> value; filled in place.
+    """
     g = f"{name}/vehicle/"
     for f in _STATE_FIELDS:
         out[g + f] = getattr(state, f)
@@ -138,5 +150,5 @@ def vehicle_values(name: str, state: VehicleState, phase: str, out: dict) -> Non
 
 
 def load_factor_g(acceleration: np.ndarray) -> np.ndarray:
-    """Specific force in m/s^2 to load factor in g."""
+    """Specific force ``acceleration`` in m/s^2 (any shape) to load factor in g (same shape)."""
     return np.asarray(acceleration) / G0
