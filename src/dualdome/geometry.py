@@ -127,11 +127,27 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
                          tgt_vel: np.ndarray, tgt_q: np.ndarray, geometry) -> bool:
     """Relative geometry of a target seen from the own pilot's eye, into the record ``geometry[0]``.
 
-    Inputs are SI: ECEF positions (m) and Earth-relative velocities in ECEF components (m/s) of
-    both CGs, quaternions own local NED -> body, own body rates and eye point in own body axes.
-    ``geometry``: a one-element :data:`GEOMETRY` record array, or of any record holding its
-    fields (the station's frame does); every field is written. Returns True if every value is finite and
-    the range is not 0 (there is a line of sight).
+    Parameters
+    ----------
+    own_pos, tgt_pos : ndarray
+        ECEF position of the own and of the target CG (WGS-84), m, shape (3,).
+    own_vel, tgt_vel : ndarray
+        Velocity of each CG relative to the Earth, ECEF components, m/s, shape (3,).
+    own_q, tgt_q : ndarray
+        Attitude of each aircraft, the scalar-first quaternion of ``dcm_body_from_ned`` (passive,
+        each relative to its own local NED), shape (4,).
+    own_omega : ndarray
+        Own body rates relative to the own local NED, body components, rad/s, shape (3,).
+    own_eye : ndarray
+        Own pilot's eye point from the own CG, body components, m, shape (3,).
+    geometry : ndarray
+        A one-element :data:`GEOMETRY` record array, or of any record holding its fields (the
+        station's frame does); every field is written (SI, frames as the record's fields say).
+
+    Returns
+    -------
+    bool
+        True if every value is finite and the range is not 0 (there is a line of sight).
     """
     c_own = dcm_from_quat(own_q)
     sl, cl, so, co, h_o = geodetic_sincos_from_ecef_nb(own_pos)
@@ -212,7 +228,7 @@ def relative_geometry_nb(own_pos: np.ndarray, own_vel: np.ndarray, own_q: np.nda
 
 @njit(cache=True)
 def dcm_target_from_own_body_nb(geometry) -> np.ndarray:
-    """Passive DCM own body -> target body from a one-element :data:`GEOMETRY` record array.
+    """Passive DCM own body -> target body from ``geometry``, a one-element :data:`GEOMETRY` record array.
 
     ``dcm_target_from_los @ dcm_los_from_body``: the target's attitude relative to the own body,
     each relative to its own local NED (what the target model must show).
@@ -223,7 +239,8 @@ def dcm_target_from_own_body_nb(geometry) -> np.ndarray:
 
 @njit(cache=True)
 def los_dot_body_nb(geometry) -> np.ndarray:
-    """d(los_body)/dt relative to the own body, body axes (1/s), from a one-element :data:`GEOMETRY` record array.
+    """d(los_body)/dt relative to the own body, body axes (1/s), from ``geometry``, a one-element
+    :data:`GEOMETRY` record array.
 
     ``los_rate_body x los_body``: the unit LOS turns at its angular velocity (what the
     target mirror's rate commands follow).
@@ -248,7 +265,7 @@ class RelativeGeometry:
     own, target : str
         Names of the viewing and the viewed aircraft.
     los_body, los_ned : ndarray (3,)
-        Unit LOS from the own eye to the target CG, own body / own local NED components.
+        The LOS from the own eye to the target CG, a unit vector, own body / own local NED components.
     range : float
         Distance eye -> target CG, m.
     range_rate : float
@@ -266,7 +283,7 @@ class RelativeGeometry:
     antenna_train : float
         Antenna train angle, rad in [0, pi] (0: target dead ahead).
     quat_target_from_los : ndarray (4,)
-        Target attitude relative to the LOS frame (passive, LOS -> target body).
+        Target attitude relative to the LOS frame: scalar-first unit quaternion, passive, LOS -> target body.
     relative_position_ned, relative_velocity_ned : ndarray (3,)
         ``r`` and ``v_rel`` (own local NED components, m and m/s; from the ECEF states).
     """
@@ -338,7 +355,10 @@ def relative_geometry(own, target) -> RelativeGeometry:
 
 
 def geometry_pair(a, b) -> tuple[RelativeGeometry, RelativeGeometry]:
-    """Both stations' geometry: (what A's pilot sees of B, what B's pilot sees of A)."""
+    """Both stations' geometry: (what A's pilot sees of B, what B's pilot sees of A).
+
+    ``a`` and ``b`` are the two aircraft's :class:`VehicleState` at the same time.
+    """
     return relative_geometry(a, b), relative_geometry(b, a)
 
 
@@ -354,9 +374,24 @@ _VEHICLE_QUANTITIES = ("p", "q", "r", "p_dot", "q_dot", "r_dot", "load_factor_no
 class Exceedance:
     """One interval during which a Table 1 quantity was outside its limits.
 
-    ``vehicle`` is the aircraft's name, or "A-B" for the pair quantities (range, range rate,
-    relative rate of climb). ``worst`` is the value farthest outside, ``limit`` the bound it
-    crossed (SI; load factors in g). ``t_end`` is None while the exceedance goes on.
+    Attributes
+    ----------
+    quantity : str
+        Name of the Table 1 quantity (a key of :data:`TABLE1_LIMITS`: ``"p"``, ``"range"``...).
+    vehicle : str
+        The aircraft's name, or "A-B" for the pair quantities (range, range rate, relative rate
+        of climb).
+    t_start : float
+        Simulation time of the first frame outside, s.
+    t_end : float or None
+        Simulation time of the first frame back inside, s; None while the exceedance goes on.
+    worst : float
+        The value farthest outside, in the quantity's unit (SI: rad/s, rad/s^2, m, m/s; load
+        factors in g).
+    limit : float
+        The bound it crossed, same units as ``worst``.
+    frames : int
+        Number of frames outside so far (a count).
     """
 
     quantity: str
@@ -376,6 +411,8 @@ class EnvelopeMonitor:
     ----------
     limits : dict, optional
         Quantity -> (lower, upper) bounds, SI; :data:`TABLE1_LIMITS` by default.
+    frames_checked : int
+        Number of frames :meth:`check` has seen (a count; 0 at the start).
 
     Call :meth:`check` once a frame with both states (and, optionally, the geometry already
     computed for station A, to avoid computing the range twice).
@@ -407,7 +444,16 @@ class EnvelopeMonitor:
         return self._slot_cache[1], self._slot_cache[2]
 
     def check(self, a, b, geometry_ab: RelativeGeometry | None = None) -> list[str]:
-        """Check one frame; return the names of the quantities outside their limits now."""
+        """Check one frame; return the names of the quantities outside their limits now.
+
+        Parameters
+        ----------
+        a, b : VehicleState
+            The two aircraft's states at this frame (same time; ``a.t`` stamps the exceedances).
+        geometry_ab : RelativeGeometry, optional
+            What A's pilot sees of B at this frame, if already computed (its range, m, and range
+            rate, m/s, are checked); computed from ``a`` and ``b`` otherwise.
+        """
         g = geometry_ab if geometry_ab is not None else relative_geometry(a, b)
         # Order of _VEHICLE_QUANTITIES: p, q, r, p_dot, q_dot, r_dot, n_z, n_y, rate of climb.
         values = (*a.omega_body.tolist(), *a.omega_dot_body.tolist(), a.load_factor_normal,
