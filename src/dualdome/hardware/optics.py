@@ -68,12 +68,38 @@ def horizon_ray_nb(angles: np.ndarray, lamp_carriage: np.ndarray, direction_ned:
                    transparency_radius: float, separation: float) -> np.ndarray:
     """Screen point (row 0, m) and direction from ``eye`` (row 1) of a scene direction's light.
 
-    ``direction_ned``: unit scene direction (NED) whose transparency point is traced;
-    ``angles``: actual gimbal angles (alpha, phi, theta, psi), rad; ``lamp_carriage``:
-    actual lamp-drive position, transparency axes, m from the gimbal centre. The point
-    belongs to the sky hemisphere (on -z_T) when its z_T component is < 0 (the horizon, = 0,
-    to the Earth one: both map it to the same place with a perfect lamp). With the default
-    ``dcm_t_from_ned`` (identity) that is the NED down component.
+    The point belongs to the sky hemisphere (on -z_T) when its z_T component is < 0 (the
+    horizon, = 0, to the Earth one: both map it to the same place with a perfect lamp). With
+    the default ``dcm_t_from_ned`` (identity) that is the NED down component.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Actual gimbal angles (alpha, phi, theta, psi), rad, shape (4,).
+    lamp_carriage : ndarray
+        Actual lamp-drive position, transparency axes, m from the gimbal centre, shape (3,).
+    direction_ned : ndarray
+        Scene direction whose transparency point is traced, a unit vector, NED, shape (3,).
+    eye : ndarray
+        Eye position, m, sphere axes, from the sphere centre, shape (3,).
+    gimbal_centre : ndarray
+        Where the four gimbal axes meet, m, sphere axes, from the sphere centre; shape (3,).
+    dcm_body_from_mount : ndarray
+        Passive DCM gimbal mount -> sphere axes (the mount's fixed orientation in the sphere),
+        shape (3, 3).
+    dcm_t_from_ned : ndarray
+        Passive DCM NED -> transparency axes: which transparency axes stand for NED (identity:
+        z_T = down), shape (3, 3).
+    beta : float
+        Offset of the roll axis from the fourth axis, rad, in (0, pi/2].
+    screen_radius, transparency_radius, separation : float
+        Screen radius R, transparency sphere radius r and hemisphere-centre separation s, m.
+
+    Returns
+    -------
+    ndarray
+        Shape (2, 3), sphere axes: row 0 the screen point, m, from the sphere centre; row 1 the
+        unit vector from the eye to it.
     """
     c = four_gimbal_dcm_nb(angles[0], angles[1], angles[2], angles[3], beta)
     dcm_sphere_from_t = mat_mul_t3(dcm_body_from_mount, c)
@@ -111,6 +137,31 @@ def trace_target_ray_nb(azimuth: float, elevation: float, tan_right: float, tan_
     mirrors the image, so the CRT shows it reversed: the image's right axis before the
     mirror is ``-x_Q`` and its down axis ``y_Q``, which the mirror turns into a
     right-handed (beam, right, down) triad on the screen.
+
+    Parameters
+    ----------
+    azimuth, elevation : float
+        Beam angles (A, E) of the mirror drives, rad (module docstring).
+    tan_right, tan_down : float
+        Tangents of the ray's angles off the projector axis, right and down in the image axes,
+        dimensionless (0, 0: the image centre).
+    eye : ndarray
+        Eye position, m, sphere axes, from the sphere centre, shape (3,).
+    mirror_centre : ndarray
+        The mirror point on both drive axes, m, sphere axes, shape (3,).
+    dcm_sphere_from_q : ndarray
+        The mirror system's axes: columns x_Q, y_Q and the azimuth axis a (beam into the
+        mirror), sphere components; a passive DCM Q -> sphere, shape (3, 3).
+    lens_to_mirror : float
+        Projector lens exit pupil to mirror centre along a, m.
+    screen_radius : float
+        Radius of the screen, m.
+
+    Returns
+    -------
+    ndarray
+        Shape (2, 3), sphere axes: row 0 the screen point, m, from the sphere centre; row 1 the
+        unit vector from the eye to it.
     """
     a = dcm_sphere_from_q[:, 2]
     d = beam_direction_nb(azimuth, elevation, dcm_sphere_from_q)
@@ -134,7 +185,7 @@ def trace_target_ray_nb(azimuth: float, elevation: float, tan_right: float, tan_
 
 @njit(cache=True)
 def rotation_vector_between_nb(v_from: np.ndarray, v_to: np.ndarray) -> np.ndarray:
-    """Rotation vector (rad) of the smallest rotation taking unit ``v_from`` into unit ``v_to``.
+    """Rotation vector (rad) of the smallest rotation taking ``v_from`` into ``v_to`` (unit vectors, shape (3,)).
 
     Equal vectors give zeros; non-finite inputs give NaN (never a finite "no error").
     """
@@ -166,6 +217,39 @@ def projection_errors_nb(ses_angles: np.ndarray, lamp_carriage: np.ndarray, mirr
     Row 0: unit V0 (horizon ray from the eye); row 1: unit B (target-image ray); row 2: the
     rotation vector taking V0 into B, rad; row 3: the component differences ``B - V0``
     (the paper's Delta X, Y, Z; dimensionless, rad to first order).
+
+    Parameters
+    ----------
+    ses_angles : ndarray
+        Actual sky-Earth gimbal angles (alpha, phi, theta, psi), rad, shape (4,).
+    lamp_carriage : ndarray
+        Actual lamp-drive position, transparency axes, m from the gimbal centre, shape (3,).
+    mirror_angles : ndarray
+        Actual target-mirror beam angles (A, E), rad, shape (2,).
+    target_direction_ned : ndarray
+        The target's true direction from the eye, a unit vector, NED, shape (3,).
+    eye : ndarray
+        Eye position, m, sphere axes, from the sphere centre, shape (3,).
+    gimbal_centre : ndarray
+        Where the four gimbal axes meet, m, sphere axes, from the sphere centre; shape (3,).
+    dcm_body_from_mount : ndarray
+        Passive DCM gimbal mount -> sphere axes (the mount's fixed orientation in the sphere),
+        shape (3, 3).
+    dcm_t_from_ned : ndarray
+        Passive DCM NED -> transparency axes: which transparency axes stand for NED (identity:
+        z_T = down), shape (3, 3).
+    beta : float
+        Offset of the roll axis from the fourth axis, rad, in (0, pi/2].
+    transparency_radius, separation : float
+        Transparency sphere radius r and hemisphere-centre separation s, m.
+    mirror_centre : ndarray
+        The target mirror point on both drive axes, m, sphere axes, shape (3,).
+    dcm_sphere_from_q : ndarray
+        The mirror system's axes (columns x_Q, y_Q, a), a passive DCM Q -> sphere, shape (3, 3).
+    lens_to_mirror : float
+        Target projector lens exit pupil to mirror centre, m.
+    screen_radius : float
+        Radius of the screen, m.
     """
     h = horizon_ray_nb(ses_angles, lamp_carriage, target_direction_ned, eye, gimbal_centre,
                        dcm_body_from_mount, dcm_t_from_ned, beta, screen_radius, transparency_radius, separation)
@@ -184,9 +268,14 @@ def projection_errors_nb(ses_angles: np.ndarray, lamp_carriage: np.ndarray, mirr
 class ProjectionHardwareState:
     """What the servos actually reached (inputs of :meth:`Optics.observe`).
 
-    ses_angles : (alpha, phi, theta, psi), rad; lamp_position : lamp-drive carriage,
-    transparency axes, m from the gimbal centre; mirror_angles : (A, E) beam azimuth and
-    elevation of the target mirror, rad.
+    Attributes
+    ----------
+    ses_angles : ndarray
+        Sky-Earth gimbal angles (alpha, phi, theta, psi), rad, shape (4,).
+    lamp_position : ndarray
+        Lamp-drive carriage, transparency axes, m from the gimbal centre, shape (3,).
+    mirror_angles : ndarray
+        (A, E) beam azimuth and elevation of the target mirror, rad, shape (2,).
     """
 
     ses_angles: np.ndarray
@@ -198,9 +287,18 @@ class ProjectionHardwareState:
 class ProjectionErrors:
     """V0, B and their separation on sphere axes.
 
-    ``delta_deg`` / ``delta_in``: the rotation vector V0 -> B in deg and in inches of screen
-    arc; ``components_deg`` / ``components_in``: the paper's component differences B - V0
-    read as angles (first order), deg and inches of screen arc.
+    Attributes
+    ----------
+    v0 : ndarray
+        V0, the horizon ray from the eye through the target's true direction, a unit vector,
+        sphere axes, shape (3,).
+    b : ndarray
+        B, the ray from the eye to the target image centre, a unit vector, sphere axes, shape (3,).
+    delta_deg, delta_in : ndarray
+        The rotation vector V0 -> B in deg and in inches of screen arc, shape (3,).
+    components_deg, components_in : ndarray
+        The paper's component differences B - V0 read as angles (first order), deg and inches
+        of screen arc, shape (3,).
     """
 
     v0: np.ndarray
@@ -217,7 +315,16 @@ class ProjectionErrors:
 
 
 class Optics:
-    """The projection optics of one station (both projectors) for the hardware twin."""
+    """The projection optics of one station (both projectors) for the hardware twin.
+
+    Parameters
+    ----------
+    sky_earth : SkyEarthGeometry, optional
+        The sky-Earth projector's geometry (SI, sphere axes); the packaged data by default.
+    target : TargetProjectorGeometry, optional
+        The target projector's mirror system (SI, sphere axes); the packaged data by default.
+        Its screen radius must equal the sky-Earth one.
+    """
 
     def __init__(self, sky_earth: SkyEarthGeometry | None = None, target: TargetProjectorGeometry | None = None):
         self.sky_earth = sky_earth or SkyEarthGeometry.from_data()
@@ -231,9 +338,17 @@ class Optics:
         return self.sky_earth.screen_radius / INCH
 
     def observe(self, state: ProjectionHardwareState, target_direction_ned, eye=None) -> ProjectionErrors:
-        """V0, B and Delta for the hardware ``state`` and the target's true direction (NED, any length > 0).
+        """V0, B and Delta for the hardware ``state`` and the target's true direction.
 
-        ``eye``: eye position, m, sphere axes (default the sphere centre; buffet displaces it).
+        Parameters
+        ----------
+        state : ProjectionHardwareState
+            What the servos reached (rad; lamp carriage in m).
+        target_direction_ned : array_like
+            The target's true direction from the eye, NED, shape (3,), any unit and any length > 0
+            (normalized here).
+        eye : array_like, optional
+            Eye position, m, sphere axes (default the sphere centre; buffet displaces it).
         """
         u = require_direction("target_direction_ned", target_direction_ned)
         se, tp = self.sky_earth, self.target
