@@ -47,7 +47,6 @@ import dualdome
 NOT_YET_CHECKED = (
     "dualdome.hardware.ses_gimbals",
     "dualdome.interface.cockpit",
-    "dualdome.interface.sky_earth",
     "dualdome.interface.target",
     "dualdome.sim.station",
 )

@@ -76,11 +76,31 @@ def sky_earth_commands_nb(dcm_body_from_ned: np.ndarray, omega_body: np.ndarray,
 
     Parameters
     ----------
-    dcm_body_from_ned : (3, 3) own-aircraft attitude.
-    omega_body : (3,) body rates relative to NED, body axes, rad/s.
-    alpha, alpha_dot : fourth-axis angle (rad) and rate (rad/s), from the drive law.
-    phi_prev, psi_prev, has_prev : previous frame's roll and yaw gimbal angles (continuity).
-    gimbal_centre : (3,) m, sphere axes. Others: see :class:`SkyEarthGeometry`.
+    dcm_body_from_ned : ndarray
+        Own-aircraft attitude, the passive DCM NED -> body, shape (3, 3).
+    omega_body : ndarray
+        Body rates relative to NED, body axes, rad/s, shape (3,).
+    alpha, alpha_dot : float
+        Fourth-axis angle (rad) and rate (rad/s), from the drive law.
+    phi_prev, psi_prev : float
+        Previous frame's roll and yaw gimbal angles, rad (continuity: the new ones are unwrapped
+        next to them).
+    has_prev : bool
+        Whether ``phi_prev`` and ``psi_prev`` hold a previous frame (else the principal angles).
+    gimbal_centre : ndarray
+        Where the four gimbal axes meet, m, sphere axes, from the sphere centre, shape (3,).
+    dcm_body_from_mount : ndarray
+        Passive DCM gimbal mount -> sphere (body) axes, shape (3, 3).
+    dcm_t_from_ned : ndarray
+        Passive DCM NED -> transparency axes (identity: z_T = down), shape (3, 3).
+    beta : float
+        Offset of the roll axis from the fourth axis, rad, in (0, pi/2].
+    screen_radius, transparency_radius, separation : float
+        Screen radius R, transparency sphere radius r, hemisphere-centre separation s, m
+        (:class:`SkyEarthGeometry`).
+    commands : ndarray
+        Output record array (see above); every :data:`SKY_EARTH` field is written (SI,
+        transparency and gimbal axes as the fields say).
     """
     dcm_sphere_from_t = mat_mul_t3(dcm_body_from_ned, dcm_t_from_ned)
     c = dcm_transparency_from_mount_nb(dcm_body_from_ned, dcm_body_from_mount, dcm_t_from_ned)
@@ -117,7 +137,23 @@ def sky_earth_commands_nb(dcm_body_from_ned: np.ndarray, omega_body: np.ndarray,
 
 @dataclass(frozen=True)
 class SkyEarthCommands:
-    """Sky-Earth-sun commands for one frame (from :meth:`SkyEarthInterface.compute`)."""
+    """Sky-Earth-sun commands for one frame (from :meth:`SkyEarthInterface.compute`).
+
+    Attributes
+    ----------
+    angles : ndarray
+        Gimbal angle commands (alpha, phi, theta, psi), rad, shape (4,).
+    rates : ndarray
+        Their rate commands, rad/s, shape (4,).
+    cos_theta : float
+        cos(theta), the inner Jacobian determinant, dimensionless; ``|.|`` small = near gimbal lock.
+    lamp_position : ndarray
+        Lamp-drive carriage, transparency axes, from the gimbal centre, m, shape (3,).
+    lamp_rate : ndarray
+        Its rate seen on the inner gimbal, m/s, transparency axes, shape (3,).
+    sun_vector : ndarray
+        Sun projector axis: sky lamp -> transparency zenith, transparency axes, m, shape (3,).
+    """
 
     angles: np.ndarray          # (alpha, phi, theta, psi), rad
     rates: np.ndarray           # their rate commands, rad/s
@@ -137,6 +173,11 @@ class SkyEarthInterface:
 
     ``compute`` keeps the previous frame's roll and yaw gimbal angles so that phi and psi
     stay continuous (unwrapped); :meth:`reset` forgets them.
+
+    Parameters
+    ----------
+    geometry : SkyEarthGeometry, optional
+        The projector's geometry (SI, sphere axes); the packaged data by default.
     """
 
     def __init__(self, geometry: SkyEarthGeometry | None = None):
@@ -168,12 +209,25 @@ class SkyEarthInterface:
         return out
 
     def compute_state(self, own, alpha: float, alpha_dot: float = 0.0) -> SkyEarthCommands:
-        """:meth:`compute` from a :class:`~dualdome.vehicle.state.VehicleState` (the own aircraft)."""
+        """:meth:`compute` from a :class:`~dualdome.vehicle.state.VehicleState` ``own`` (the own aircraft).
+
+        ``alpha`` and ``alpha_dot``: fourth-axis angle (rad) and rate (rad/s) from the drive law.
+        """
         return self.compute(own.quat_body_from_ned, own.omega_body, alpha, alpha_dot)
 
     def compute_dcm(self, dcm_body_from_ned: np.ndarray, omega_body: np.ndarray, alpha: float,
                     alpha_dot: float) -> SkyEarthCommands:
-        """As :meth:`compute` from a DCM (unchecked arrays; the run calls the same kernel from its frame)."""
+        """As :meth:`compute` from a DCM (unchecked arrays; the run calls the same kernel from its frame).
+
+        Parameters
+        ----------
+        dcm_body_from_ned : ndarray
+            Own attitude, the passive DCM NED -> body, shape (3, 3).
+        omega_body : ndarray
+            Body rates relative to NED, body axes, rad/s, shape (3,).
+        alpha, alpha_dot : float
+            Fourth-axis angle (rad) and rate (rad/s) from the drive law.
+        """
         g = self.geometry
         has_prev = self._prev is not None
         phi_prev, psi_prev = (self._prev if has_prev else (0.0, 0.0))
@@ -188,7 +242,8 @@ class SkyEarthInterface:
                                 out["lamp_rate"], out["sun_vector"])
 
     def sun_beam_half_angle(self, commands: SkyEarthCommands) -> float:
-        """Half-angle (rad) of the sun projector's beam that lights a disk of ``sun_disk_diameter``.
+        """Half-angle (rad) of the sun projector's beam that lights a disk of ``sun_disk_diameter``
+        for the lamp position of ``commands`` (a frame's :class:`SkyEarthCommands`).
 
         The disk is the cap of angular radius rho about the zenith on the sky transparency
         (the homothety keeps angles about the centre), seen from the sky lamp.
