@@ -105,7 +105,8 @@ def _annulus(density: float, mean_radius: float, radial_width: float, axial_heig
 
 
 def inertias_from_geometry(geom: dict) -> np.ndarray:
-    """Principal moments (4, 3), kg m^2, from the ``ses_inertias.toml`` geometry tables.
+    """Principal moments (4, 3), kg m^2, from ``geom``, the ``ses_inertias.toml`` geometry tables
+    (a dict of tables, dimensions in in, densities in kg/m^3, hub masses in lb).
 
     See the file's header for the model (thin shells and rings, point-mass hubs).
     """
@@ -141,7 +142,7 @@ def inertias_from_geometry(geom: dict) -> np.ndarray:
 
 
 def load_default_inertias(path: str | Path | None = None) -> np.ndarray:
-    """Principal moments (4, 3), kg m^2, of an inertia file (default: ``data/ses_inertias.toml``).
+    """Principal moments (4, 3), kg m^2, of the inertia file at ``path`` (default: ``data/ses_inertias.toml``).
 
     Read and checked by :func:`dualdome.data_files.read_inertia_file` (every
     body's moments obey the triangle inequality).
@@ -150,7 +151,7 @@ def load_default_inertias(path: str | Path | None = None) -> np.ndarray:
 
 
 def load_default_drives(path: str | Path | None = None) -> tuple[list[DriveParams], dict]:
-    """The four drives (SI) of a servo file (default: ``data/ses_servos.toml``), and its ``[loop]``
+    """The four drives (SI) of the servo file at ``path`` (default: ``data/ses_servos.toml``), and its ``[loop]``
     table (``natural_frequency_rad_s``, ``damping_ratio``); read and checked by
     :func:`dualdome.data_files.read_servo_file`."""
     servo = read_servo_file(path)
@@ -164,7 +165,20 @@ def load_default_drives(path: str | Path | None = None) -> tuple[list[DriveParam
 
 @dataclass(frozen=True)
 class SesGimbalParams:
-    """Everything the coupled hardware model needs: inertias, beta, drives and gains."""
+    """Everything the coupled hardware model needs: inertias, beta, drives and gains.
+
+    Attributes
+    ----------
+    inertias : ndarray
+        Principal moments of the four gimbals (alpha, phi, theta, psi) about their body axes,
+        kg m^2, shape (4, 3).
+    beta : float
+        Offset of the roll axis from the fourth axis, rad, in (0, pi/2].
+    drives : tuple
+        The four :class:`~dualdome.hardware.servo.DriveParams` (SI), in gimbal order.
+    gains : tuple
+        The four servos' :class:`~dualdome.hardware.servo.ServoGains` (SI), in gimbal order.
+    """
 
     inertias: np.ndarray                 # (4, 3) kg m^2
     beta: float                          # rad
@@ -184,6 +198,23 @@ class SesGimbalParams:
         ``data/ses_inertias.toml``). An explicit argument wins over the file. The design
         inertia of each axis is the diagonal element ``M_ii`` of the mass matrix at
         ``design_angles`` (rad).
+
+        Parameters
+        ----------
+        inertias : array_like, optional
+            Principal moments (4, 3), kg m^2; else read from ``inertia_file``.
+        beta : float
+            Offset of the roll axis from the fourth axis, rad (default the paper's).
+        drives : sequence of DriveParams, optional
+            The four drives (SI); else read from ``servo_file``.
+        wn : float, optional
+            Closed-loop natural frequency of each servo, rad/s.
+        zeta : float, optional
+            Closed-loop damping ratio, dimensionless.
+        design_angles : array_like
+            Gimbal angles (alpha, phi, theta, psi) of the design point, rad, shape (4,).
+        servo_file, inertia_file : str or Path, optional
+            Data files to read instead of the packaged ones.
         """
         if inertias is not None and inertia_file is not None:
             raise DualdomeInputError("inertias: give either inertias or inertia_file, not both")
@@ -225,7 +256,9 @@ def check_params_array(params) -> np.ndarray:
 
 
 def fastest_rate(params: np.ndarray) -> tuple[float, int]:
-    """``(lambda_max, gimbal)``: a bound (1/s) on the fastest mode of the servo loops.
+    """``(lambda_max, gimbal)``: a bound (1/s) on the fastest mode of the servo loops, and that gimbal's index.
+
+    ``params``: a checked plain ``params`` array (module docstring: beta in rad, inertias in kg m^2, servo rows SI).
 
     Per gimbal, with ``J_min`` = the sum over the gimbal and those inboard of it of each
     one's smallest principal moment (a lower bound on the inertia the drive sees):
@@ -246,13 +279,14 @@ def fastest_rate(params: np.ndarray) -> tuple[float, int]:
 
 
 def max_step(params) -> float:
-    """The largest accepted step, s: ``STEP_MARGIN / lambda_max``."""
+    """The largest accepted step, s: ``STEP_MARGIN / lambda_max`` for ``params``, a plain ``params`` array (SI)."""
     lam, _ = fastest_rate(check_params_array(params))
     return STEP_MARGIN / lam
 
 
 def check_step(dt, params) -> float:
-    """Return ``dt`` (s) or raise if it is non-positive, non-finite or too large for the servos."""
+    """Return ``dt`` (s) or raise if it is non-positive, non-finite or too large for the servos of
+    ``params``, a checked plain ``params`` array (SI)."""
     dt = require_positive("dt", dt)
     lam, which = fastest_rate(params)
     bound = STEP_MARGIN / lam
@@ -292,7 +326,20 @@ def _derivative_into(x, pos_cmd, rate_cmd, params, flags, dx, mass, bias, r, u, 
 def ses_derivative_nb(x: np.ndarray, pos_cmd: np.ndarray, rate_cmd: np.ndarray,
                       params: np.ndarray) -> np.ndarray:
     """``f(x, u, params)``: ``dx/dt`` of the 12-element integrated state (elements 4:8 are
-    the gimbal accelerations, rad/s^2) for position and rate commands (4,) each."""
+    the gimbal accelerations, rad/s^2) for position and rate commands (4,) each.
+
+    Parameters
+    ----------
+    x : ndarray
+        Integrated state: angles (rad), rates (rad/s), drive torques (N m), 4 each; shape (12,).
+    pos_cmd : ndarray
+        Position commands, rad, shape (4,).
+    rate_cmd : ndarray
+        Rate commands, rad/s, shape (4,).
+    params : ndarray
+        The plain ``params`` array (module docstring: beta in rad, inertias in kg m^2, servo rows SI),
+        shape (``PARAMS_SIZE``,).
+    """
     dx = np.empty(N_X)
     _derivative_into(x, pos_cmd, rate_cmd, params, np.zeros(4), dx, np.empty((4, 4)), np.empty(4),
                      np.empty((4, 3, 3)), np.empty((4, 3)), np.empty((3, 3)), np.zeros((4, 4)), np.empty(4))
@@ -301,9 +348,10 @@ def ses_derivative_nb(x: np.ndarray, pos_cmd: np.ndarray, rate_cmd: np.ndarray,
 
 @njit(cache=True)
 def ses_step_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt: float) -> np.ndarray:
-    """One RK4 step of ``dt`` s of the sky-Earth gimbals; returns the new ``STATE_SIZE`` state.
+    """One RK4 step of ``dt`` s of the sky-Earth gimbals from ``state``; returns the new ``STATE_SIZE`` state.
 
-    ``commands`` = (position 4 rad, rate 4 rad/s) at the step's start; the position
+    ``state``: the ``STATE_SIZE`` state (module docstring; SI, rad); ``params``: the plain
+    ``params`` array (SI). ``commands`` = (position 4 rad, rate 4 rad/s) at the step's start; the position
     command ramps at the rate command within the step. The accelerations returned are
     the step's mean, (rate change)/dt -- RK4's weighted average of its four stages -- so
     they cost no extra evaluation. No input checks here (see :class:`SesGimbals`); ``dt``
@@ -358,6 +406,20 @@ def ses_run_nb(state0: np.ndarray, commands: np.ndarray, params: np.ndarray, dt:
 
     Returns (N + 1, STATE_SIZE): the state at each frame boundary (row 0 = ``state0``).
     Flags are OR-ed over a frame's substeps.
+
+    Parameters
+    ----------
+    state0 : ndarray
+        The initial ``STATE_SIZE`` state (module docstring; SI, rad).
+    commands : ndarray
+        Each frame's commands at its start, shape (N, 8): position 4, rad, and rate 4, rad/s;
+        the position command ramps at the rate command across the frame.
+    params : ndarray
+        The plain ``params`` array (module docstring: beta in rad, inertias in kg m^2, servo rows SI).
+    dt : float
+        The RK4 step, s; must respect :func:`max_step`.
+    substeps : int
+        Number of steps per frame (a count).
     """
     n = commands.shape[0]
     out = np.empty((n + 1, STATE_SIZE))
@@ -386,6 +448,19 @@ def ses_frame_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt
 
     The position command ramps at the rate command across the whole frame; flags are
     OR-ed over the substeps. Returns the new ``STATE_SIZE`` state.
+
+    Parameters
+    ----------
+    state : ndarray
+        The ``STATE_SIZE`` state at the frame's start (module docstring; SI, rad).
+    commands : ndarray
+        The frame's commands at its start: position 4, rad, and rate 4, rad/s; shape (8,).
+    params : ndarray
+        The plain ``params`` array (module docstring: beta in rad, inertias in kg m^2, servo rows SI).
+    dt : float
+        The RK4 step, s; must respect :func:`max_step`.
+    substeps : int
+        Number of steps in the frame (a count).
     """
     s = state
     cmd = np.empty(8)
@@ -404,7 +479,8 @@ def ses_frame_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt
 
 @njit(cache=True)
 def slew_limited_rates_nb(rates: np.ndarray, params: np.ndarray) -> np.ndarray:
-    """The four gimbal rates (rad/s) clipped to each drive's slew (no-load) rate.
+    """The four gimbal ``rates`` (rad/s) clipped to each drive's slew (no-load) rate, read from
+    ``params``, the plain ``params`` array (SI).
 
     What the servos are fed: a rate command beyond the slew rate cannot be followed (the
     torque-speed curve gives no torque there), and near gimbal lock the regularised
@@ -432,7 +508,25 @@ def _or_flags(a: float, b: float) -> float:
 
 @dataclass
 class SesRun:
-    """Histories of a hardware run at the frame boundaries (row 0 = the initial state)."""
+    """Histories of a hardware run at the frame boundaries (row 0 = the initial state).
+
+    Attributes
+    ----------
+    t : ndarray
+        Time of each frame boundary, s, shape (N+1,).
+    angles : ndarray
+        Gimbal angles (alpha, phi, theta, psi), rad, shape (N+1, 4).
+    rates : ndarray
+        Gimbal rates, rad/s, shape (N+1, 4).
+    accels : ndarray
+        Gimbal accelerations (the last step's mean), rad/s^2, shape (N+1, 4).
+    torques : ndarray
+        Drive torques (before friction), N m, shape (N+1, 4).
+    errors : ndarray
+        Tracking errors: command at the frame's end minus angle, rad, shape (N+1, 4).
+    flags : ndarray
+        Limit flags over the frame: 1 stall, 2 slew, 3 both (a code), int, shape (N+1, 4).
+    """
 
     t: np.ndarray            # (N+1,) s
     angles: np.ndarray       # (N+1, 4) rad
@@ -476,14 +570,26 @@ class SesGimbals:
         return max_step(self.params_array)
 
     def initial_state(self, angles, rates=(0.0, 0.0, 0.0, 0.0)) -> np.ndarray:
-        """A ``STATE_SIZE`` state at the given angles (rad) and rates (rad/s), drive torques zero."""
+        """A ``STATE_SIZE`` state at the given ``angles`` (rad) and ``rates`` (rad/s), (4,) each, drive torques zero."""
         state = np.zeros(STATE_SIZE)
         state[I_ANGLES:I_ANGLES + 4] = _vec4("angles", angles)
         state[I_RATES:I_RATES + 4] = _vec4("rates", rates)
         return state
 
     def step(self, state, pos_cmd, rate_cmd, substeps: int = 1) -> np.ndarray:
-        """Advance ``substeps`` steps of ``dt``; commands (rad, rad/s) at the start."""
+        """Advance ``substeps`` steps of ``dt``; commands (rad, rad/s) at the start.
+
+        Parameters
+        ----------
+        state : array_like
+            The ``STATE_SIZE`` state (module docstring; SI, rad).
+        pos_cmd : array_like
+            Position commands, rad, shape (4,); ramps at ``rate_cmd`` over the substeps.
+        rate_cmd : array_like
+            Rate commands, rad/s, shape (4,).
+        substeps : int
+            Number of RK4 steps (a count, >= 1).
+        """
         s = require_finite("state", state).reshape(-1)
         if s.size != STATE_SIZE:
             raise DualdomeInputError(f"state: must hold {STATE_SIZE} values, got {s.size}")
@@ -493,7 +599,19 @@ class SesGimbals:
         return out[1]
 
     def run(self, pos_cmd, rate_cmd, frame_dt: float | None = None, state0=None) -> SesRun:
-        """Follow (N, 4) command histories sampled every ``frame_dt`` s (default: ``dt``)."""
+        """Follow (N, 4) command histories sampled every ``frame_dt`` s (default: ``dt``).
+
+        Parameters
+        ----------
+        pos_cmd : array_like
+            Position commands at each frame's start, rad, shape (N, 4).
+        rate_cmd : array_like
+            Rate commands, rad/s, shape (N, 4).
+        frame_dt : float, optional
+            Frame time, s, a whole multiple of ``dt``.
+        state0 : array_like, optional
+            Initial ``STATE_SIZE`` state (SI, rad); default at rest at ``pos_cmd[0]``.
+        """
         pos = _hist("pos_cmd", pos_cmd)
         rate = _hist("rate_cmd", rate_cmd)
         if rate.shape != pos.shape:
