@@ -49,9 +49,26 @@ def mirror_command_nb(los: np.ndarray, los_dot: np.ndarray, azimuth_prev: float,
     """Mirror beam angles and rates for a line of sight from the design eye (sphere centre).
 
     Returns ``(A, E, A_dot, E_dot, D)``: rad, rad, rad/s, rad/s and the mirror-to-screen
-    distance D (m). ``los``: unit, sphere axes; ``los_dot``: its rate (sphere axes, 1/s).
-    The beam must go from the mirror centre M to ``S = R los``; in mirror axes
+    distance D (m). The beam must go from the mirror centre M to ``S = R los``; in mirror axes
     ``w = Q^T (S - M)``: ``A = atan2(w_y, w_x)``, ``E = atan2(w_z, hypot(w_x, w_y))``.
+
+    Parameters
+    ----------
+    los : ndarray
+        Line of sight from the design eye, a unit vector, sphere axes, shape (3,).
+    los_dot : ndarray
+        Its rate, sphere axes, 1/s, shape (3,).
+    azimuth_prev : float
+        Previous frame's beam azimuth A, rad: the new one is unwrapped next to it.
+    has_prev : bool
+        Whether ``azimuth_prev`` holds a previous frame (else the principal value).
+    mirror_centre : ndarray
+        The mirror point on both drive axes, m, sphere axes, shape (3,).
+    dcm_sphere_from_q : ndarray
+        The mirror system's axes: columns x_Q, y_Q and the azimuth axis a (beam into the
+        mirror), sphere components; a passive DCM Q -> sphere, shape (3, 3).
+    screen_radius : float
+        Radius R of the screen, m.
     """
     w = mat_t_vec3(dcm_sphere_from_q, screen_radius * los - mirror_centre)
     wd = mat_t_vec3(dcm_sphere_from_q, screen_radius * los_dot)
@@ -82,7 +99,9 @@ def mirrored_image_axes_nb(azimuth: float, elevation: float, dcm_sphere_from_q: 
     """The projector's image right (row 0) and down (row 1) axes after the mirror, sphere axes.
 
     Before the mirror they are ``-x_Q`` and ``y_Q`` (the CRT shows the image reversed,
-    which the single reflection undoes); the mirror normal is ``unit(a - d)``.
+    which the single reflection undoes); the mirror normal is ``unit(a - d)``. Beam angles
+    ``azimuth`` (A) and ``elevation`` (E), rad; ``dcm_sphere_from_q``: the DCM Q -> sphere of the mirror
+    system's axes (columns x_Q, y_Q, a). Returns (2, 3) unit vectors.
     """
     a = dcm_sphere_from_q[:, 2]
     d = beam_direction_nb(azimuth, elevation, dcm_sphere_from_q)
@@ -105,6 +124,24 @@ def screen_image_axes_nb(los: np.ndarray, azimuth: float, elevation: float, thro
     centre of the ray bundle); divided by R this is the angle seen from the centre. The
     rows are tangent to the screen; oblique incidence makes them unequal and not quite
     orthogonal (keystone), which the zoom and derotation laws take into account.
+
+    Parameters
+    ----------
+    los : ndarray
+        Line of sight from the design eye to the image centre, a unit vector, sphere axes, shape (3,).
+    azimuth, elevation : float
+        Beam angles (A, E) of the mirror, rad.
+    throw : float
+        Projector lens -> screen distance along the beam, m.
+    dcm_sphere_from_q : ndarray
+        The mirror system's axes (columns x_Q, y_Q, a), a passive DCM Q -> sphere, shape (3, 3).
+    screen_radius : float
+        Radius R of the screen, m.
+
+    Returns
+    -------
+    ndarray
+        Shape (2, 3), sphere axes, dimensionless (rad of eye angle per unit tan).
     """
     d = beam_direction_nb(azimuth, elevation, dcm_sphere_from_q)
     mirrored = mirrored_image_axes_nb(azimuth, elevation, dcm_sphere_from_q)
@@ -118,7 +155,11 @@ def screen_image_axes_nb(los: np.ndarray, azimuth: float, elevation: float, thro
 
 @njit(cache=True)
 def local_magnification_nb(axes: np.ndarray) -> float:
-    """Geometric-mean angular magnification (beam tan -> eye angle) of the image axes, sqrt(area)."""
+    """Geometric-mean angular magnification (beam tan -> eye angle) of the image axes, sqrt(area).
+
+    ``axes``: the (2, 3) screen image axes of :func:`screen_image_axes_nb` (dimensionless,
+    sphere axes). Returns the ratio (dimensionless).
+    """
     c0 = axes[0, 1] * axes[1, 2] - axes[0, 2] * axes[1, 1]
     c1 = axes[0, 2] * axes[1, 0] - axes[0, 0] * axes[1, 2]
     c2 = axes[0, 0] * axes[1, 1] - axes[0, 1] * axes[1, 0]
@@ -128,7 +169,22 @@ def local_magnification_nb(axes: np.ndarray) -> float:
 @njit(cache=True)
 def magnification_samples_nb(directions: np.ndarray, mirror_centre: np.ndarray, dcm_sphere_from_q: np.ndarray,
                              lens_to_mirror: float, screen_radius: float) -> np.ndarray:
-    """(N, 2) local magnification and lens-to-screen throw (m) for each line of sight (rows)."""
+    """(N, 2) local magnification (a ratio) and lens-to-screen throw (m) for each line of sight (rows).
+
+    Parameters
+    ----------
+    directions : ndarray
+        Lines of sight from the design eye, unit vectors, sphere axes, shape (N, 3).
+    mirror_centre : ndarray
+        The mirror point on both drive axes, m, sphere axes, shape (3,).
+    dcm_sphere_from_q : ndarray
+        The mirror system's axes: columns x_Q, y_Q and the azimuth axis a (beam into the
+        mirror), sphere components; a passive DCM Q -> sphere, shape (3, 3).
+    lens_to_mirror : float
+        Projector lens exit pupil to mirror centre along a, m.
+    screen_radius : float
+        Radius R of the screen, m.
+    """
     n = directions.shape[0]
     out = np.empty((n, 2))
     zero = np.zeros(3)
@@ -190,7 +246,8 @@ CHAIN = Record("target_image_chain", [
 
 @njit(cache=True)
 def roll_about_nb(los: np.ndarray, up: np.ndarray) -> float:
-    """Angle (rad) about ``los`` from the screen's local up (sphere up projected) to ``up``.
+    """Angle (rad) about ``los`` from the screen's local up (sphere up projected) to ``up``
+    (``los`` a unit vector, ``up`` a unit vector normal to it; sphere axes, shape (3,) each).
 
     Positive clockwise as the pilot sees it looking along the LOS (right hand about los).
     """
@@ -216,6 +273,20 @@ def derotated_image_frame_nb(los: np.ndarray, axes: np.ndarray, target_up: np.nd
     target's up has components along ``(p, q)``. Then the camera shows the model's up
     exactly where the pilot should see the target's up. Looking along the target's up
     axis (no up to show) the frame stays at ``(right0, down0)``.
+
+    Parameters
+    ----------
+    los : ndarray
+        Line of sight from the design eye, a unit vector, sphere axes, shape (3,).
+    axes : ndarray
+        The screen image axes, shape (2, 3), dimensionless, sphere axes.
+    target_up : ndarray
+        The target's up axis (its body -z), a unit vector, sphere axes, shape (3,).
+
+    Returns
+    -------
+    ndarray
+        The DCM sphere -> image, shape (3, 3).
     """
     down0 = unit_nb(axes[1] - dot3(axes[1], los) * los)
     right0 = np.empty(3)
@@ -253,6 +324,26 @@ def projector_magnification_nb(range_m: float, local_magnification: float, throw
     ``T / R`` times the incidence stretch, m hardly depends on the throw: seen from the
     centre, an image's angle is its size on the screen over R. The focal length that
     gives m at the throw T is ``T / (m + 1)`` (thin lens): that is where the throw enters.
+
+    Parameters
+    ----------
+    range_m : float
+        Target range (clamped to the chain's), m.
+    local_magnification : float
+        Local angular magnification mu of the oblique projection (a ratio, :func:`local_magnification_nb`).
+    throw : float
+        Projector lens -> screen distance T along the beam, m.
+    camera_focal : float
+        Camera focal length f_c, m.
+    raster_scale : float
+        CRT raster scale k (vidicon -> CRT), a ratio.
+    perspective_range : float
+        Range R_persp at which the camera sees the model, m.
+
+    Returns
+    -------
+    float
+        The magnification m, a ratio.
     """
     s_o = local_magnification * raster_scale * camera_focal * range_m / perspective_range
     return throw / s_o
@@ -267,9 +358,43 @@ def target_commands_nb(los: np.ndarray, los_dot: np.ndarray, range_m: float, dcm
     """One frame of target-projector commands into ``commands[0]``: a one-element :data:`TARGET`
     record array, or of any record holding its fields (the station's frame does).
 
-    ``los``: unit line of sight from the design eye, sphere axes; ``los_dot`` its rate (1/s);
-    ``dcm_tb_from_sphere``: target body axes from sphere axes; ``image_chain``: a one-element
-    :data:`CHAIN` record array; the rest as in :class:`TargetProjectorGeometry`.
+    Parameters
+    ----------
+    los : ndarray
+        Line of sight from the design eye, a unit vector, sphere axes, shape (3,).
+    los_dot : ndarray
+        Its rate, sphere axes, 1/s, shape (3,).
+    range_m : float
+        Target range, m; clamped to the chain's [range_min, range_max] and flagged.
+    dcm_tb_from_sphere : ndarray
+        Target attitude relative to the own body: the passive DCM sphere -> target body, shape (3, 3).
+    azimuth_prev : float
+        Previous frame's beam azimuth, rad (continuous branch).
+    has_prev : bool
+        Whether ``azimuth_prev`` holds a previous frame.
+    model_alpha : float
+        Fourth-axis angle of the model gimbal, rad, used when ``use_model_alpha``.
+    use_model_alpha : bool
+        Whether to use ``model_alpha`` (else the fourth-axis angle giving the smallest |theta|).
+    phi_prev, psi_prev : float
+        Previous frame's model-gimbal roll and yaw angles, rad (continuity).
+    has_model_prev : bool
+        Whether ``phi_prev`` and ``psi_prev`` hold a previous frame.
+    mirror_centre : ndarray
+        The mirror point on both drive axes, m, sphere axes, shape (3,).
+    dcm_sphere_from_q : ndarray
+        The mirror system's axes: columns x_Q, y_Q and the azimuth axis a (beam into the
+        mirror), sphere components; a passive DCM Q -> sphere, shape (3, 3).
+    lens_to_mirror : float
+        Projector lens exit pupil to mirror centre along a, m.
+    screen_radius : float
+        Radius R of the screen, m.
+    image_chain : ndarray
+        A one-element :data:`CHAIN` record array (SI; ratios dimensionless).
+    dcm_k_from_model_mount : ndarray
+        Passive DCM model gimbal mount -> camera axes k, shape (3, 3).
+    commands : ndarray
+        Output record array (see above); every :data:`TARGET` field is written.
     """
     out, chain = commands[0], image_chain[0]
     mc = mirror_command_nb(los, los_dot, azimuth_prev, has_prev, mirror_centre, dcm_sphere_from_q, screen_radius)
@@ -321,7 +446,41 @@ def target_commands_nb(los: np.ndarray, los_dot: np.ndarray, range_m: float, dcm
 
 @dataclass(frozen=True)
 class TargetCommands:
-    """Target-projector commands for one frame (from :meth:`TargetInterface.compute`)."""
+    """Target-projector commands for one frame (from :meth:`TargetInterface.compute`).
+
+    Attributes
+    ----------
+    mirror_angles : ndarray
+        (A, E) beam azimuth and elevation, rad, shape (2,).
+    mirror_rates : ndarray
+        Their rates, rad/s, shape (2,).
+    throw : float
+        Projector lens -> screen distance along the beam, m.
+    image_rotation : float
+        Image up from the screen's local up, about the LOS (the mirror's roll of the image), rad.
+    model_angles : ndarray
+        Model gimbal angles (alpha, phi, theta, psi), rad, shape (4,).
+    camera_focal : float
+        Camera focal length, m.
+    projector_focal : float
+        Thin-lens projector focal length giving the magnification at the throw, m.
+    projector_magnification : float
+        Screen image / CRT image, a ratio.
+    focus_extension : float
+        CRT-to-lens distance beyond the focal length, m.
+    camera_zoom : float
+        Focal / shortest focal, a ratio in [1, camera_zoom_ratio].
+    projector_zoom : float
+        Largest magnification / magnification, a ratio in [1, ratio * margin].
+    range_used : float
+        The range after clamping, m.
+    range_clamped : bool
+        True when the given range lay outside [range_min, range_max].
+    zoom_limited : bool
+        True when the projector zoom hit a stop (the visual angle is then wrong).
+    dcm_image_from_sphere : ndarray
+        DCM sphere -> image frame, shape (3, 3); rows: los, image right, image down (seen from the eye).
+    """
 
     mirror_angles: np.ndarray       # (A, E) beam azimuth, elevation, rad
     mirror_rates: np.ndarray        # rad/s
@@ -341,7 +500,15 @@ class TargetCommands:
 
 
 class TargetInterface:
-    """Line of sight, range and attitudes -> target-projector commands (paper Sec. 4.2)."""
+    """Line of sight, range and attitudes -> target-projector commands (paper Sec. 4.2).
+
+    Parameters
+    ----------
+    geometry : TargetProjectorGeometry, optional
+        The mirror system (SI, sphere axes); the packaged data by default.
+    chain : TargetImageChain, optional
+        The camera-CRT-projector lens chain (SI); the packaged data by default.
+    """
 
     def __init__(self, geometry: TargetProjectorGeometry | None = None, chain: TargetImageChain | None = None):
         self.geometry = geometry or TargetProjectorGeometry.from_data()
@@ -384,12 +551,12 @@ class TargetInterface:
 
     # -- zoom laws ----------------------------------------------------------------
     def range_fraction(self, range_m: float) -> float:
-        """Log position of the range in [range_min, range_max], 0..1: both zooms follow it."""
+        """Log position of the range ``range_m`` in [range_min, range_max], 0..1 (a fraction): both zooms follow it."""
         c = self.chain
         return math.log(range_m / c.range_min) / math.log(c.range_max / c.range_min)
 
     def camera_focal(self, range_m: float) -> float:
-        """Camera focal length (m): the long end at the shortest range, 15:1 log-evenly."""
+        """Camera focal length (m) for the range ``range_m``: the long end at the shortest range, 15:1 log-evenly."""
         c = self.chain
         return c.camera_focal_max * c.camera_zoom_ratio ** (-self.range_fraction(range_m))
 
@@ -418,7 +585,8 @@ class TargetInterface:
         return self.compute_unchecked(u, rng, c_tn, c_on, ud, model_alpha)
 
     def compute_from_states(self, own, other, model_alpha: float | None = None) -> TargetCommands:
-        """Commands from two :class:`~dualdome.vehicle.state.VehicleState` records (own = this sphere).
+        """Commands from two :class:`~dualdome.vehicle.state.VehicleState` records ``own`` (this sphere)
+        and ``other`` (the target); ``model_alpha`` as in :meth:`compute` (rad, optional).
 
         The line of sight, its rate and the target's attitude come from
         :func:`dualdome.geometry.relative_geometry` (the ECEF states, each aircraft's attitude
@@ -436,7 +604,12 @@ class TargetInterface:
 
     def compute_unchecked(self, los, range_m, dcm_target_from_ned, dcm_own_from_ned, los_dot,
                           model_alpha=None) -> TargetCommands:
-        """As :meth:`compute` with arrays already checked."""
+        """As :meth:`compute` with arrays already checked.
+
+        ``los`` (a unit vector, sphere axes), ``range_m`` (m), ``dcm_target_from_ned`` and
+        ``dcm_own_from_ned`` (DCMs, shape (3, 3)), ``los_dot`` (1/s, shape (3,)) and
+        ``model_alpha`` (rad, or None) as in :meth:`compute`; no defaults filled in.
+        """
         g, c = self.geometry, self.chain
         has_prev = self._prev_azimuth is not None
         prev_model = self._prev_model
@@ -463,6 +636,10 @@ class TargetInterface:
 
     def crt_image_tan(self, commands: TargetCommands, camera_tan: float) -> float:
         """Beam tan off the projector axis of a point ``camera_tan`` off the camera axis (seen at the camera).
+
+        ``camera_tan``: the tangent of the point's angle off the camera axis, dimensionless;
+        ``commands``: the frame's :class:`TargetCommands` (its focal lengths and focus, m).
+        Returns a tangent, dimensionless.
 
         The camera image is ``f_c camera_tan``, the CRT ``raster_scale`` times larger, and the
         lens is ``f_p + focus_extension`` from the CRT: the hardware chain, for checks.
