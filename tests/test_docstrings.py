@@ -46,7 +46,6 @@ import dualdome
 # Modules being rewritten on other branches: checked once those are merged and this tuple emptied.
 NOT_YET_CHECKED = (
     "dualdome.interface.cockpit",
-    "dualdome.sim.station",
 )
 
 # A name ending in ``_<one of these>`` carries its unit (the last ``_`` part, lower case:

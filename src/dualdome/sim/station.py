@@ -93,7 +93,37 @@ def station_commands_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_e
     :data:`INTERFACE_PARAMS`, :data:`CHAIN` and :data:`FRAME` records. (Records travel from
     Python as plain words that the kernels view as the records: numpy takes microseconds to
     make a many-field record array, numba's dispatch of a record array costs more than of a
-    plain one, and a view costs numba nothing.)
+    plain one, and a view costs numba nothing.) Returns False when there is no line of sight.
+
+    Parameters
+    ----------
+    own_pos, other_pos : ndarray
+        ECEF positions of the own and the other aircraft's CG (WGS-84), m, shape (3,).
+    own_vel, other_vel : ndarray
+        Their velocities relative to the Earth, ECEF components, m/s, shape (3,).
+    own_q, other_q : ndarray
+        Their attitudes: scalar-first quaternions of ``dcm_body_from_ned`` (each relative to its
+        own local NED), shape (4,).
+    own_omega : ndarray
+        Own body rates relative to the local NED, body axes, rad/s, shape (3,).
+    own_omega_dot : ndarray
+        Own body angular accelerations, body axes, rad/s^2, shape (3,).
+    own_eye : ndarray
+        Own pilot's eye point from the CG, body axes, m, shape (3,).
+    dt : float
+        The frame step, s (0 at the first frame: alpha does not move).
+    gimbal_centre : ndarray
+        Where the sky-Earth gimbal axes meet, m, sphere axes, shape (3,).
+    dcm_body_from_mount : ndarray
+        Passive DCM sky-Earth gimbal mount -> sphere (body) axes, shape (3, 3).
+    dcm_t_from_ned : ndarray
+        Passive DCM NED -> transparency axes, shape (3, 3).
+    mirror_centre : ndarray
+        The target mirror point on both drive axes, m, sphere axes, shape (3,).
+    dcm_sphere_from_q : ndarray
+        The target mirror system's axes (columns x_Q, y_Q, a), a passive DCM Q -> sphere, shape (3, 3).
+    dcm_k_from_model_mount : ndarray
+        Passive DCM model gimbal mount -> camera axes, shape (3, 3).
     """
     return commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                              other_q, dt, memory.view(MEMORY_DTYPE), params.view(INTERFACE_PARAMS_DTYPE),
@@ -105,7 +135,29 @@ def station_commands_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_e
 def station_optics_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
                       mirror_centre, dcm_sphere_from_q, eye, words) -> None:
     """:func:`dualdome.hardware.twin.optics_frame_nb`; ``params``, ``words``: the words of the
-    :data:`TWIN_PARAMS` and :data:`FRAME` records."""
+    :data:`TWIN_PARAMS` and :data:`FRAME` records.
+
+    Parameters
+    ----------
+    ses : ndarray
+        The sky-Earth gimbals' ``STATE_SIZE`` state (:mod:`dualdome.hardware.ses_gimbals`; rad,
+        rad/s, N m).
+    ideal_state : ndarray
+        Positions and rates of the lamp (3, m and m/s) and mirror (2, rad and rad/s) drives,
+        shape (5, 2).
+    gimbal_centre : ndarray
+        Where the sky-Earth gimbal axes meet, m, sphere axes, shape (3,).
+    dcm_body_from_mount : ndarray
+        Passive DCM sky-Earth gimbal mount -> sphere (body) axes, shape (3, 3).
+    dcm_t_from_ned : ndarray
+        Passive DCM NED -> transparency axes, shape (3, 3).
+    mirror_centre : ndarray
+        The target mirror point on both drive axes, m, sphere axes, shape (3,).
+    dcm_sphere_from_q : ndarray
+        The target mirror system's axes (columns x_Q, y_Q, a), a passive DCM Q -> sphere, shape (3, 3).
+    eye : ndarray
+        The pilot's eye, m, sphere axes, from the sphere centre, shape (3,).
+    """
     optics_frame_nb(ses, ideal_state, params.view(TWIN_PARAMS_DTYPE), gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre,
                     dcm_sphere_from_q, eye, words.view(FRAME_DTYPE))
 
@@ -125,6 +177,41 @@ def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye,
     ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the geometry and alpha moved); or
     the index of the first non-finite word (one isfinite pass over commands, geometry,
     hardware state and optics).
+
+    Parameters
+    ----------
+    own_pos, other_pos : ndarray
+        ECEF positions of the own and the other aircraft's CG (WGS-84), m, shape (3,).
+    own_vel, other_vel : ndarray
+        Their velocities relative to the Earth, ECEF components, m/s, shape (3,).
+    own_q, other_q : ndarray
+        Their attitudes: scalar-first quaternions of ``dcm_body_from_ned`` (each relative to its
+        own local NED), shape (4,).
+    own_omega : ndarray
+        Own body rates relative to the local NED, body axes, rad/s, shape (3,).
+    own_omega_dot : ndarray
+        Own body angular accelerations, body axes, rad/s^2, shape (3,).
+    own_eye : ndarray
+        Own pilot's eye point from the CG, body axes, m, shape (3,).
+    dt : float
+        The frame step, s (0 at the first frame: alpha does not move).
+    gimbal_centre : ndarray
+        Where the sky-Earth gimbal axes meet, m, sphere axes, shape (3,).
+    dcm_body_from_mount : ndarray
+        Passive DCM sky-Earth gimbal mount -> sphere (body) axes, shape (3, 3).
+    dcm_t_from_ned : ndarray
+        Passive DCM NED -> transparency axes, shape (3, 3).
+    mirror_centre : ndarray
+        The target mirror point on both drive axes, m, sphere axes, shape (3,).
+    dcm_sphere_from_q : ndarray
+        The target mirror system's axes (columns x_Q, y_Q, a), a passive DCM Q -> sphere, shape (3, 3).
+    dcm_k_from_model_mount : ndarray
+        Passive DCM model gimbal mount -> camera axes, shape (3, 3).
+    ses_params : ndarray
+        The sky-Earth gimbals' plain ``params`` array (:mod:`dualdome.hardware.ses_gimbals`).
+    ideal_ad, ideal_b0, ideal_b1 : ndarray
+        Exact discretization of the ideal lamp and mirror servos over a frame, shapes (2, 2),
+        (2,), (2,) (:func:`dualdome.hardware.servo.ideal_discretization`).
     """
     frame = words.view(FRAME_DTYPE)
     if not commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
@@ -158,7 +245,7 @@ class DomeStation:
         A servo model of :data:`dualdome.hardware.servo_models.SERVO_MODELS` (``model``: the
         hardware servo models; ``perfect``: every drive exactly on its command).
     substeps : int
-        Hardware integration steps per frame (the sky-Earth gimbal RK4).
+        Hardware integration steps per frame (the sky-Earth gimbal RK4; a count).
     alpha0 : float or None
         Initial fourth-axis angle, rad. None (the default): the alpha that minimises
         |theta| for the own vehicle's initial attitude (``min_theta_nb``), computed in
@@ -250,7 +337,9 @@ class DomeStation:
         """Commands at t = 0; the hardware starts on them (rates as commanded, within the slew rates).
 
         With ``alpha0`` None the fourth axis starts at the alpha minimising |theta| for
-        ``own``'s attitude (:attr:`alpha_start` holds the angle used).
+        ``own``'s attitude (:attr:`alpha_start` holds the angle used). ``own``: this station's
+        vehicle at t = 0; ``other``: the other aircraft it sees. Returns the frame's values by
+        channel path.
         """
         mem = self._mem = MEMORY.new()
         g = self.ses_geometry
@@ -281,7 +370,22 @@ class DomeStation:
         return self._finish(words, own)
 
     def step(self, own: VehicleState, other: VehicleState, dt: float) -> dict:
-        """Advance the hardware over one frame, then make the commands for the next one."""
+        """Advance the hardware over one frame, then make the commands for the next one.
+
+        Parameters
+        ----------
+        own : VehicleState
+            This station's vehicle at the frame's end.
+        other : VehicleState
+            The other aircraft at the frame's end (the target seen).
+        dt : float
+            The frame step, s: must be the ``frame_dt`` the station was built for.
+
+        Returns
+        -------
+        dict
+            The frame's values by channel path.
+        """
         if abs(dt - self.frame_dt) > 1e-12 * self.frame_dt:
             raise DualdomeInputError(f"dt: station {self.name} was built for frames of "
                                      f"{self.frame_dt:g} s, got {dt:g} s")
