@@ -72,22 +72,22 @@ def main() -> None:
     out = np.empty(S.FRAME.words)
     mem, ses, ideal = st._frame_args[0].copy(), st._ses.copy(), st._ideal_state.copy()
     fixed = list(st._frame_args)
-    fixed[0], fixed[9], fixed[11] = mem, ses, ideal
-    vehicle_args = (own.position_ned, own.velocity_ned, own.quat_body_from_ned, own.omega_body,
-                    own.omega_dot_body, own.eye_body, other.position_ned, other.velocity_ned,
+    fixed[0], fixed[4], fixed[6] = mem, ses, ideal     # memory, ses state, ideal servos: private copies
+    vehicle_args = (own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
+                    own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
                     other.quat_body_from_ned, st.frame_dt)
     eye = st._eye.copy()
     t("station_kernel", lambda: S.station_frame_nb(*vehicle_args, *fixed, prev, eye, out))
-    t("commands_kernel", lambda: S.station_commands_nb(*vehicle_args, *fixed[:9], out))
+    t("commands_kernel", lambda: S.station_commands_nb(*vehicle_args, *fixed[:4], out))
     commands = np.concatenate([prev[S.FRAME.words_of("gimbal_angles")], prev[S.FRAME.words_of("gimbal_rates")]])
     t("ses_frame", lambda: ses_frame_nb(ses, commands, st._params, st.hw_dt, st.substeps))
-    t("optics_kernel", lambda: S.station_optics_nb(ses, ideal, fixed[-1], *fixed[2:7], eye, out))
+    t("optics_kernel", lambda: S.station_optics_nb(ses, ideal, fixed[-1], fixed[2], eye, out))
     t("buffet_eye", lambda: st.buffet_eye.step(0.0))
     t("cockpit", lambda: st.cockpit.step_words(own))
     # Recorder: one frame's values, flushes included.
     values: dict = {}
-    for station, o, x in sim._pairs:
-        values.update(station.step(o.state, x.state, sim.dt))
+    for station, o, x in sim._pairs:          # (station, own vehicle index, target vehicle index)
+        values.update(station.step(sim.vehicles[o].state, sim.vehicles[x].state, sim.dt))
     with tempfile.TemporaryDirectory() as tmp:
         with Recorder(Path(tmp) / "log.h5", sim.channels(), frame_dt=sim.dt) as rec:
             def record():

@@ -25,6 +25,7 @@ from numba import njit
 from ..errors import DualdomeInputError, require_in_range, require_positive, require_rotation
 from ..frames import dcm_from_euler321
 from ..paper_tables import OFFSET_BETA
+from ..records import Field, Record
 from ..units import DEG, FOOT, INCH
 from .sphere import direction_from_azimuth_elevation_nb, load_projection_data, require_point_inside, screen_point_nb
 
@@ -221,3 +222,48 @@ class TargetProjectorGeometry:
         out[0] = screen_point_nb(self.mirror_centre, a, self.screen_radius)
         out[1] = screen_point_nb(self.mirror_centre, -a, self.screen_radius)
         return out
+
+
+# ----------------------------------------------------------------------------
+# The fixed geometry the per-frame kernels need, as one record
+# ----------------------------------------------------------------------------
+
+_XYZ = ("x", "y", "z")
+
+# Where the projectors and the target model's gimbal are mounted: set once per station, read by
+# the interface computing (aiming) and the hardware twin (tracing the light) alike.
+PROJECTORS = Record("projectors", [
+    Field("gimbal_centre", (3,), "m", "sphere", "where the four sky-Earth gimbal axes meet, from the sphere centre",
+          _XYZ),
+    Field("dcm_body_from_mount", (3, 3), "1", "", "passive DCM sky-Earth gimbal mount -> sphere (body) axes"),
+    Field("dcm_t_from_ned", (3, 3), "1", "", "passive DCM NED -> transparency axes (which axes stand for NED)"),
+    Field("mirror_centre", (3,), "m", "sphere", "target mirror point on both drive axes, from the sphere centre",
+          _XYZ),
+    Field("dcm_sphere_from_q", (3, 3), "1", "", "target mirror system's axes: columns x_Q, y_Q, a (passive DCM "
+          "Q -> sphere)"),
+    Field("dcm_k_from_model_mount", (3, 3), "1", "", "passive DCM target model gimbal mount -> camera axes"),
+])
+
+
+def projectors_record(sky_earth: SkyEarthGeometry, target: TargetProjectorGeometry,
+                      dcm_k_from_model_mount: np.ndarray) -> np.ndarray:
+    """The :data:`PROJECTORS` record (a one-element array) of one station.
+
+    Parameters
+    ----------
+    sky_earth : SkyEarthGeometry
+        The sky-Earth-sun projector's geometry.
+    target : TargetProjectorGeometry
+        The target projector's mirror system.
+    dcm_k_from_model_mount : ndarray
+        Passive DCM target model gimbal mount -> camera axes, shape (3, 3)
+        (:class:`dualdome.facility.lenses.TargetImageChain`).
+    """
+    buf = PROJECTORS.new()
+    buf["gimbal_centre"] = sky_earth.gimbal_centre
+    buf["dcm_body_from_mount"] = sky_earth.dcm_body_from_mount
+    buf["dcm_t_from_ned"] = sky_earth.dcm_t_from_ned
+    buf["mirror_centre"] = target.mirror_centre
+    buf["dcm_sphere_from_q"] = target.dcm_sphere_from_q
+    buf["dcm_k_from_model_mount"] = dcm_k_from_model_mount
+    return buf

@@ -35,6 +35,10 @@ TWIN_PARAMS = Record("twin_params", [
     Field("separation", (), "m", "", "sky-Earth hemisphere centres' separation"),
     Field("lens_to_mirror", (), "m", "", "target projector lens -> mirror distance"),
     Field("hw_dt", (), "s", "", "hardware integration step"),
+    Field("ideal_ad", (2, 2), "1", "", "the ideal lamp and mirror servos' exact state transition over a frame "
+          "(position, rate; ad[0, 1] in s, ad[1, 0] in 1/s)"),
+    Field("ideal_b0", (2,), "1", "", "their input matrix for the position command (b0[1] in 1/s)"),
+    Field("ideal_b1", (2,), "1", "", "their input matrix for the rate command (b1[0] in s)"),
     Field("substeps", (), "1", "", "hardware steps per frame", dtype="i8"),
 ])
 
@@ -71,29 +75,27 @@ TWIN = Record("twin_frame", TWIN_FIELDS)
 
 
 @njit(cache=True)
-def optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, eye, frame) -> None:
+def optics_frame_nb(ses, ideal_state, params, projectors, eye, frame) -> None:
     """The :data:`TWIN_FIELDS` of ``frame[0]`` from the hardware state and this frame's commands.
 
     ``ses``: the sky-Earth gimbals' state (:mod:`dualdome.hardware.ses_gimbals`, SI: rad,
     rad/s, N m); ``ideal_state``: (5, 2) positions and rates of the lamp (m) and mirror (rad)
     drives; ``frame``: a one-element record array holding those fields and the commands' (the
-    station's frame); ``params``: a :data:`TWIN_PARAMS` record array; ``gimbal_centre`` (m,
-    sphere axes), ``dcm_body_from_mount``, ``dcm_t_from_ned``, ``mirror_centre`` (m),
-    ``dcm_sphere_from_q``: the projectors' geometry (:mod:`dualdome.facility.projectors`).
+    station's frame); ``params``: a :data:`TWIN_PARAMS` record array; ``projectors``: a
+    :data:`dualdome.facility.projectors.PROJECTORS` record array (the projectors' mounts, m).
 
     The optics (:func:`dualdome.hardware.optics.projection_errors_nb`) trace the actual
     gimbal angles, lamp position and mirror angles toward this frame's line of sight, and
     see V0 and B from ``eye`` (m, sphere axes: where the buffet mechanism put the pilot's eye).
     """
-    f, par = frame[0], params[0]
+    f, par, mounts = frame[0], params[0], projectors[0]
     angles = ses[0:4].copy()
     lamp = ideal_state[0:3, 0].copy()
     mirror = ideal_state[3:5, 0].copy()
-    optics = projection_errors_nb(angles, lamp, mirror, f.los_ned.copy(), eye, gimbal_centre,
-                                  dcm_body_from_mount, dcm_t_from_ned, par.beta, par.transparency_radius,
-                                  par.separation, mirror_centre, dcm_sphere_from_q, par.lens_to_mirror,
-                                  par.screen_radius)
+    optics = projection_errors_nb(angles, lamp, mirror, f.los_ned.copy(), eye, mounts.gimbal_centre,
+                                  mounts.dcm_body_from_mount, mounts.dcm_t_from_ned, par.beta,
+                                  par.transparency_radius, par.separation, mounts.mirror_centre,
+                                  mounts.dcm_sphere_from_q, par.lens_to_mirror, par.screen_radius)
     for i in range(4):
         f.ses_angles[i] = ses[i]
         f.ses_rates[i] = ses[4 + i]
@@ -113,8 +115,7 @@ def optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount
 
 
 @njit(cache=True)
-def twin_frame_nb(start, ses, ses_params, ideal_state, ideal_ad, ideal_b0, ideal_b1, params, gimbal_centre,
-                  dcm_body_from_mount, dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, eye, frame) -> None:
+def twin_frame_nb(start, ses, ses_params, ideal_state, params, projectors, eye, frame) -> None:
     """One frame of the hardware twin with the servo models, then the optics, into ``frame[0]``.
 
     ``start``: the previous frame (a record array holding the interface's commands: they were
@@ -123,11 +124,9 @@ def twin_frame_nb(start, ses, ses_params, ideal_state, ideal_ad, ideal_b0, ideal
     mirror servos, (5, 2)) are advanced in place; ``eye`` (m, sphere axes) is the pilot's eye
     at the frame's end, seen from by the optics; ``frame``: this frame (its commands and line
     of sight already computed). ``ses_params``: the gimbal drives' parameter rows
-    (:mod:`dualdome.hardware.ses_gimbals`); ``ideal_ad``, ``ideal_b0``, ``ideal_b1``: the exact
-    discretisation of the ideal servos over a frame (:func:`dualdome.hardware.servo.ideal_discretization`);
-    ``params``: a :data:`TWIN_PARAMS` record array; ``gimbal_centre`` (m, sphere axes),
-    ``dcm_body_from_mount``, ``dcm_t_from_ned``, ``mirror_centre`` (m), ``dcm_sphere_from_q``:
-    the projectors' geometry (:mod:`dualdome.facility.projectors`).
+    (:mod:`dualdome.hardware.ses_gimbals`); ``params``: a :data:`TWIN_PARAMS` record array (with the
+    exact discretisation of the ideal servos over a frame, :func:`dualdome.hardware.servo.ideal_discretization`);
+    ``projectors``: a :data:`dualdome.facility.projectors.PROJECTORS` record array (the projectors' mounts, m).
     """
     s, par = start[0], params[0]
     commands = np.empty(8)
@@ -145,7 +144,6 @@ def twin_frame_nb(start, ses, ses_params, ideal_state, ideal_ad, ideal_b0, ideal
     for i in range(2):
         position[3 + i] = s.mirror_angles[i]
         rate[3 + i] = s.mirror_rates[i]
-    new_ideal = ideal_servo_step_nb(ideal_state, position, rate, ideal_ad, ideal_b0, ideal_b1)
+    new_ideal = ideal_servo_step_nb(ideal_state, position, rate, par.ideal_ad, par.ideal_b0, par.ideal_b1)
     ideal_state[:, :] = new_ideal
-    optics_frame_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                    mirror_centre, dcm_sphere_from_q, eye, frame)
+    optics_frame_nb(ses, ideal_state, params, projectors, eye, frame)

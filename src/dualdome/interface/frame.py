@@ -122,15 +122,14 @@ INTERFACE_FRAME = Record("interface_frame", COMMANDS)
 
 @njit(cache=True)
 def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                      other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                      mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, frame) -> bool:
+                      other_q, dt, memory, params, projectors, chain, frame) -> bool:
     """The station's interface computing for one frame: the :data:`COMMANDS` fields of ``frame[0]``.
 
     ``own_pos``, ``own_vel``, ``own_q``, ``own_omega``, ``own_omega_dot``, ``own_eye``,
     ``other_pos``, ``other_vel``, ``other_q``: the two aircraft's states (SI, as in
-    :func:`interface_frame_nb`); ``dt``: the frame step, s; ``gimbal_centre`` (m),
-    ``dcm_body_from_mount``, ``dcm_t_from_ned``, ``mirror_centre`` (m), ``dcm_sphere_from_q``,
-    ``dcm_k_from_model_mount``: the projectors' and the model gimbal's geometry.
+    :func:`interface_frame_nb`); ``dt``: the frame step, s; ``projectors``: a
+    :data:`dualdome.facility.projectors.PROJECTORS` record array (the projectors' and the model
+    gimbal's mounts: gimbal centre in m, DCMs dimensionless).
 
     ``frame``: a one-element record array holding the :data:`COMMANDS` fields (the station's
     frame does).
@@ -141,13 +140,13 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
     :data:`dualdome.interface.target.CHAIN` one. Returns False (and leaves the commands
     unset) when there is no line of sight: the geometry is in the frame for the caller's message.
     """
-    f, mem, par = frame[0], memory[0], params[0]
+    f, mem, par, mounts = frame[0], memory[0], params[0], projectors[0]
     alpha = mem.alpha + mem.alpha_dot * dt          # alpha integrated at the frame step
     mem.alpha = alpha
     ok, alpha_dot, los_dot = interface_frame_nb(
         own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel, other_q,
         alpha, mem.alpha_dot, dt, mem.phi, mem.psi, mem.has_inner != 0, par.law, par.gain, par.cone,
-        gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, par.beta, par.screen_radius,
+        mounts.gimbal_centre, mounts.dcm_body_from_mount, mounts.dcm_t_from_ned, par.beta, par.screen_radius,
         par.transparency_radius, par.separation, frame)
     if not ok:
         return False
@@ -160,8 +159,8 @@ def commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye
     mem.has_inner = 1
     target_commands_nb(f.los_body.copy(), los_dot, f.range, dcm_target_from_own_body_nb(frame), mem.azimuth,
                        mem.has_azimuth != 0, 0.0, False, mem.model_phi, mem.model_psi, mem.has_model != 0,
-                       mirror_centre, dcm_sphere_from_q, par.lens_to_mirror, par.screen_radius, chain,
-                       dcm_k_from_model_mount, frame)
+                       mounts.mirror_centre, mounts.dcm_sphere_from_q, par.lens_to_mirror, par.screen_radius, chain,
+                       mounts.dcm_k_from_model_mount, frame)
     mem.azimuth = f.mirror_angles[0]
     mem.has_azimuth = 1
     mem.model_phi = f.model_angles[1]

@@ -45,7 +45,7 @@ from numba import njit
 
 from ..errors import DualdomeInputError, NonFiniteError, require_in_range, require_positive
 from ..facility.lenses import TargetImageChain
-from ..facility.projectors import SkyEarthGeometry, TargetProjectorGeometry
+from ..facility.projectors import PROJECTORS, SkyEarthGeometry, TargetProjectorGeometry, projectors_record
 from ..frames import dcm_from_quat
 from ..geometry import GEOMETRY
 from ..gimbal.drive_laws import make_law
@@ -74,8 +74,8 @@ SERVO_SOURCE = "servo data file (data/ses_servos.toml)"
 # non-finite one names where it began.
 FRAME = Record("station_frame", COMMANDS + TWIN_FIELDS)
 # Globals, for the kernels: the records that travel as float64 words.
-FRAME_DTYPE, MEMORY_DTYPE, INTERFACE_PARAMS_DTYPE, CHAIN_DTYPE, TWIN_PARAMS_DTYPE = (
-    r.dtype for r in (FRAME, MEMORY, INTERFACE_PARAMS, CHAIN, TWIN_PARAMS))
+FRAME_DTYPE, MEMORY_DTYPE, INTERFACE_PARAMS_DTYPE, PROJECTORS_DTYPE, CHAIN_DTYPE, TWIN_PARAMS_DTYPE = (
+    r.dtype for r in (FRAME, MEMORY, INTERFACE_PARAMS, PROJECTORS, CHAIN, TWIN_PARAMS))
 FRAME_FLOAT_WORDS = FRAME.float_words
 
 # What station_frame_nb returns besides the index of the first non-finite float word of the frame.
@@ -85,98 +85,44 @@ FRAME_NO_LINE_OF_SIGHT = -2
 
 @njit(cache=True)
 def station_commands_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                        other_q, dt, memory, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                        mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, words) -> bool:
+                        other_q, dt, memory, params, projectors, chain, words) -> bool:
     """:func:`dualdome.interface.frame.commands_frame_nb` on records given as their float64 words.
 
-    ``memory``, ``params``, ``chain``, ``words``: the words of the :data:`MEMORY`,
-    :data:`INTERFACE_PARAMS`, :data:`CHAIN` and :data:`FRAME` records. (Records travel from
-    Python as plain words that the kernels view as the records: numpy takes microseconds to
-    make a many-field record array, numba's dispatch of a record array costs more than of a
-    plain one, and a view costs numba nothing.) Returns False when there is no line of sight.
-
-    Parameters
-    ----------
-    own_pos, other_pos : ndarray
-        ECEF positions of the own and the other aircraft's CG (WGS-84), m, shape (3,).
-    own_vel, other_vel : ndarray
-        Their velocities relative to the Earth, ECEF components, m/s, shape (3,).
-    own_q, other_q : ndarray
-        Their attitudes: scalar-first quaternions of ``dcm_body_from_ned`` (each relative to its
-        own local NED), shape (4,).
-    own_omega : ndarray
-        Own body rates relative to the local NED, body axes, rad/s, shape (3,).
-    own_omega_dot : ndarray
-        Own body angular accelerations, body axes, rad/s^2, shape (3,).
-    own_eye : ndarray
-        Own pilot's eye point from the CG, body axes, m, shape (3,).
-    dt : float
-        The frame step, s (0 at the first frame: alpha does not move).
-    gimbal_centre : ndarray
-        Where the sky-Earth gimbal axes meet, m, sphere axes, shape (3,).
-    dcm_body_from_mount : ndarray
-        Passive DCM sky-Earth gimbal mount -> sphere (body) axes, shape (3, 3).
-    dcm_t_from_ned : ndarray
-        Passive DCM NED -> transparency axes, shape (3, 3).
-    mirror_centre : ndarray
-        The target mirror point on both drive axes, m, sphere axes, shape (3,).
-    dcm_sphere_from_q : ndarray
-        The target mirror system's axes (columns x_Q, y_Q, a), a passive DCM Q -> sphere, shape (3, 3).
-    dcm_k_from_model_mount : ndarray
-        Passive DCM model gimbal mount -> camera axes, shape (3, 3).
+    ``own_pos``, ``own_vel``, ``own_q``, ``own_omega``, ``own_omega_dot``, ``own_eye``, ``other_pos``,
+    ``other_vel``, ``other_q``: the two vehicles' states in SI (m, m/s, quaternion, rad/s, rad/s^2, m;
+    frames as in :func:`station_frame_nb`); ``dt``: the frame step, s. ``memory``, ``params``,
+    ``projectors``, ``chain``, ``words``: the words of the :data:`MEMORY`, :data:`INTERFACE_PARAMS`,
+    :data:`PROJECTORS`, :data:`CHAIN` and :data:`FRAME` records. (Records travel from Python as plain words that
+    the kernels view as the records: numpy takes microseconds to make a many-field record array,
+    numba's dispatch of a record array costs more than of a plain one, and a view costs numba nothing.)
     """
     return commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                              other_q, dt, memory.view(MEMORY_DTYPE), params.view(INTERFACE_PARAMS_DTYPE),
-                             gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre, dcm_sphere_from_q,
-                             chain.view(CHAIN_DTYPE), dcm_k_from_model_mount, words.view(FRAME_DTYPE))
+                             projectors.view(PROJECTORS_DTYPE), chain.view(CHAIN_DTYPE), words.view(FRAME_DTYPE))
 
 
 @njit(cache=True)
-def station_optics_nb(ses, ideal_state, params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                      mirror_centre, dcm_sphere_from_q, eye, words) -> None:
-    """:func:`dualdome.hardware.twin.optics_frame_nb`; ``params``, ``words``: the words of the
-    :data:`TWIN_PARAMS` and :data:`FRAME` records.
+def station_optics_nb(ses, ideal_state, params, projectors, eye, words) -> None:
+    """:func:`dualdome.hardware.twin.optics_frame_nb` on records given as their float64 words.
 
-    Parameters
-    ----------
-    ses : ndarray
-        The sky-Earth gimbals' ``STATE_SIZE`` state (:mod:`dualdome.hardware.ses_gimbals`; rad,
-        rad/s, N m).
-    ideal_state : ndarray
-        Positions and rates of the lamp (3, m and m/s) and mirror (2, rad and rad/s) drives,
-        shape (5, 2).
-    gimbal_centre : ndarray
-        Where the sky-Earth gimbal axes meet, m, sphere axes, shape (3,).
-    dcm_body_from_mount : ndarray
-        Passive DCM sky-Earth gimbal mount -> sphere (body) axes, shape (3, 3).
-    dcm_t_from_ned : ndarray
-        Passive DCM NED -> transparency axes, shape (3, 3).
-    mirror_centre : ndarray
-        The target mirror point on both drive axes, m, sphere axes, shape (3,).
-    dcm_sphere_from_q : ndarray
-        The target mirror system's axes (columns x_Q, y_Q, a), a passive DCM Q -> sphere, shape (3, 3).
-    eye : ndarray
-        The pilot's eye, m, sphere axes, from the sphere centre, shape (3,).
+    ``ses``: the sky-Earth gimbals' state (:mod:`dualdome.hardware.ses_gimbals`); ``ideal_state``:
+    (5, 2) positions (m, rad) and rates of the lamp and mirror drives; ``params``, ``projectors``,
+    ``words``: the words of the :data:`TWIN_PARAMS`, :data:`PROJECTORS` and :data:`FRAME` records;
+    ``eye``: the pilot's eye, m, sphere axes.
     """
-    optics_frame_nb(ses, ideal_state, params.view(TWIN_PARAMS_DTYPE), gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre,
-                    dcm_sphere_from_q, eye, words.view(FRAME_DTYPE))
+    optics_frame_nb(ses, ideal_state, params.view(TWIN_PARAMS_DTYPE), projectors.view(PROJECTORS_DTYPE), eye,
+                    words.view(FRAME_DTYPE))
 
 
 @njit(cache=True)
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                     other_q, dt, memory, interface_params, gimbal_centre, dcm_body_from_mount, dcm_t_from_ned,
-                     mirror_centre, dcm_sphere_from_q, chain, dcm_k_from_model_mount, ses, ses_params,
-                     ideal_state, ideal_ad, ideal_b0, ideal_b1, twin_params, start, eye, words) -> int:
+                     other_q, dt, memory, interface_params, projectors, chain, ses, ses_params, ideal_state,
+                     twin_params, start, eye, words) -> int:
     """One whole frame with the hardware servo models: the interface's commands, then the twin.
 
-    ``words`` are the float64 words of the :data:`FRAME` record to fill; ``start`` those of
-    the previous frame; ``memory``, ``interface_params``, ``chain``, ``twin_params`` those of
-    the :data:`MEMORY`, :data:`INTERFACE_PARAMS`, :data:`CHAIN` and :data:`TWIN_PARAMS` records (its commands drive the twin over this frame,
-    :func:`dualdome.hardware.twin.twin_frame_nb`); ``ses`` and ``ideal_state`` are advanced in
-    place; ``eye`` (m, sphere axes) is the pilot's eye at the frame's end. Returns
-    ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the geometry and alpha moved); or
-    the index of the first non-finite word (one isfinite pass over commands, geometry,
-    hardware state and optics).
+    Returns ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the geometry and alpha moved); or
+    the index of the first non-finite word (one isfinite pass over commands, geometry, hardware
+    state and optics).
 
     Parameters
     ----------
@@ -195,34 +141,32 @@ def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye,
         Own pilot's eye point from the CG, body axes, m, shape (3,).
     dt : float
         The frame step, s (0 at the first frame: alpha does not move).
-    gimbal_centre : ndarray
-        Where the sky-Earth gimbal axes meet, m, sphere axes, shape (3,).
-    dcm_body_from_mount : ndarray
-        Passive DCM sky-Earth gimbal mount -> sphere (body) axes, shape (3, 3).
-    dcm_t_from_ned : ndarray
-        Passive DCM NED -> transparency axes, shape (3, 3).
-    mirror_centre : ndarray
-        The target mirror point on both drive axes, m, sphere axes, shape (3,).
-    dcm_sphere_from_q : ndarray
-        The target mirror system's axes (columns x_Q, y_Q, a), a passive DCM Q -> sphere, shape (3, 3).
-    dcm_k_from_model_mount : ndarray
-        Passive DCM model gimbal mount -> camera axes, shape (3, 3).
+    memory, interface_params, projectors, chain, twin_params : ndarray
+        The float64 words of the station's :data:`MEMORY` (updated), :data:`INTERFACE_PARAMS`,
+        :data:`PROJECTORS`, :data:`CHAIN` and :data:`TWIN_PARAMS` records (SI, as declared).
+    ses : ndarray
+        The sky-Earth gimbals' state (:mod:`dualdome.hardware.ses_gimbals`), advanced in place.
     ses_params : ndarray
         The sky-Earth gimbals' plain ``params`` array (:mod:`dualdome.hardware.ses_gimbals`).
-    ideal_ad, ideal_b0, ideal_b1 : ndarray
-        Exact discretization of the ideal lamp and mirror servos over a frame, shapes (2, 2),
-        (2,), (2,) (:func:`dualdome.hardware.servo.ideal_discretization`).
+    ideal_state : ndarray
+        (5, 2) positions (m, rad) and rates of the lamp and mirror drives, advanced in place.
+    start : ndarray
+        The previous frame's :data:`FRAME` words: its commands drive the twin over this frame
+        (:func:`dualdome.hardware.twin.twin_frame_nb`).
+    eye : ndarray
+        The pilot's eye at the frame's end, m, sphere axes.
+    words : ndarray
+        The float64 words of the :data:`FRAME` record to fill.
     """
     frame = words.view(FRAME_DTYPE)
+    mounts = projectors.view(PROJECTORS_DTYPE)
     if not commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos,
                              other_vel, other_q, dt, memory.view(MEMORY_DTYPE),
-                             interface_params.view(INTERFACE_PARAMS_DTYPE), gimbal_centre, dcm_body_from_mount,
-                             dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, chain.view(CHAIN_DTYPE),
-                             dcm_k_from_model_mount, frame):
+                             interface_params.view(INTERFACE_PARAMS_DTYPE), mounts, chain.view(CHAIN_DTYPE),
+                             frame):
         return FRAME_NO_LINE_OF_SIGHT
-    twin_frame_nb(start.view(FRAME_DTYPE), ses, ses_params, ideal_state, ideal_ad, ideal_b0, ideal_b1,
-                  twin_params.view(TWIN_PARAMS_DTYPE),
-                  gimbal_centre, dcm_body_from_mount, dcm_t_from_ned, mirror_centre, dcm_sphere_from_q, eye, frame)
+    twin_frame_nb(start.view(FRAME_DTYPE), ses, ses_params, ideal_state, twin_params.view(TWIN_PARAMS_DTYPE),
+                  mounts, eye, frame)
     return first_nonfinite_nb(words, FRAME_FLOAT_WORDS)
 
 
@@ -304,7 +248,10 @@ class DomeStation:
                   "separation": g.separation, "lens_to_mirror": tg.lens_to_mirror}
         self._par = _record_of(INTERFACE_PARAMS, law=self.law.code, gain=self.law.gain, cone=self.law.cone,
                                **shared)
-        self._twin_par = _record_of(TWIN_PARAMS, hw_dt=self.hw_dt, substeps=self.substeps, **shared)
+        ad, b0, b1 = self._ideal
+        self._twin_par = _record_of(TWIN_PARAMS, hw_dt=self.hw_dt, substeps=self.substeps, ideal_ad=ad,
+                                    ideal_b0=b0, ideal_b1=b1, **shared)
+        self._projectors = projectors_record(g, tg, self.target_interface.chain.dcm_k_from_model_mount)
         self._mem = MEMORY.new()
         self._read_frame = FRAME.reader(name)
         self._read_cockpit = COCKPIT.reader(name)
@@ -358,13 +305,11 @@ class DomeStation:
         words = self._commands(own, other, 0.0)
         self._ses = np.zeros(self._state_size)
         self._ideal_state = np.empty((5, 2))
-        g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
         # The arguments of station_frame_nb that stay the same object every frame (the
         # arrays are updated in place), bound once.
-        self._frame_args = (mem.view(np.float64), self._par.view(np.float64), g.gimbal_centre,
-                            g.dcm_body_from_mount, g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
-                            ti.chain_record.view(np.float64), ti.chain.dcm_k_from_model_mount, self._ses,
-                            self._params, self._ideal_state, *self._ideal, self._twin_par.view(np.float64))
+        self._frame_args = (mem.view(np.float64), self._par.view(np.float64), self._projectors.view(np.float64),
+                            self.target_interface.chain_record.view(np.float64), self._ses, self._params,
+                            self._ideal_state, self._twin_par.view(np.float64))
         self._hardware_on_commands(words)
         self._check_finite(first_nonfinite_nb(words, FRAME.float_words), own)
         return self._finish(words, own)
@@ -415,14 +360,12 @@ class DomeStation:
 
     def _commands(self, own: VehicleState, other: VehicleState, dt: float) -> np.ndarray:
         """Interface computing for the state ``own`` (seeing ``other``): a fresh frame (its float64 words)."""
-        g, tg, ti = self.ses_geometry, self.target_geometry, self.target_interface
         words = np.empty(FRAME.words)
         if not station_commands_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
-                                 own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
-                                 other.quat_body_from_ned, dt, self._mem.view(np.float64),
-                                 self._par.view(np.float64), g.gimbal_centre, g.dcm_body_from_mount,
-                                 g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q,
-                                 ti.chain_record.view(np.float64), ti.chain.dcm_k_from_model_mount, words):
+                                   own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
+                                   other.quat_body_from_ned, dt, self._mem.view(np.float64),
+                                   self._par.view(np.float64), self._projectors.view(np.float64),
+                                   self.target_interface.chain_record.view(np.float64), words):
             self._no_line_of_sight(own, other, words)
         return words
 
@@ -451,9 +394,8 @@ class DomeStation:
         if self.perfect:
             s[8:12] = inverse_dynamics_nb(s[0:4].copy(), s[4:8].copy(), s[12:16].copy(), self._inertias,
                                           self.beta)
-        g, tg = self.ses_geometry, self.target_geometry
-        station_optics_nb(s, ideal, self._twin_par.view(np.float64), g.gimbal_centre, g.dcm_body_from_mount,
-                        g.dcm_t_from_ned, tg.mirror_centre, tg.dcm_sphere_from_q, self._eye, words)
+        station_optics_nb(s, ideal, self._twin_par.view(np.float64), self._projectors.view(np.float64), self._eye,
+                          words)
 
     def _finish(self, words: np.ndarray, own: VehicleState) -> dict:
         """Keep the frame for the next frame's hardware; step the cockpit; the values by channel path."""
