@@ -78,6 +78,30 @@ def calibrated_airspeed_nb(mach: float, altitude: float) -> float:
     return 0.5 * (lo + hi) * A0
 
 
+# The altimeter's range of the standard atmosphere the airspeed indicator reads (m): outside it
+# the static pressure is that of the nearest bound, so the indicator stays finite.
+_ALTITUDE_MIN, _ALTITUDE_MAX = -1000.0, 32000.0
+
+
+@njit(cache=True)
+def airspeed_indicator_nb(mach: float, altitude: float) -> float:
+    """Airspeed indicator: calibrated airspeed, m/s.
+
+    ``mach``: flight Mach number (dimensionless); ``altitude``: height above mean sea level, m,
+    clamped to [-1000, 32000] m before the standard atmosphere gives the static pressure.
+    """
+    return calibrated_airspeed_nb(mach, min(max(altitude, _ALTITUDE_MIN), _ALTITUDE_MAX))
+
+
+@njit(cache=True)
+def heading_indicator_nb(q: np.ndarray) -> float:
+    """Heading indicator: true heading, rad in [0, 2 pi), the 3-2-1 azimuth of the attitude.
+
+    ``q``: quaternion_body_from_ned (scalar first, unit; dimensionless), a float64 (4,) array.
+    """
+    return euler321_from_dcm(dcm_from_quat(q))[2] % TWO_PI
+
+
 @dataclass
 class FlightInstruments:
     """Readings of the cockpit's flight instruments (SI; the g meter in g).
@@ -111,29 +135,61 @@ class FlightInstruments:
 
 
 def flight_instruments(state) -> FlightInstruments:
-    """Instrument readings for one :class:`~dualdome.vehicle.state.VehicleState`."""
-    altitude = min(max(state.altitude, -1000.0), 32000.0)
-    heading = float(euler321_from_dcm(dcm_from_quat(np.asarray(state.quat_body_from_ned, dtype=float)))[2])
+    """Instrument readings for one aircraft state.
+
+    Parameters
+    ----------
+    state : VehicleState
+        The aircraft (:class:`~dualdome.vehicle.state.VehicleState`: SI, attitude as
+        quaternion_body_from_ned); airspeed and heading through the frame kernel's own
+        :func:`airspeed_indicator_nb` and :func:`heading_indicator_nb`.
+    """
+    q = np.ascontiguousarray(state.quat_body_from_ned, dtype=float)
+    if q.shape != (4,) or not np.all(np.isfinite(q)):
+        raise DualdomeInputError(f"quat_body_from_ned: must be 4 finite numbers, got {state.quat_body_from_ned!r}")
     return FlightInstruments(
-        calibrated_airspeed=float(calibrated_airspeed_nb(state.mach, altitude)),
+        calibrated_airspeed=float(airspeed_indicator_nb(state.mach, state.altitude)),
         true_airspeed=state.true_airspeed, mach=state.mach, altitude=state.altitude,
-        rate_of_climb=state.rate_of_climb, heading=heading % TWO_PI,
+        rate_of_climb=state.rate_of_climb, heading=float(heading_indicator_nb(q)),
         load_factor=state.load_factor_normal, angle_of_attack=state.angle_of_attack)
+
+
+@njit(cache=True)
+def g_meter_nb(load_factor: float, g_min: float, g_max: float, out: np.ndarray) -> None:
+    """The g meter's reading and memory pointers into ``out[0:3]`` (reading, minimum, maximum), g.
+
+    ``load_factor``: normal load factor, g (body z, +1 in level flight); ``g_min``, ``g_max``:
+    the memory pointers before this frame, g.
+    """
+    out[0] = load_factor
+    out[1] = min(g_min, load_factor)
+    out[2] = max(g_max, load_factor)
 
 
 @dataclass
 class GMeter:
-    """Accelerometer (g meter) with the maximum and minimum memory pointers a pilot resets."""
+    """Accelerometer (g meter) with the maximum and minimum memory pointers a pilot resets.
+
+    Attributes
+    ----------
+    maximum, minimum : float
+        Memory pointers, g: the largest and smallest reading since the last :meth:`reset`.
+    reading : float
+        The present reading, g (normal load factor, +1 in level flight).
+    """
 
     maximum: float = 1.0
     minimum: float = 1.0
     reading: float = 1.0
 
     def update(self, load_factor: float) -> float:
-        """Show ``load_factor`` (g) and move the memory pointers; return the reading."""
-        self.reading = float(load_factor)
-        self.maximum = max(self.maximum, self.reading)
-        self.minimum = min(self.minimum, self.reading)
+        """Show ``load_factor`` (normal load factor, g) and move the memory pointers; return the reading, g.
+
+        Through :func:`g_meter_nb`, the frame kernel's g meter.
+        """
+        out = np.empty(3)
+        g_meter_nb(float(load_factor), self.minimum, self.maximum, out)
+        self.reading, self.minimum, self.maximum = float(out[0]), float(out[1]), float(out[2])
         return self.reading
 
     def reset(self) -> None:
@@ -242,8 +298,32 @@ def _cascade_nb(b: np.ndarray, a: np.ndarray, z: np.ndarray, x: float) -> float:
 
 
 @njit(cache=True)
-def _buffet_sample_nb(noise: float, amplitude: float, b: np.ndarray, a: np.ndarray, z: np.ndarray,
-                      limit: float) -> float:
+def buffet_severity_nb(angle_of_attack: float, mach: float, boundary_mach: np.ndarray,
+                       boundary_alpha: np.ndarray, heavy_delta: float) -> float:
+    """Buffet severity (dimensionless, 0..1): 0 below the onset boundary, rising linearly to 1 at
+    ``heavy_delta`` beyond it.
+
+    ``angle_of_attack``: rad (its magnitude counts); ``mach``: Mach number, clamped to the table;
+    ``boundary_mach`` (Mach numbers, increasing) and ``boundary_alpha`` (onset angle of attack,
+    rad): the onset table, interpolated linearly; ``heavy_delta``: heavy-buffet margin, rad.
+    """
+    onset = np.interp(mach, boundary_mach, boundary_alpha)
+    s = (abs(angle_of_attack) - onset) / heavy_delta
+    return 0.0 if s <= 0.0 else (1.0 if s >= 1.0 else s)
+
+
+@njit(cache=True)
+def buffet_sample_nb(noise: float, severity: float, limit: float, peak_factor: float, filter_gain: float,
+                     b: np.ndarray, a: np.ndarray, z: np.ndarray) -> float:
+    """One buffet acceleration command, m/s^2, within +-``limit``; the filter state ``z`` is advanced.
+
+    ``noise``: this frame's unit white-noise sample (dimensionless); ``severity``: 0..1
+    (dimensionless); ``limit``: the servo's acceleration limit, m/s^2, also the full-severity
+    peak; ``peak_factor``: peak / RMS ratio of the full-severity command; ``filter_gain``: the
+    dimensionless gain giving the filter unit RMS for unit noise; ``b``, ``a``, ``z``: the
+    filter's (n, 3) biquad coefficients (dimensionless, for the frame time) and (n, 2) states.
+    """
+    amplitude = severity * limit / peak_factor * filter_gain
     return min(max(amplitude * _cascade_nb(b, a, z, noise), -limit), limit)
 
 
@@ -285,11 +365,12 @@ class BuffetBoundary:
     heavy_delta: float
 
     def severity(self, angle_of_attack: float, mach: float) -> float:
-        """0 below onset, rising linearly to 1 at ``heavy_delta`` beyond it (|alpha|, Mach clamped
-        to the table)."""
-        onset = float(np.interp(mach, self.mach, self.onset_alpha))
-        s = (abs(angle_of_attack) - onset) / self.heavy_delta
-        return 0.0 if s <= 0.0 else (1.0 if s >= 1.0 else s)
+        """Buffet severity, dimensionless 0..1 (:func:`buffet_severity_nb`, the frame kernel's).
+
+        ``angle_of_attack``: rad (its magnitude counts); ``mach``: Mach number, clamped to the table.
+        """
+        return float(buffet_severity_nb(float(angle_of_attack), float(mach), self.mach, self.onset_alpha,
+                                        self.heavy_delta))
 
 
 class BuffetModel:
@@ -348,9 +429,8 @@ class BuffetModel:
     def step(self, angle_of_attack: float, mach: float) -> float:
         """Advance one frame; return the buffet acceleration command (m/s^2, within +-max_accel)."""
         self.severity = self.boundary.severity(angle_of_attack, mach)
-        amplitude = self.severity * self.max_accel / self.peak_factor * self.filter_gain
-        return float(_buffet_sample_nb(self.next_noise(), amplitude, self.filter_b, self.filter_a,
-                                       self.filter_state, self.max_accel))
+        return float(buffet_sample_nb(self.next_noise(), self.severity, self.max_accel, self.peak_factor,
+                                      self.filter_gain, self.filter_b, self.filter_a, self.filter_state))
 
     def next_noise(self) -> float:
         """The next unit white-noise sample of the seeded sequence.
@@ -378,6 +458,17 @@ _NOISE_BLOCK = 256     # noise samples drawn at a time
 # ----------------------------------------------------------------------------
 
 
+@njit(cache=True)
+def gsuit_pressure_nb(load_factor: float, onset_g: float, slope_pa_per_g: float, max_pa: float) -> float:
+    """Suit pressure command, Pa (gauge): ``clip(slope_pa_per_g (load_factor - onset_g), 0, max_pa)``.
+
+    ``load_factor``: normal load factor, g; ``onset_g``: the valve's onset, g; ``slope_pa_per_g``:
+    Pa per g beyond onset; ``max_pa``: the relief pressure, Pa.
+    """
+    p = slope_pa_per_g * (load_factor - onset_g)
+    return 0.0 if p <= 0.0 else min(p, max_pa)
+
+
 @dataclass
 class GSuitValve:
     """Anti-g valve schedule: suit pressure (Pa, gauge) from normal load factor (g).
@@ -403,8 +494,7 @@ class GSuitValve:
         """Suit pressure command, Pa (gauge)."""
         if not math.isfinite(load_factor_normal):
             raise DualdomeInputError(f"load_factor_normal: must be finite, got {load_factor_normal!r}")
-        p = self.slope_pa_per_g * (load_factor_normal - self.onset_g)
-        return 0.0 if p <= 0.0 else min(p, self.max_pa)
+        return float(gsuit_pressure_nb(float(load_factor_normal), self.onset_g, self.slope_pa_per_g, self.max_pa))
 
 
 # ----------------------------------------------------------------------------
@@ -497,24 +587,17 @@ def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_
         out.status = 2.0
         return
     out.status = 0.0
-    # Instruments (flight_instruments).
-    out.calibrated_airspeed = calibrated_airspeed_nb(inputs.mach, min(max(inputs.altitude, -1000.0), 32000.0))
-    out.heading = euler321_from_dcm(dcm_from_quat(q))[2] % TWO_PI
-    # g meter (GMeter.update).
-    out.g_meter[0] = n_z
-    out.g_meter[1] = min(inputs.g_min, n_z)
-    out.g_meter[2] = max(inputs.g_max, n_z)
+    # Each drive through the kernel its class calls.
+    out.calibrated_airspeed = airspeed_indicator_nb(inputs.mach, inputs.altitude)
+    out.heading = heading_indicator_nb(q)
+    g_meter_nb(n_z, inputs.g_min, inputs.g_max, out.g_meter)
     attitude_indicator_nb(q, ai_prev, has_ai_prev, out.attitude_indicator)
-    # Buffet (BuffetBoundary.severity, BuffetModel.step).
-    onset = np.interp(inputs.mach, boundary_mach, boundary_alpha)
-    sev = (abs(inputs.angle_of_attack) - onset) / params.heavy_delta
-    sev = 0.0 if sev <= 0.0 else (1.0 if sev >= 1.0 else sev)
+    sev = buffet_severity_nb(inputs.angle_of_attack, inputs.mach, boundary_mach, boundary_alpha,
+                             params.heavy_delta)
     out.buffet[0] = sev
-    out.buffet[1] = _buffet_sample_nb(inputs.noise, sev * params.buffet_limit / params.peak_factor
-                                      * params.filter_gain, buffet_b, buffet_a, buffet_z, params.buffet_limit)
-    # g suit (GSuitValve.pressure).
-    p = params.gsuit_slope * (n_z - params.gsuit_onset)
-    out.gsuit_pressure = 0.0 if p <= 0.0 else min(p, params.gsuit_max)
+    out.buffet[1] = buffet_sample_nb(inputs.noise, sev, params.buffet_limit, params.peak_factor,
+                                     params.filter_gain, buffet_b, buffet_a, buffet_z)
+    out.gsuit_pressure = gsuit_pressure_nb(n_z, params.gsuit_onset, params.gsuit_slope, params.gsuit_max)
 
 
 @dataclass
