@@ -49,7 +49,6 @@ NOT_YET_CHECKED = (
     "dualdome.hardware.buffet_motion",
     "dualdome.hardware.optics",
     "dualdome.hardware.ses_gimbals",
-    "dualdome.interface.cockpit",
     "dualdome.interface.sky_earth",
     "dualdome.interface.target",
     "dualdome.sim.channels",

@@ -48,7 +48,10 @@ TWO_PI = 2.0 * math.pi
 
 @njit(cache=True)
 def impact_pressure_nb(mach: float, static_pressure: float) -> float:
-    """Pitot impact pressure q_c (Pa): isentropic below Mach 1, Rayleigh pitot formula above."""
+    """Pitot impact pressure q_c (Pa): isentropic below Mach 1, Rayleigh pitot formula above.
+
+    ``mach``: flight Mach number (dimensionless); ``static_pressure``: ambient static pressure, Pa.
+    """
     if mach <= 1.0:
         return static_pressure * ((1.0 + 0.2 * mach * mach) ** 3.5 - 1.0)
     m2 = mach * mach
@@ -60,7 +63,11 @@ _QC_SONIC_P0 = P0 * (1.2 ** 3.5 - 1.0)     # Pa, sea-level impact pressure at Ma
 
 @njit(cache=True)
 def calibrated_airspeed_nb(mach: float, altitude: float) -> float:
-    """Calibrated airspeed (m/s): the sea-level speed whose pitot impact pressure equals this one."""
+    """Calibrated airspeed (m/s): the sea-level speed whose pitot impact pressure equals this one.
+
+    ``mach``: flight Mach number (dimensionless); ``altitude``: height above mean sea level, m
+    (standard atmosphere).
+    """
     static = atmosphere_nb(altitude)[1]
     qc = impact_pressure_nb(mach, static)
     if qc <= _QC_SONIC_P0:
@@ -97,7 +104,7 @@ def airspeed_indicator_nb(mach: float, altitude: float) -> float:
 def heading_indicator_nb(q: np.ndarray) -> float:
     """Heading indicator: true heading, rad in [0, 2 pi), the 3-2-1 azimuth of the attitude.
 
-    ``q``: quaternion_body_from_ned (scalar first, unit; dimensionless), a float64 (4,) array.
+    ``q``: the attitude quaternion (body from NED, scalar first, unit), a float64 (4,) array.
     """
     return euler321_from_dcm(dcm_from_quat(q))[2] % TWO_PI
 
@@ -112,6 +119,7 @@ class FlightInstruments:
         m/s (the airspeed indicator shows calibrated airspeed; standard atmosphere, no
         position error).
     mach : float
+        Machmeter, Mach number (dimensionless).
     altitude : float
         Altimeter, m (standard atmosphere: pressure altitude = geometric altitude).
     rate_of_climb : float
@@ -158,8 +166,14 @@ def flight_instruments(state) -> FlightInstruments:
 def g_meter_nb(load_factor: float, g_min: float, g_max: float, out: np.ndarray) -> None:
     """The g meter's reading and memory pointers into ``out[0:3]`` (reading, minimum, maximum), g.
 
-    ``load_factor``: normal load factor, g (body z, +1 in level flight); ``g_min``, ``g_max``:
-    the memory pointers before this frame, g.
+    Parameters
+    ----------
+    load_factor : float
+        Normal load factor, g (+1 in level flight).
+    g_min, g_max : float
+        The memory pointers before this frame, g.
+    out : ndarray
+        (3,) float64, g: written (reading, minimum, maximum).
     """
     out[0] = load_factor
     out[1] = min(g_min, load_factor)
@@ -212,8 +226,19 @@ def _nearest_turn_nb(angle: float, reference: float) -> float:
 def attitude_indicator_nb(q: np.ndarray, prev: np.ndarray, has_prev: bool, out: np.ndarray) -> None:
     """Write the indicator's gimbal angles (roll, pitch, azimuth), rad, into ``out[0:3]``.
 
-    ``q``: finite quaternion_body_from_ned (normalized here); ``prev``: last frame's angles
-    (ignored unless ``has_prev``). The arithmetic of :meth:`AttitudeIndicator.update`.
+    The arithmetic of :meth:`AttitudeIndicator.update` and of the frame kernel.
+
+    Parameters
+    ----------
+    q : ndarray
+        (4,) float64 attitude quaternion, body from NED, scalar first (dimensionless, finite;
+        normalized here).
+    prev : ndarray
+        (3,) float64, rad: last frame's gimbal angles (roll, pitch, azimuth), unwrapped.
+    has_prev : bool
+        Whether ``prev`` holds a last frame; if not, the principal 3-2-1 solution is written.
+    out : ndarray
+        (3,) float64, rad: written (roll, pitch, azimuth).
     """
     n = math.sqrt(np.dot(q, q))     # as np.linalg.norm (BLAS dot), so the angles match it bit for bit
     e = euler321_from_dcm(dcm_from_quat(q / n))
@@ -263,7 +288,8 @@ class AttitudeIndicator:
         self.angles = None
 
     def update(self, quat_body_from_ned) -> np.ndarray:
-        """Gimbal angles (roll, pitch, azimuth), rad, for the attitude ``quat_body_from_ned``."""
+        """Gimbal angles (roll, pitch, azimuth), rad, for the attitude ``quat_body_from_ned``
+        (a quaternion, scalar first, 4 finite numbers), through :func:`attitude_indicator_nb`."""
         q = np.ascontiguousarray(quat_body_from_ned, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)):
             raise DualdomeInputError(f"quat_body_from_ned: must be 4 finite numbers, got {quat_body_from_ned!r}")
@@ -286,7 +312,8 @@ _NO_PREV = np.zeros(3)
 def _cascade_nb(b: np.ndarray, a: np.ndarray, z: np.ndarray, x: float) -> float:
     """One sample through biquad sections in series (transposed direct form II, a[:, 0] = 1).
 
-    ``b``, ``a``: (n, 3) coefficients; ``z``: (n, 2) states, updated.
+    ``b``, ``a``: (n, 3) coefficients (dimensionless); ``z``: (n, 2) states, updated, in the
+    units of ``x``, the input sample.
     """
     y = x
     for i in range(b.shape[0]):
@@ -358,7 +385,17 @@ def _unit_noise_gain(b: np.ndarray, a: np.ndarray, n: int = 4000) -> float:
 
 @dataclass
 class BuffetBoundary:
-    """Buffet-onset boundary: onset angle of attack against Mach, and the heavy-buffet margin (rad)."""
+    """Buffet-onset boundary: onset angle of attack against Mach, and the heavy-buffet margin.
+
+    Attributes
+    ----------
+    mach : ndarray
+        Mach numbers of the table (dimensionless, increasing).
+    onset_alpha : ndarray
+        Buffet-onset angle of attack at each of them, rad.
+    heavy_delta : float
+        Heavy-buffet margin: angle of attack beyond onset where severity reaches 1, rad.
+    """
 
     mach: np.ndarray
     onset_alpha: np.ndarray
@@ -387,7 +424,7 @@ class BuffetModel:
     dt : float
         Frame time, s (at most 1/40 s, so 20 Hz is below the Nyquist frequency).
     seed : int
-        Seed of the noise.
+        Seed of the noise (dimensionless).
     config : dict, optional
         Contents of ``data/buffet.toml`` (that file by default).
     """
@@ -427,7 +464,11 @@ class BuffetModel:
         self.severity = 0.0
 
     def step(self, angle_of_attack: float, mach: float) -> float:
-        """Advance one frame; return the buffet acceleration command (m/s^2, within +-max_accel)."""
+        """Advance one frame; return the buffet acceleration command (m/s^2, within +-max_accel).
+
+        ``angle_of_attack``: rad; ``mach``: Mach number. Through :func:`buffet_severity_nb` and
+        :func:`buffet_sample_nb`, the frame kernel's.
+        """
         self.severity = self.boundary.severity(angle_of_attack, mach)
         return float(buffet_sample_nb(self.next_noise(), self.severity, self.max_accel, self.peak_factor,
                                       self.filter_gain, self.filter_b, self.filter_a, self.filter_state))
@@ -475,6 +516,15 @@ class GSuitValve:
 
     ``p = clip(slope (n - onset), 0, p_max)``; defaults from ``data/gsuit.toml`` (1.5 g onset,
     1.5 psi/g, 10 psi maximum, NAVEDTRA 14020).
+
+    Attributes
+    ----------
+    onset_g : float
+        Load factor where the valve opens, g.
+    slope_pa_per_g : float
+        Pressure per g beyond onset, Pa/g.
+    max_pa : float
+        Relief pressure, Pa (gauge).
     """
 
     onset_g: float
@@ -483,6 +533,8 @@ class GSuitValve:
 
     @classmethod
     def from_toml(cls, config: dict | None = None) -> "GSuitValve":
+        """The valve of ``config``, the contents of ``data/gsuit.toml`` (that file by default;
+        psi there, Pa here)."""
         cfg = config if config is not None else gsuit_file().model_dump()
         try:
             s = cfg["schedule"]
@@ -491,7 +543,10 @@ class GSuitValve:
             raise DualdomeInputError(f"config: g-suit schedule lacks {exc}") from None
 
     def pressure(self, load_factor_normal: float) -> float:
-        """Suit pressure command, Pa (gauge)."""
+        """Suit pressure command, Pa (gauge), for ``load_factor_normal`` (normal load factor, g).
+
+        Through :func:`gsuit_pressure_nb`, the frame kernel's.
+        """
         if not math.isfinite(load_factor_normal):
             raise DualdomeInputError(f"load_factor_normal: must be finite, got {load_factor_normal!r}")
         return float(gsuit_pressure_nb(float(load_factor_normal), self.onset_g, self.slope_pa_per_g, self.max_pa))
@@ -504,16 +559,34 @@ class GSuitValve:
 
 @dataclass
 class CockpitCommands:
-    """What one frame sends to a cockpit: instrument readings and servo commands."""
+    """What one frame sends to a cockpit: instrument readings and servo commands.
+
+    Attributes
+    ----------
+    t : float
+        Simulation time of the frame, s.
+    instruments : FlightInstruments
+        The flight instruments' readings.
+    attitude_indicator : ndarray
+        (3,) gimbal angles (roll, pitch, azimuth), rad, continuous.
+    g_meter_max, g_meter_min : float
+        The g meter's memory pointers, g.
+    buffet_severity : float
+        0..1 (dimensionless).
+    buffet_accel : float
+        Buffet servo acceleration command, m/s^2, within +-1 g.
+    gsuit_pressure : float
+        g-suit pressure command, Pa (gauge).
+    """
 
     t: float
     instruments: FlightInstruments
-    attitude_indicator: np.ndarray      # (roll, pitch, azimuth) gimbal angles, rad, continuous
-    g_meter_max: float                  # g
-    g_meter_min: float                  # g
-    buffet_severity: float              # 0..1
-    buffet_accel: float                 # m/s^2, within +-1 g
-    gsuit_pressure: float               # Pa (gauge)
+    attitude_indicator: np.ndarray
+    g_meter_max: float
+    g_meter_min: float
+    buffet_severity: float
+    buffet_accel: float
+    gsuit_pressure: float
 
 
 # What cockpit_frame_nb fills: one frame of every cockpit drive. The paths are the station's
@@ -571,9 +644,32 @@ def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_
     """One frame of every cockpit drive into ``words``, the float64 words of a :data:`COCKPIT`
     record (viewed as it here); ``buffet_z`` is advanced.
 
-    ``cockpit_inputs``, ``cockpit_params``: the float64 words of a :data:`COCKPIT_INPUTS` and a
-    :data:`COCKPIT_PARAMS` record (plain arrays cost numba's dispatch least). The same arithmetic as the classes' methods, in one
-    call. On a non-finite quaternion or load factor it sets ``status`` and stops (state untouched).
+    Each drive through the kernel its class calls (:func:`airspeed_indicator_nb`,
+    :func:`heading_indicator_nb`, :func:`g_meter_nb`, :func:`attitude_indicator_nb`,
+    :func:`buffet_severity_nb`, :func:`buffet_sample_nb`, :func:`gsuit_pressure_nb`), so each
+    formula is written once. On a non-finite quaternion or load factor it sets ``status`` and
+    stops (state untouched).
+
+    Parameters
+    ----------
+    q : ndarray
+        (4,) float64 attitude quaternion, body from NED, scalar first (dimensionless).
+    cockpit_inputs, cockpit_params : ndarray
+        The float64 words of a :data:`COCKPIT_INPUTS` and a :data:`COCKPIT_PARAMS` record (their
+        units are the records' fields'; plain arrays cost numba's dispatch least).
+    ai_prev : ndarray
+        (3,) float64, rad: the attitude indicator's last gimbal angles.
+    has_ai_prev : bool
+        Whether ``ai_prev`` holds a last frame.
+    boundary_mach, boundary_alpha : ndarray
+        The buffet-onset table: Mach numbers (dimensionless, increasing) and onset angles of
+        attack, rad.
+    buffet_b, buffet_a : ndarray
+        (n, 3) biquad coefficients of the buffet filter (dimensionless).
+    buffet_z : ndarray
+        (n, 2) buffet filter states, in units of the unit noise (dimensionless); advanced.
+    words : ndarray
+        The float64 words of a :data:`COCKPIT` record (units its fields'), written.
     """
     inputs = cockpit_inputs.view(COCKPIT_INPUTS_DTYPE)[0]
     params = cockpit_params.view(COCKPIT_PARAMS_DTYPE)[0]
@@ -602,7 +698,23 @@ def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_
 
 @dataclass
 class CockpitDrives:
-    """All cockpit drives of one station, stepped once a frame with the aircraft's state."""
+    """All cockpit drives of one station, stepped once a frame with the aircraft's state.
+
+    Attributes
+    ----------
+    dt : float
+        Frame time, s.
+    seed : int
+        Seed of the buffet noise (dimensionless; used when ``buffet`` is not given).
+    buffet : BuffetModel, optional
+        The buffet model (``BuffetModel(dt, seed)`` by default).
+    gsuit : GSuitValve, optional
+        The anti-g valve (``GSuitValve.from_toml()`` by default).
+    attitude_indicator : AttitudeIndicator
+        The attitude indicator and its last gimbal angles.
+    g_meter : GMeter
+        The g meter and its memory pointers.
+    """
 
     dt: float
     seed: int = 0
@@ -621,7 +733,7 @@ class CockpitDrives:
         self._consts_of = None
 
     def step(self, state) -> CockpitCommands:
-        """Commands for the aircraft ``state`` (a VehicleState) at this frame."""
+        """Commands for the aircraft ``state`` (a VehicleState, SI) at this frame."""
         out = self.step_array(state)[0]
         inst = FlightInstruments(
             calibrated_airspeed=float(out["calibrated_airspeed"]), true_airspeed=state.true_airspeed,
@@ -635,14 +747,16 @@ class CockpitDrives:
             gsuit_pressure=float(out["gsuit_pressure"]))
 
     def step_array(self, state) -> np.ndarray:
-        """As :meth:`step`, as a :data:`COCKPIT` record array (one element).
+        """As :meth:`step`, for the aircraft ``state`` (a VehicleState, SI), as a :data:`COCKPIT`
+        record array (one element).
 
         Moves the same state as :meth:`step` (attitude indicator, g meter, buffet filter and noise).
         """
         return self.step_words(state).view(COCKPIT.dtype)
 
     def step_words(self, state) -> np.ndarray:
-        """As :meth:`step_array`, as the record's float64 words: the simulator's per-frame path."""
+        """As :meth:`step_array`, for the aircraft ``state`` (a VehicleState, SI), as the record's
+        float64 words: the simulator's per-frame path."""
         buffet, gm, ai = self.buffet, self.g_meter, self.attitude_indicator
         q = state.quat_body_from_ned
         if not isinstance(q, np.ndarray) or q.dtype != np.float64 or not q.flags.c_contiguous:
