@@ -607,7 +607,10 @@ COCKPIT = Record("cockpit_commands", [
     Field("status", (), "1", "", "0 ok, 1 non-finite quaternion, 2 non-finite load factor"),
 ])
 
-_AI, _G_METER, _BUFFET = (COCKPIT.words_of(n) for n in ("attitude_indicator", "g_meter", "buffet"))
+_AI = COCKPIT.words_of("attitude_indicator")
+# Single words as ints (an int index is the cheapest read from Python).
+_G_MIN, _G_MAX = COCKPIT.words_of("g_meter").start + 1, COCKPIT.words_of("g_meter").start + 2
+_SEVERITY = COCKPIT.words_of("buffet").start
 _STATUS = COCKPIT.words_of("status").start
 
 # What cockpit_frame_nb reads of the aircraft and of the drives' memory, each frame.
@@ -786,11 +789,10 @@ class CockpitDrives:
             raise DualdomeInputError(f"load_factor_normal: must be finite, got {state.load_factor_normal!r}")
         # The drives' memory, from the record's words (cheaper than its fields from Python).
         ai.angles = words[_AI].copy()
-        g = words[_G_METER]
         gm.reading = float(state.load_factor_normal)
-        gm.minimum = float(g[1])
-        gm.maximum = float(g[2])
-        buffet.severity = float(words[_BUFFET.start])
+        gm.minimum = float(words[_G_MIN])
+        gm.maximum = float(words[_G_MAX])
+        buffet.severity = float(words[_SEVERITY])
         return words
 
     def _consts(self) -> np.ndarray:
