@@ -21,6 +21,13 @@ Everything here is interface computing: vehicle state in, commands out (SI; load
 * :class:`GSuitValve` -- suit pressure command from normal load factor, the standard single-stage
   anti-g valve schedule (``data/gsuit.toml``).
 * :class:`CockpitDrives` -- all of them for one cockpit, one call a frame.
+
+Each formula is written once, in a small njit kernel (:func:`airspeed_indicator_nb`,
+:func:`heading_indicator_nb`, :func:`g_meter_nb`, :func:`attitude_indicator_nb`,
+:func:`buffet_severity_nb`, :func:`buffet_sample_nb`, :func:`gsuit_pressure_nb`): the frame
+kernel :func:`cockpit_frame_nb` (the run's path) calls them all, and each class is a checked
+wrapper over its own. Readable second versions are the tests' oracles
+(tests/oracles/cockpit_oracles.py).
 """
 
 from __future__ import annotations
