@@ -823,5 +823,6 @@ class CockpitDrives:
 
 __all__ = ["AttitudeIndicator", "BuffetBoundary", "BuffetModel", "CockpitCommands", "CockpitDrives",
            "COCKPIT", "COCKPIT_INPUTS", "COCKPIT_PARAMS",
-           "FlightInstruments", "GMeter", "GSuitValve", "calibrated_airspeed_nb", "flight_instruments",
-           "impact_pressure_nb"]
+           "FlightInstruments", "GMeter", "GSuitValve", "airspeed_indicator_nb", "attitude_indicator_nb",
+           "buffet_sample_nb", "buffet_severity_nb", "calibrated_airspeed_nb", "cockpit_frame_nb",
+           "flight_instruments", "g_meter_nb", "gsuit_pressure_nb", "heading_indicator_nb", "impact_pressure_nb"]
