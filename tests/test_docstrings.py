@@ -23,8 +23,8 @@ defined; a numba ``njit`` function through its dispatcher's ``py_func`` and ``__
     ("dimensionless", "1" or "-" as the unit, a count, an index, a flag, a ratio, a name, a
     quaternion, a DCM, a unit vector: see :data:`DIMENSIONLESS_WORDS`).
 
-The modules other helpers are rewriting are listed once, in :data:`NOT_YET_CHECKED`: they are walked
-like the rest (so the list cannot name a module that does not exist) and skipped until it is emptied.
+A module may be exempted only by naming it in :data:`NOT_YET_CHECKED` (empty: every module is
+checked); the list cannot name a module that does not exist.
 Each failure names ``module.qualname`` and the parameter.
 """
 
@@ -43,10 +43,8 @@ import pytest
 
 import dualdome
 
-# Modules being rewritten on other branches: checked once those are merged and this tuple emptied.
-NOT_YET_CHECKED = (
-    "dualdome.interface.cockpit",
-)
+# Modules exempted from the check: none (every module of dualdome is checked).
+NOT_YET_CHECKED = ()
 
 # A name ending in ``_<one of these>`` carries its unit (the last ``_`` part, lower case:
 # ``inertia_slug_ft2`` ends in ``ft2``, ``rate_rad_s`` in ``s``).

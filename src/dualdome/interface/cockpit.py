@@ -21,6 +21,13 @@ Everything here is interface computing: vehicle state in, commands out (SI; load
 * :class:`GSuitValve` -- suit pressure command from normal load factor, the standard single-stage
   anti-g valve schedule (``data/gsuit.toml``).
 * :class:`CockpitDrives` -- all of them for one cockpit, one call a frame.
+
+Each formula is written once, in a small njit kernel (:func:`airspeed_indicator_nb`,
+:func:`heading_indicator_nb`, :func:`g_meter_nb`, :func:`attitude_indicator_nb`,
+:func:`buffet_severity_nb`, :func:`buffet_sample_nb`, :func:`gsuit_pressure_nb`): the frame
+kernel :func:`cockpit_frame_nb` (the run's path) calls them all, and each class is a checked
+wrapper over its own. Readable second versions are the tests' oracles
+(tests/oracles/cockpit_oracles.py).
 """
 
 from __future__ import annotations
@@ -48,7 +55,10 @@ TWO_PI = 2.0 * math.pi
 
 @njit(cache=True)
 def impact_pressure_nb(mach: float, static_pressure: float) -> float:
-    """Pitot impact pressure q_c (Pa): isentropic below Mach 1, Rayleigh pitot formula above."""
+    """Pitot impact pressure q_c (Pa): isentropic below Mach 1, Rayleigh pitot formula above.
+
+    ``mach``: flight Mach number (dimensionless); ``static_pressure``: ambient static pressure, Pa.
+    """
     if mach <= 1.0:
         return static_pressure * ((1.0 + 0.2 * mach * mach) ** 3.5 - 1.0)
     m2 = mach * mach
@@ -60,7 +70,11 @@ _QC_SONIC_P0 = P0 * (1.2 ** 3.5 - 1.0)     # Pa, sea-level impact pressure at Ma
 
 @njit(cache=True)
 def calibrated_airspeed_nb(mach: float, altitude: float) -> float:
-    """Calibrated airspeed (m/s): the sea-level speed whose pitot impact pressure equals this one."""
+    """Calibrated airspeed (m/s): the sea-level speed whose pitot impact pressure equals this one.
+
+    ``mach``: flight Mach number (dimensionless); ``altitude``: height above mean sea level, m
+    (standard atmosphere).
+    """
     static = atmosphere_nb(altitude)[1]
     qc = impact_pressure_nb(mach, static)
     if qc <= _QC_SONIC_P0:
@@ -78,6 +92,30 @@ def calibrated_airspeed_nb(mach: float, altitude: float) -> float:
     return 0.5 * (lo + hi) * A0
 
 
+# The altimeter's range of the standard atmosphere the airspeed indicator reads (m): outside it
+# the static pressure is that of the nearest bound, so the indicator stays finite.
+_ALTITUDE_MIN, _ALTITUDE_MAX = -1000.0, 32000.0
+
+
+@njit(cache=True)
+def airspeed_indicator_nb(mach: float, altitude: float) -> float:
+    """Airspeed indicator: calibrated airspeed, m/s.
+
+    ``mach``: flight Mach number (dimensionless); ``altitude``: height above mean sea level, m,
+    clamped to [-1000, 32000] m before the standard atmosphere gives the static pressure.
+    """
+    return calibrated_airspeed_nb(mach, min(max(altitude, _ALTITUDE_MIN), _ALTITUDE_MAX))
+
+
+@njit(cache=True)
+def heading_indicator_nb(q: np.ndarray) -> float:
+    """Heading indicator: true heading, rad in [0, 2 pi), the 3-2-1 azimuth of the attitude.
+
+    ``q``: the attitude quaternion (body from NED, scalar first, unit), a float64 (4,) array.
+    """
+    return euler321_from_dcm(dcm_from_quat(q))[2] % TWO_PI
+
+
 @dataclass
 class FlightInstruments:
     """Readings of the cockpit's flight instruments (SI; the g meter in g).
@@ -88,6 +126,7 @@ class FlightInstruments:
         m/s (the airspeed indicator shows calibrated airspeed; standard atmosphere, no
         position error).
     mach : float
+        Machmeter, Mach number (dimensionless).
     altitude : float
         Altimeter, m (standard atmosphere: pressure altitude = geometric altitude).
     rate_of_climb : float
@@ -111,29 +150,67 @@ class FlightInstruments:
 
 
 def flight_instruments(state) -> FlightInstruments:
-    """Instrument readings for one :class:`~dualdome.vehicle.state.VehicleState`."""
-    altitude = min(max(state.altitude, -1000.0), 32000.0)
-    heading = float(euler321_from_dcm(dcm_from_quat(np.asarray(state.quat_body_from_ned, dtype=float)))[2])
+    """Instrument readings for one aircraft state.
+
+    Parameters
+    ----------
+    state : VehicleState
+        The aircraft (:class:`~dualdome.vehicle.state.VehicleState`: SI, attitude as
+        quaternion_body_from_ned); airspeed and heading through the frame kernel's own
+        :func:`airspeed_indicator_nb` and :func:`heading_indicator_nb`.
+    """
+    q = np.ascontiguousarray(state.quat_body_from_ned, dtype=float)
+    if q.shape != (4,) or not np.all(np.isfinite(q)):
+        raise DualdomeInputError(f"quat_body_from_ned: must be 4 finite numbers, got {state.quat_body_from_ned!r}")
     return FlightInstruments(
-        calibrated_airspeed=float(calibrated_airspeed_nb(state.mach, altitude)),
+        calibrated_airspeed=float(airspeed_indicator_nb(state.mach, state.altitude)),
         true_airspeed=state.true_airspeed, mach=state.mach, altitude=state.altitude,
-        rate_of_climb=state.rate_of_climb, heading=heading % TWO_PI,
+        rate_of_climb=state.rate_of_climb, heading=float(heading_indicator_nb(q)),
         load_factor=state.load_factor_normal, angle_of_attack=state.angle_of_attack)
+
+
+@njit(cache=True)
+def g_meter_nb(load_factor: float, g_min: float, g_max: float, out: np.ndarray) -> None:
+    """The g meter's reading and memory pointers into ``out[0:3]`` (reading, minimum, maximum), g.
+
+    Parameters
+    ----------
+    load_factor : float
+        Normal load factor, g (+1 in level flight).
+    g_min, g_max : float
+        The memory pointers before this frame, g.
+    out : ndarray
+        (3,) float64, g: written (reading, minimum, maximum).
+    """
+    out[0] = load_factor
+    out[1] = min(g_min, load_factor)
+    out[2] = max(g_max, load_factor)
 
 
 @dataclass
 class GMeter:
-    """Accelerometer (g meter) with the maximum and minimum memory pointers a pilot resets."""
+    """Accelerometer (g meter) with the maximum and minimum memory pointers a pilot resets.
+
+    Attributes
+    ----------
+    maximum, minimum : float
+        Memory pointers, g: the largest and smallest reading since the last :meth:`reset`.
+    reading : float
+        The present reading, g (normal load factor, +1 in level flight).
+    """
 
     maximum: float = 1.0
     minimum: float = 1.0
     reading: float = 1.0
 
     def update(self, load_factor: float) -> float:
-        """Show ``load_factor`` (g) and move the memory pointers; return the reading."""
-        self.reading = float(load_factor)
-        self.maximum = max(self.maximum, self.reading)
-        self.minimum = min(self.minimum, self.reading)
+        """Show ``load_factor`` (normal load factor, g) and move the memory pointers; return the reading, g.
+
+        Through :func:`g_meter_nb`, the frame kernel's g meter.
+        """
+        out = np.empty(3)
+        g_meter_nb(float(load_factor), self.minimum, self.maximum, out)
+        self.reading, self.minimum, self.maximum = float(out[0]), float(out[1]), float(out[2])
         return self.reading
 
     def reset(self) -> None:
@@ -156,8 +233,19 @@ def _nearest_turn_nb(angle: float, reference: float) -> float:
 def attitude_indicator_nb(q: np.ndarray, prev: np.ndarray, has_prev: bool, out: np.ndarray) -> None:
     """Write the indicator's gimbal angles (roll, pitch, azimuth), rad, into ``out[0:3]``.
 
-    ``q``: finite quaternion_body_from_ned (normalized here); ``prev``: last frame's angles
-    (ignored unless ``has_prev``). The arithmetic of :meth:`AttitudeIndicator.update`.
+    The arithmetic of :meth:`AttitudeIndicator.update` and of the frame kernel.
+
+    Parameters
+    ----------
+    q : ndarray
+        (4,) float64 attitude quaternion, body from NED, scalar first (dimensionless, finite;
+        normalized here).
+    prev : ndarray
+        (3,) float64, rad: last frame's gimbal angles (roll, pitch, azimuth), unwrapped.
+    has_prev : bool
+        Whether ``prev`` holds a last frame; if not, the principal 3-2-1 solution is written.
+    out : ndarray
+        (3,) float64, rad: written (roll, pitch, azimuth).
     """
     n = math.sqrt(np.dot(q, q))     # as np.linalg.norm (BLAS dot), so the angles match it bit for bit
     e = euler321_from_dcm(dcm_from_quat(q / n))
@@ -207,7 +295,8 @@ class AttitudeIndicator:
         self.angles = None
 
     def update(self, quat_body_from_ned) -> np.ndarray:
-        """Gimbal angles (roll, pitch, azimuth), rad, for the attitude ``quat_body_from_ned``."""
+        """Gimbal angles (roll, pitch, azimuth), rad, for the attitude ``quat_body_from_ned``
+        (a quaternion, scalar first, 4 finite numbers), through :func:`attitude_indicator_nb`."""
         q = np.ascontiguousarray(quat_body_from_ned, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)):
             raise DualdomeInputError(f"quat_body_from_ned: must be 4 finite numbers, got {quat_body_from_ned!r}")
@@ -230,7 +319,8 @@ _NO_PREV = np.zeros(3)
 def _cascade_nb(b: np.ndarray, a: np.ndarray, z: np.ndarray, x: float) -> float:
     """One sample through biquad sections in series (transposed direct form II, a[:, 0] = 1).
 
-    ``b``, ``a``: (n, 3) coefficients; ``z``: (n, 2) states, updated.
+    ``b``, ``a``: (n, 3) coefficients (dimensionless); ``z``: (n, 2) states, updated, in the
+    units of ``x``, the input sample.
     """
     y = x
     for i in range(b.shape[0]):
@@ -242,8 +332,32 @@ def _cascade_nb(b: np.ndarray, a: np.ndarray, z: np.ndarray, x: float) -> float:
 
 
 @njit(cache=True)
-def _buffet_sample_nb(noise: float, amplitude: float, b: np.ndarray, a: np.ndarray, z: np.ndarray,
-                      limit: float) -> float:
+def buffet_severity_nb(angle_of_attack: float, mach: float, boundary_mach: np.ndarray,
+                       boundary_alpha: np.ndarray, heavy_delta: float) -> float:
+    """Buffet severity (dimensionless, 0..1): 0 below the onset boundary, rising linearly to 1 at
+    ``heavy_delta`` beyond it.
+
+    ``angle_of_attack``: rad (its magnitude counts); ``mach``: Mach number, clamped to the table;
+    ``boundary_mach`` (Mach numbers, increasing) and ``boundary_alpha`` (onset angle of attack,
+    rad): the onset table, interpolated linearly; ``heavy_delta``: heavy-buffet margin, rad.
+    """
+    onset = np.interp(mach, boundary_mach, boundary_alpha)
+    s = (abs(angle_of_attack) - onset) / heavy_delta
+    return 0.0 if s <= 0.0 else (1.0 if s >= 1.0 else s)
+
+
+@njit(cache=True)
+def buffet_sample_nb(noise: float, severity: float, limit: float, peak_factor: float, filter_gain: float,
+                     b: np.ndarray, a: np.ndarray, z: np.ndarray) -> float:
+    """One buffet acceleration command, m/s^2, within +-``limit``; the filter state ``z`` is advanced.
+
+    ``noise``: this frame's unit white-noise sample (dimensionless); ``severity``: 0..1
+    (dimensionless); ``limit``: the servo's acceleration limit, m/s^2, also the full-severity
+    peak; ``peak_factor``: peak / RMS ratio of the full-severity command; ``filter_gain``: the
+    dimensionless gain giving the filter unit RMS for unit noise; ``b``, ``a``, ``z``: the
+    filter's (n, 3) biquad coefficients (dimensionless, for the frame time) and (n, 2) states.
+    """
+    amplitude = severity * limit / peak_factor * filter_gain
     return min(max(amplitude * _cascade_nb(b, a, z, noise), -limit), limit)
 
 
@@ -278,18 +392,29 @@ def _unit_noise_gain(b: np.ndarray, a: np.ndarray, n: int = 4000) -> float:
 
 @dataclass
 class BuffetBoundary:
-    """Buffet-onset boundary: onset angle of attack against Mach, and the heavy-buffet margin (rad)."""
+    """Buffet-onset boundary: onset angle of attack against Mach, and the heavy-buffet margin.
+
+    Attributes
+    ----------
+    mach : ndarray
+        Mach numbers of the table (dimensionless, increasing).
+    onset_alpha : ndarray
+        Buffet-onset angle of attack at each of them, rad.
+    heavy_delta : float
+        Heavy-buffet margin: angle of attack beyond onset where severity reaches 1, rad.
+    """
 
     mach: np.ndarray
     onset_alpha: np.ndarray
     heavy_delta: float
 
     def severity(self, angle_of_attack: float, mach: float) -> float:
-        """0 below onset, rising linearly to 1 at ``heavy_delta`` beyond it (|alpha|, Mach clamped
-        to the table)."""
-        onset = float(np.interp(mach, self.mach, self.onset_alpha))
-        s = (abs(angle_of_attack) - onset) / self.heavy_delta
-        return 0.0 if s <= 0.0 else (1.0 if s >= 1.0 else s)
+        """Buffet severity, dimensionless 0..1 (:func:`buffet_severity_nb`, the frame kernel's).
+
+        ``angle_of_attack``: rad (its magnitude counts); ``mach``: Mach number, clamped to the table.
+        """
+        return float(buffet_severity_nb(float(angle_of_attack), float(mach), self.mach, self.onset_alpha,
+                                        self.heavy_delta))
 
 
 class BuffetModel:
@@ -306,7 +431,7 @@ class BuffetModel:
     dt : float
         Frame time, s (at most 1/40 s, so 20 Hz is below the Nyquist frequency).
     seed : int
-        Seed of the noise.
+        Seed of the noise (dimensionless).
     config : dict, optional
         Contents of ``data/buffet.toml`` (that file by default).
     """
@@ -346,11 +471,14 @@ class BuffetModel:
         self.severity = 0.0
 
     def step(self, angle_of_attack: float, mach: float) -> float:
-        """Advance one frame; return the buffet acceleration command (m/s^2, within +-max_accel)."""
+        """Advance one frame; return the buffet acceleration command (m/s^2, within +-max_accel).
+
+        ``angle_of_attack``: rad; ``mach``: Mach number. Through :func:`buffet_severity_nb` and
+        :func:`buffet_sample_nb`, the frame kernel's.
+        """
         self.severity = self.boundary.severity(angle_of_attack, mach)
-        amplitude = self.severity * self.max_accel / self.peak_factor * self.filter_gain
-        return float(_buffet_sample_nb(self.next_noise(), amplitude, self.filter_b, self.filter_a,
-                                       self.filter_state, self.max_accel))
+        return float(buffet_sample_nb(self.next_noise(), self.severity, self.max_accel, self.peak_factor,
+                                      self.filter_gain, self.filter_b, self.filter_a, self.filter_state))
 
     def next_noise(self) -> float:
         """The next unit white-noise sample of the seeded sequence.
@@ -378,12 +506,32 @@ _NOISE_BLOCK = 256     # noise samples drawn at a time
 # ----------------------------------------------------------------------------
 
 
+@njit(cache=True)
+def gsuit_pressure_nb(load_factor: float, onset_g: float, slope_pa_per_g: float, max_pa: float) -> float:
+    """Suit pressure command, Pa (gauge): ``clip(slope_pa_per_g (load_factor - onset_g), 0, max_pa)``.
+
+    ``load_factor``: normal load factor, g; ``onset_g``: the valve's onset, g; ``slope_pa_per_g``:
+    Pa per g beyond onset; ``max_pa``: the relief pressure, Pa.
+    """
+    p = slope_pa_per_g * (load_factor - onset_g)
+    return 0.0 if p <= 0.0 else min(p, max_pa)
+
+
 @dataclass
 class GSuitValve:
     """Anti-g valve schedule: suit pressure (Pa, gauge) from normal load factor (g).
 
     ``p = clip(slope (n - onset), 0, p_max)``; defaults from ``data/gsuit.toml`` (1.5 g onset,
     1.5 psi/g, 10 psi maximum, NAVEDTRA 14020).
+
+    Attributes
+    ----------
+    onset_g : float
+        Load factor where the valve opens, g.
+    slope_pa_per_g : float
+        Pressure per g beyond onset, Pa/g.
+    max_pa : float
+        Relief pressure, Pa (gauge).
     """
 
     onset_g: float
@@ -392,6 +540,8 @@ class GSuitValve:
 
     @classmethod
     def from_toml(cls, config: dict | None = None) -> "GSuitValve":
+        """The valve of ``config``, the contents of ``data/gsuit.toml`` (that file by default;
+        psi there, Pa here)."""
         cfg = config if config is not None else gsuit_file().model_dump()
         try:
             s = cfg["schedule"]
@@ -400,11 +550,13 @@ class GSuitValve:
             raise DualdomeInputError(f"config: g-suit schedule lacks {exc}") from None
 
     def pressure(self, load_factor_normal: float) -> float:
-        """Suit pressure command, Pa (gauge)."""
+        """Suit pressure command, Pa (gauge), for ``load_factor_normal`` (normal load factor, g).
+
+        Through :func:`gsuit_pressure_nb`, the frame kernel's.
+        """
         if not math.isfinite(load_factor_normal):
             raise DualdomeInputError(f"load_factor_normal: must be finite, got {load_factor_normal!r}")
-        p = self.slope_pa_per_g * (load_factor_normal - self.onset_g)
-        return 0.0 if p <= 0.0 else min(p, self.max_pa)
+        return float(gsuit_pressure_nb(float(load_factor_normal), self.onset_g, self.slope_pa_per_g, self.max_pa))
 
 
 # ----------------------------------------------------------------------------
@@ -414,16 +566,34 @@ class GSuitValve:
 
 @dataclass
 class CockpitCommands:
-    """What one frame sends to a cockpit: instrument readings and servo commands."""
+    """What one frame sends to a cockpit: instrument readings and servo commands.
+
+    Attributes
+    ----------
+    t : float
+        Simulation time of the frame, s.
+    instruments : FlightInstruments
+        The flight instruments' readings.
+    attitude_indicator : ndarray
+        (3,) gimbal angles (roll, pitch, azimuth), rad, continuous.
+    g_meter_max, g_meter_min : float
+        The g meter's memory pointers, g.
+    buffet_severity : float
+        0..1 (dimensionless).
+    buffet_accel : float
+        Buffet servo acceleration command, m/s^2, within +-1 g.
+    gsuit_pressure : float
+        g-suit pressure command, Pa (gauge).
+    """
 
     t: float
     instruments: FlightInstruments
-    attitude_indicator: np.ndarray      # (roll, pitch, azimuth) gimbal angles, rad, continuous
-    g_meter_max: float                  # g
-    g_meter_min: float                  # g
-    buffet_severity: float              # 0..1
-    buffet_accel: float                 # m/s^2, within +-1 g
-    gsuit_pressure: float               # Pa (gauge)
+    attitude_indicator: np.ndarray
+    g_meter_max: float
+    g_meter_min: float
+    buffet_severity: float
+    buffet_accel: float
+    gsuit_pressure: float
 
 
 # What cockpit_frame_nb fills: one frame of every cockpit drive. The paths are the station's
@@ -444,7 +614,10 @@ COCKPIT = Record("cockpit_commands", [
     Field("status", (), "1", "", "0 ok, 1 non-finite quaternion, 2 non-finite load factor"),
 ])
 
-_AI, _G_METER, _BUFFET = (COCKPIT.words_of(n) for n in ("attitude_indicator", "g_meter", "buffet"))
+_AI = COCKPIT.words_of("attitude_indicator")
+# Single words as ints (an int index is the cheapest read from Python).
+_G_MIN, _G_MAX = COCKPIT.words_of("g_meter").start + 1, COCKPIT.words_of("g_meter").start + 2
+_SEVERITY = COCKPIT.words_of("buffet").start
 _STATUS = COCKPIT.words_of("status").start
 
 # What cockpit_frame_nb reads of the aircraft and of the drives' memory, each frame.
@@ -481,9 +654,32 @@ def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_
     """One frame of every cockpit drive into ``words``, the float64 words of a :data:`COCKPIT`
     record (viewed as it here); ``buffet_z`` is advanced.
 
-    ``cockpit_inputs``, ``cockpit_params``: the float64 words of a :data:`COCKPIT_INPUTS` and a
-    :data:`COCKPIT_PARAMS` record (plain arrays cost numba's dispatch least). The same arithmetic as the classes' methods, in one
-    call. On a non-finite quaternion or load factor it sets ``status`` and stops (state untouched).
+    Each drive through the kernel its class calls (:func:`airspeed_indicator_nb`,
+    :func:`heading_indicator_nb`, :func:`g_meter_nb`, :func:`attitude_indicator_nb`,
+    :func:`buffet_severity_nb`, :func:`buffet_sample_nb`, :func:`gsuit_pressure_nb`), so each
+    formula is written once. On a non-finite quaternion or load factor it sets ``status`` and
+    stops (state untouched).
+
+    Parameters
+    ----------
+    q : ndarray
+        (4,) float64 attitude quaternion, body from NED, scalar first (dimensionless).
+    cockpit_inputs, cockpit_params : ndarray
+        The float64 words of a :data:`COCKPIT_INPUTS` and a :data:`COCKPIT_PARAMS` record (their
+        units are the records' fields'; plain arrays cost numba's dispatch least).
+    ai_prev : ndarray
+        (3,) float64, rad: the attitude indicator's last gimbal angles.
+    has_ai_prev : bool
+        Whether ``ai_prev`` holds a last frame.
+    boundary_mach, boundary_alpha : ndarray
+        The buffet-onset table: Mach numbers (dimensionless, increasing) and onset angles of
+        attack, rad.
+    buffet_b, buffet_a : ndarray
+        (n, 3) biquad coefficients of the buffet filter (dimensionless).
+    buffet_z : ndarray
+        (n, 2) buffet filter states, in units of the unit noise (dimensionless); advanced.
+    words : ndarray
+        The float64 words of a :data:`COCKPIT` record (units its fields'), written.
     """
     inputs = cockpit_inputs.view(COCKPIT_INPUTS_DTYPE)[0]
     params = cockpit_params.view(COCKPIT_PARAMS_DTYPE)[0]
@@ -497,29 +693,38 @@ def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_
         out.status = 2.0
         return
     out.status = 0.0
-    # Instruments (flight_instruments).
-    out.calibrated_airspeed = calibrated_airspeed_nb(inputs.mach, min(max(inputs.altitude, -1000.0), 32000.0))
-    out.heading = euler321_from_dcm(dcm_from_quat(q))[2] % TWO_PI
-    # g meter (GMeter.update).
-    out.g_meter[0] = n_z
-    out.g_meter[1] = min(inputs.g_min, n_z)
-    out.g_meter[2] = max(inputs.g_max, n_z)
+    # Each drive through the kernel its class calls.
+    out.calibrated_airspeed = airspeed_indicator_nb(inputs.mach, inputs.altitude)
+    out.heading = heading_indicator_nb(q)
+    g_meter_nb(n_z, inputs.g_min, inputs.g_max, out.g_meter)
     attitude_indicator_nb(q, ai_prev, has_ai_prev, out.attitude_indicator)
-    # Buffet (BuffetBoundary.severity, BuffetModel.step).
-    onset = np.interp(inputs.mach, boundary_mach, boundary_alpha)
-    sev = (abs(inputs.angle_of_attack) - onset) / params.heavy_delta
-    sev = 0.0 if sev <= 0.0 else (1.0 if sev >= 1.0 else sev)
+    sev = buffet_severity_nb(inputs.angle_of_attack, inputs.mach, boundary_mach, boundary_alpha,
+                             params.heavy_delta)
     out.buffet[0] = sev
-    out.buffet[1] = _buffet_sample_nb(inputs.noise, sev * params.buffet_limit / params.peak_factor
-                                      * params.filter_gain, buffet_b, buffet_a, buffet_z, params.buffet_limit)
-    # g suit (GSuitValve.pressure).
-    p = params.gsuit_slope * (n_z - params.gsuit_onset)
-    out.gsuit_pressure = 0.0 if p <= 0.0 else min(p, params.gsuit_max)
+    out.buffet[1] = buffet_sample_nb(inputs.noise, sev, params.buffet_limit, params.peak_factor,
+                                     params.filter_gain, buffet_b, buffet_a, buffet_z)
+    out.gsuit_pressure = gsuit_pressure_nb(n_z, params.gsuit_onset, params.gsuit_slope, params.gsuit_max)
 
 
 @dataclass
 class CockpitDrives:
-    """All cockpit drives of one station, stepped once a frame with the aircraft's state."""
+    """All cockpit drives of one station, stepped once a frame with the aircraft's state.
+
+    Attributes
+    ----------
+    dt : float
+        Frame time, s.
+    seed : int
+        Seed of the buffet noise (dimensionless; used when ``buffet`` is not given).
+    buffet : BuffetModel, optional
+        The buffet model (``BuffetModel(dt, seed)`` by default).
+    gsuit : GSuitValve, optional
+        The anti-g valve (``GSuitValve.from_toml()`` by default).
+    attitude_indicator : AttitudeIndicator
+        The attitude indicator and its last gimbal angles.
+    g_meter : GMeter
+        The g meter and its memory pointers.
+    """
 
     dt: float
     seed: int = 0
@@ -538,7 +743,7 @@ class CockpitDrives:
         self._consts_of = None
 
     def step(self, state) -> CockpitCommands:
-        """Commands for the aircraft ``state`` (a VehicleState) at this frame."""
+        """Commands for the aircraft ``state`` (a VehicleState, SI) at this frame."""
         out = self.step_array(state)[0]
         inst = FlightInstruments(
             calibrated_airspeed=float(out["calibrated_airspeed"]), true_airspeed=state.true_airspeed,
@@ -552,14 +757,16 @@ class CockpitDrives:
             gsuit_pressure=float(out["gsuit_pressure"]))
 
     def step_array(self, state) -> np.ndarray:
-        """As :meth:`step`, as a :data:`COCKPIT` record array (one element).
+        """As :meth:`step`, for the aircraft ``state`` (a VehicleState, SI), as a :data:`COCKPIT`
+        record array (one element).
 
         Moves the same state as :meth:`step` (attitude indicator, g meter, buffet filter and noise).
         """
         return self.step_words(state).view(COCKPIT.dtype)
 
     def step_words(self, state) -> np.ndarray:
-        """As :meth:`step_array`, as the record's float64 words: the simulator's per-frame path."""
+        """As :meth:`step_array`, for the aircraft ``state`` (a VehicleState, SI), as the record's
+        float64 words: the simulator's per-frame path."""
         buffet, gm, ai = self.buffet, self.g_meter, self.attitude_indicator
         q = state.quat_body_from_ned
         if not isinstance(q, np.ndarray) or q.dtype != np.float64 or not q.flags.c_contiguous:
@@ -589,11 +796,10 @@ class CockpitDrives:
             raise DualdomeInputError(f"load_factor_normal: must be finite, got {state.load_factor_normal!r}")
         # The drives' memory, from the record's words (cheaper than its fields from Python).
         ai.angles = words[_AI].copy()
-        g = words[_G_METER]
         gm.reading = float(state.load_factor_normal)
-        gm.minimum = float(g[1])
-        gm.maximum = float(g[2])
-        buffet.severity = float(words[_BUFFET.start])
+        gm.minimum = float(words[_G_MIN])
+        gm.maximum = float(words[_G_MAX])
+        buffet.severity = float(words[_SEVERITY])
         return words
 
     def _consts(self) -> np.ndarray:
@@ -617,5 +823,6 @@ class CockpitDrives:
 
 __all__ = ["AttitudeIndicator", "BuffetBoundary", "BuffetModel", "CockpitCommands", "CockpitDrives",
            "COCKPIT", "COCKPIT_INPUTS", "COCKPIT_PARAMS",
-           "FlightInstruments", "GMeter", "GSuitValve", "calibrated_airspeed_nb", "flight_instruments",
-           "impact_pressure_nb"]
+           "FlightInstruments", "GMeter", "GSuitValve", "airspeed_indicator_nb", "attitude_indicator_nb",
+           "buffet_sample_nb", "buffet_severity_nb", "calibrated_airspeed_nb", "cockpit_frame_nb",
+           "flight_instruments", "g_meter_nb", "gsuit_pressure_nb", "heading_indicator_nb", "impact_pressure_nb"]
