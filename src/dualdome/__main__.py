@@ -8,7 +8,11 @@ interrupt.install()          # first: a signal during the imports below ends the
 
 try:
     from .cli import main
-except interrupt.Interrupted as exc:
+except BaseException as error:
+    # A signal during the imports: our Interrupted, or the ImportError numpy's C import makes of it.
+    exc = interrupt.consequence(error)
+    if exc is None:
+        raise
     interrupt.hold()
     exc.when, exc.note = "during start-up", "nothing written"
     print(f"dualdome: {exc}", file=sys.stderr)

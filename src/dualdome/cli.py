@@ -328,6 +328,15 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:           # no handler of ours (not the main thread)
         print(f"{command}: interrupted", file=sys.stderr)
         status = 130
+    except Exception as error:
+        exc = interrupt.consequence(error)   # a signal some library turned into an error of its own
+        if exc is None:
+            raise
+        interrupt.hold()
+        if command == "dualdome":
+            exc.when, exc.note = "during start-up", "nothing written"   # build_parser()'s imports
+        print(f"{command}: {exc}", file=sys.stderr)
+        status = exc.exit_status
     else:
         interrupt.hold()
     if interrupt.REQUEST.signum is not None and status == 0:

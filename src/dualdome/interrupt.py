@@ -166,6 +166,22 @@ def checkpoint(when: str = "") -> None:
         raise Interrupted(REQUEST.signum, when)
 
 
+def consequence(exc: BaseException) -> "Interrupted | None":
+    """The :class:`Interrupted` that ``exc`` stands for, or None.
+
+    The handler raises :class:`Interrupted` wherever the main thread is; inside a library's own
+    machinery (numpy's C import, numba's compiler and cache) the library may catch it and raise
+    an error of its own (an ``ImportError``, a ``RuntimeError``). Once the handler has raised,
+    such an error is the signal's consequence, not a fault: the caller ends the command as
+    interrupted. ``exc``: the exception caught; None when no signal was raised into the code.
+    """
+    if isinstance(exc, Interrupted):
+        return exc
+    if REQUEST.raised and REQUEST.signum is not None:
+        return Interrupted(REQUEST.signum)
+    return None
+
+
 @contextlib.contextmanager
 def deferred():
     """A region in which a signal is only recorded (read ``REQUEST.signum`` to act on it)."""

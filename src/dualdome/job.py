@@ -65,6 +65,12 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
     except interrupt.Interrupted as exc:
         exc.when, exc.note = "during start-up", "nothing written"
         raise
+    except Exception as exc:
+        stop = interrupt.consequence(exc)          # a signal that numba's compiler turned into its error
+        if stop is None:
+            raise
+        stop.when, stop.note = "during start-up", "nothing written"
+        raise stop from None
     with interrupt.deferred():                   # the folder's claim and release are not cut short
         with folder:                             # this run owns the folder until its outputs are written
             with interrupt.resumed():

@@ -316,3 +316,38 @@ def test_the_loop_stops_between_frames_and_the_log_and_report_say_interrupted(tm
     html = write_report(path, tmp_path / "report.html").read_text()
     assert "run interrupted by SIGTERM at t = 0.74 s" in html and "log <b>interrupted</b>" in html
     assert "<img" in html
+
+
+LIBRARY_ERROR = textwrap.dedent("""
+    import signal, sys
+    from dualdome import cli, interrupt
+
+    interrupt.install()
+
+    def run_in_a_library(args):
+        # Stands for numba's compiler or numpy's C import: it catches what the handler raised
+        # inside it and raises an error of its own.
+        try:
+            if sys.argv[1] == "signal":
+                signal.raise_signal(signal.SIGTERM)
+            raise RuntimeError("no signal")
+        except interrupt.Interrupted:
+            raise RuntimeError("no compiled object yet") from None
+
+    cli._run_scenario_command = run_in_a_library
+    sys.exit(cli.main(["run"]))
+""")
+
+
+def test_an_error_a_library_makes_of_the_interrupt_ends_the_command_as_interrupted(tmp_path):
+    script = tmp_path / "library_error.py"
+    script.write_text(LIBRARY_ERROR)
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2] / "src")}
+    done = subprocess.run([sys.executable, str(script), "signal"], capture_output=True, text=True, env=env,
+                          timeout=120)
+    assert done.returncode == 128 + signal.SIGTERM, done.stderr
+    assert done.stderr.splitlines() == ["dualdome run: interrupted by SIGTERM"], done.stderr
+    # The same error with no signal behind it is a fault: it keeps its traceback.
+    done = subprocess.run([sys.executable, str(script), "none"], capture_output=True, text=True, env=env,
+                          timeout=120)
+    assert done.returncode == 1 and "Traceback" in done.stderr and "RuntimeError: no signal" in done.stderr
