@@ -158,6 +158,26 @@ class Record:
                 out.append((f"{prefix}/{f.label}", kw))
         return out
 
+    def log_layout(self, prefix: str) -> list[tuple[str, str, int, tuple]]:
+        """Where each logged field lives in the record: ``(path, dtype, start, shape)``.
+
+        In declaration order; ``path`` as in :meth:`channels` (under ``prefix``, the owner's
+        group); ``dtype`` "f8" or "i1";
+        ``start``: the field's first float64 word for "f8", its first byte for "i1" (it takes
+        ``prod(shape)`` consecutive ones). The simulator copies these straight into a frame's row.
+        """
+        out = []
+        for f in self.fields:
+            if not f.logged:
+                continue
+            if f.dtype == "f8":
+                out.append((f"{prefix}/{f.label}", "f8", self.offsets[f.name] // 8, f.shape))
+            elif f.dtype == "i1":
+                out.append((f"{prefix}/{f.label}", "i1", self.offsets[f.name], f.shape))
+            else:
+                raise DualdomeInputError(f"record {self.name}: field {f.name}: only f8 and i1 fields are logged")
+        return out
+
     def reader(self, prefix: str):
         """A function ``(words, out=None) -> {path: value}`` for the logged fields, paths under ``prefix``.
 
@@ -165,18 +185,9 @@ class Record:
         kernel viewed as the record); the values are views into them, no copies.
         """
         floats, others = [], []
-        for f in self.fields:
-            if not f.logged:
-                continue
-            path = f"{prefix}/{f.label}"
-            if f.dtype == "f8":
-                w = self.offsets[f.name] // 8
-                floats.append((path, w if not f.shape else slice(w, w + f.size)))
-            elif f.dtype == "i1":
-                b = self.offsets[f.name]
-                others.append((path, b if not f.shape else slice(b, b + f.size)))
-            else:
-                raise DualdomeInputError(f"record {self.name}: field {f.name}: only f8 and i1 fields are logged")
+        for path, dtype, start, shape in self.log_layout(prefix):
+            k = slice(start, start + math.prod(shape)) if shape else start
+            (floats if dtype == "f8" else others).append((path, k))
 
         def read(words: np.ndarray, out: dict | None = None) -> dict:
             """The values of ``words`` by path, added to ``out`` if given (one dict for several records)."""

@@ -120,8 +120,9 @@ def test_nan_in_a_vehicle_state_stops_the_run(tmp_path, field):
 
 
 def inject(station, frame, what):
-    """Wrap ``station.step`` to corrupt one of its states just before frame ``frame``."""
-    step = station.step
+    """Wrap ``station.step_words`` (the dict ``step`` and the loop's fast path both call it) to
+    corrupt one of its states just before frame ``frame``."""
+    step = station.step_words
     count = {"k": 0}
 
     def wrapped(own, other, dt):
@@ -130,7 +131,7 @@ def inject(station, frame, what):
             what(station)
         return step(own, other, dt)
 
-    station.step = wrapped
+    station.step_words = wrapped
 
 
 def _commands(st):

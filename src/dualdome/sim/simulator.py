@@ -7,7 +7,14 @@ vehicle, whose name it bears) and shows one other vehicle, its *target*. One fra
     every vehicle   state_v  = vehicle.step(dt, state of its reference at the start of the frame)
     every station   values_s = station.step(own state, target's state, dt)   (hardware
                                substeps happen inside the station, at its finer step)
-    recorder.append(t, vehicle values + station values)
+    recorder        the frame's row: vehicle values + station values
+
+The stations and the recorder run either in the loop's thread (``pipeline="serial"``) or in a
+worker thread up to two frames behind the vehicles (``"thread"``, the default on two or more
+cores): the vehicles never read a station's output, the station kernels release the GIL, and
+each station does the same computations on the same states in the same order, so the log is
+bit-identical; an error in the worker is raised by the loop in frame order (frames before it
+recorded), as the serial loop would.
 
 A vehicle's *reference* is the vehicle its pilot flies against (a pursuit's target, a
 formation's leader: ``vehicle.reference``, a name, or None for a vehicle that needs nobody,
@@ -58,6 +65,10 @@ The interfaces are small on purpose: anything with these methods can be flown.
 from __future__ import annotations
 
 import math
+import os
+import queue
+import sys
+import threading
 import time
 from dataclasses import dataclass, field, replace
 from typing import Callable, Protocol, Sequence
@@ -72,6 +83,7 @@ from ..vehicle.state import VehicleState
 from .channels import vehicle_channels, vehicle_values
 from .events import FUEL_STARVATION, GROUND_IMPACT, Event
 from .recorder import Channel, Recorder
+from .rows import RowPlan
 
 
 class Vehicle(Protocol):
@@ -112,6 +124,7 @@ class Station(Protocol):
 
 
 ProgressCallback = Callable[[int, int], None]   # (frames done, frames in all)
+PIPELINES = ("auto", "thread", "serial")        # Simulator(pipeline=...): where the stations run
 
 # The VehicleState fields _first_nonfinite_nb checks, in its argument order.
 _CHECKED_FIELDS = ("position_ned", "velocity_ned", "velocity_body", "quat_body_from_ned", "omega_body",
@@ -218,11 +231,19 @@ class Simulator:
     targets : dict of str to str, optional
         The target vehicle of each station, by station name; a station left out shows the
         other vehicle of a two-vehicle run (with more vehicles every station needs one).
+    pipeline : {"auto", "thread", "serial"}
+        Where the stations and the recorder run: ``"thread"`` in a worker thread a frame
+        behind the vehicles (a second core; the log is bit-identical), ``"serial"`` in the
+        loop's thread, ``"auto"`` (default) the worker where there are stations and two or
+        more cores.
     """
 
     def __init__(self, vehicles: Sequence[Vehicle], stations: Sequence[Station], *,
                  frame_rate_hz: float, duration_s: float, on_ground_impact: str = "stop",
-                 targets: dict[str, str] | None = None):
+                 targets: dict[str, str] | None = None, pipeline: str = "auto"):
+        if pipeline not in PIPELINES:
+            raise DualdomeInputError(f"pipeline: must be one of {', '.join(PIPELINES)}, got {pipeline!r}")
+        self.pipeline = pipeline
         if on_ground_impact not in ("stop", "continue"):
             raise DualdomeInputError(f"on_ground_impact: must be \"stop\" or \"continue\", got {on_ground_impact!r}")
         self.on_ground_impact = on_ground_impact
@@ -323,7 +344,6 @@ class Simulator:
         names = [v.name for v in self.vehicles]
         flying = list(self.vehicles)   # a crashed vehicle's wreck takes its place ("continue")
         steppers = list(zip(flying, self._references))
-        pairs = self._pairs
         dt = self.dt
         wall0 = time.perf_counter()     # the loop only: trims are done in start()
         states, values = self._initial
@@ -334,47 +354,67 @@ class Simulator:
         events: list[Event] = []
         stopped_by = None
         k_last = self.n_steps
-        for k in range(1, self.n_steps + 1):
-            if stop.signum is not None:
-                raise interrupt.Interrupted(stop.signum, t=(k - 1) * dt)
-            try:
-                # Every vehicle from the start-of-frame states (``states`` is replaced, not changed).
-                states = [v.step(dt, states[r] if r >= 0 else None) for v, r in steppers]
-                ended = False
-                for state in states:
-                    check_vehicle_state(state)
-                    ended = ended or state.on_ground or state.fuel <= 0.0
+        stage = self._station_stage(recorder, names)
+        try:
+            for k in range(1, self.n_steps + 1):
+                if stop.signum is not None:
+                    stage.finish()             # every frame before this one is recorded
+                    raise interrupt.Interrupted(stop.signum, t=(k - 1) * dt)
+                new_events = []
+                try:
+                    # Every vehicle from the start-of-frame states (``states`` is replaced, not changed).
+                    states = [v.step(dt, states[r] if r >= 0 else None) for v, r in steppers]
+                    ended = False
+                    for state in states:
+                        check_vehicle_state(state)
+                        ended = ended or state.on_ground or state.fuel <= 0.0
+                except NonFiniteError as exc:
+                    stage.finish()             # a station's error in an earlier frame comes first
+                    raise self._located(exc, k, recorder) from None
                 if ended:
                     for i, state in enumerate(states):
                         for event in self._events_of(state):
-                            events.append(event)
-                            if recorder is not None:
-                                recorder.add_event(event)
+                            new_events.append(event)
                             if event.kind == GROUND_IMPACT:
                                 if self.on_ground_impact == "stop":
                                     stopped_by = stopped_by or event
                                 else:
                                     flying[i] = _Wreck(names[i], state)
                                     steppers[i] = (flying[i], -1)
-                for station, own, target in pairs:
-                    values.update(station.step(states[own], states[target], dt))
-            except NonFiniteError as exc:
-                if recorder is not None:
-                    recorder.flush()
-                raise exc.locate(k, (k - 1) * dt if recorder is not None else None) from None
-            if recorder is not None:
-                for name, v, state in zip(names, flying, states):
-                    vehicle_values(name, state, v.phase or "", values)
-                recorder.append(k * dt, values)
-            if progress is not None and k % frames_per_report == 0:
-                progress(k, self.n_steps)
-            if stopped_by is not None:
-                k_last = k
-                break
+                    events.extend(new_events)
+                stage.submit(k, states, [v.phase or "" for v in flying], new_events)
+                if progress is not None and k % frames_per_report == 0:
+                    progress(k, self.n_steps)
+                if stopped_by is not None:
+                    k_last = k
+                    break
+            stage.finish()
+        except _StationFailed as failed:
+            raise self._located(failed.error, failed.frame, recorder) from None
+        finally:
+            stage.close()
         if progress is not None:
             progress(self.n_steps, self.n_steps)
         wall = time.perf_counter() - wall0
         return RunStats(k_last + 1, k_last * self.dt, wall, events, stopped_by)
+
+    def _located(self, exc: NonFiniteError, k: int, recorder) -> NonFiniteError:
+        """``exc`` of frame ``k``, located, after the recorder has flushed every frame before it."""
+        if recorder is not None:
+            recorder.flush()
+        return exc.locate(k, (k - 1) * self.dt if recorder is not None else None)
+
+    def _station_stage(self, recorder, names):
+        """The stations and the recorder: in the loop's thread, or a frame behind it in a worker."""
+        serial = _StationStage(self._pairs, self.dt, recorder, names)
+        if not self._pipelined():
+            return serial
+        return _PipelinedStage(serial)
+
+    def _pipelined(self) -> bool:
+        if self.pipeline == "auto":
+            return bool(self.stations) and (os.cpu_count() or 1) >= 2
+        return self.pipeline == "thread"
 
     def _events_of(self, state: VehicleState) -> list[Event]:
         """The new events of one vehicle's state (each kind once per vehicle)."""
@@ -402,6 +442,127 @@ class Simulator:
         for v, state in zip(self.vehicles, states):
             vehicle_values(v.name, state, v.phase or "", values)
         recorder.append(t, values)
+
+
+class _StationFailed(Exception):
+    """A station's NonFiniteError at frame ``frame`` (raised out of the station stage)."""
+
+    def __init__(self, frame: int, error: NonFiniteError):
+        super().__init__(frame, error)
+        self.frame, self.error = frame, error
+
+
+class _StationStage:
+    """Every station's frame and the frame's row in the recorder, in the caller's thread.
+
+    ``submit(k, states, phases, events)`` steps each station on the frame's vehicle states
+    and records the frame (events first: they are written with the frame's flush). A
+    station's NonFiniteError leaves as :class:`_StationFailed` (with the frame); nothing of
+    that frame is recorded.
+    """
+
+    def __init__(self, pairs, dt: float, recorder, names):
+        self.pairs, self.dt, self.recorder, self.names = pairs, dt, recorder, names
+        fast = recorder is not None and hasattr(recorder, "next_row")
+        self.stepper = [s.step_words if (fast and hasattr(s, "step_words")) else s.step for s, _, _ in pairs]
+        self.plan = RowPlan(recorder, names, [s for s, _, _ in pairs]) if fast else None
+        self.values: dict = {}
+
+    def submit(self, k: int, states, phases, events) -> None:
+        dt = self.dt
+        try:
+            outputs = [step(states[own], states[target], dt)
+                       for step, (_, own, target) in zip(self.stepper, self.pairs)]
+        except NonFiniteError as exc:
+            raise _StationFailed(k, exc) from None
+        recorder = self.recorder
+        if recorder is None:
+            return
+        for event in events:
+            recorder.add_event(event)
+        if self.plan is not None:
+            self.plan.write(k * dt, states, phases, outputs)
+            return
+        values = self.values
+        for out in outputs:
+            values.update(out)
+        for name, state, phase in zip(self.names, states, phases):
+            vehicle_values(name, state, phase, values)
+        recorder.append(k * dt, values)
+
+    def finish(self) -> None:
+        """Every submitted frame is done (here at once)."""
+
+    def close(self) -> None:
+        """Nothing to stop."""
+
+
+# GIL switch interval while the worker runs, s: the worker's Python parts (a few microseconds a
+# frame) wait for the loop thread to let go of the GIL, which CPython asks of it only every
+# switch interval (5 ms by default: a frame's whole budget would be lost waiting).
+_SWITCH_INTERVAL_S = 20e-6
+_LAG_FRAMES = 2          # frames the stations may fall behind the vehicles (memory: a few states)
+
+
+class _PipelinedStage:
+    """:class:`_StationStage` in a worker thread, up to ``_LAG_FRAMES`` frames behind the vehicles.
+
+    The vehicles never read the stations' outputs, so the stations of frame k can run while the
+    vehicles fly frame k + 1. The station kernels release the GIL (numba ``nogil``), so the two
+    threads use two cores; every computation is the serial one, on the same values, in the same
+    order per station: the log is bit-identical to the serial loop's. A worker's error stops it;
+    the loop raises it at its next ``submit`` or ``finish`` (the frames before it recorded), so
+    errors surface in frame order as in the serial loop.
+    """
+
+    def __init__(self, serial: _StationStage):
+        self.serial = serial
+        self.queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.slots = threading.Semaphore(_LAG_FRAMES)
+        self.error: BaseException | None = None
+        self.switch = sys.getswitchinterval()
+        sys.setswitchinterval(_SWITCH_INTERVAL_S)
+        self.thread = threading.Thread(target=self._work, name="dualdome-stations", daemon=True)
+        self.thread.start()
+
+    def _work(self) -> None:
+        get, release, submit = self.queue.get, self.slots.release, self.serial.submit
+        while True:
+            item = get()
+            if item is None:
+                return
+            try:
+                submit(*item)
+            except BaseException as exc:            # handed to the loop thread, raised there
+                self.error = exc
+                release()
+                return
+            release()
+
+    def submit(self, k: int, states, phases, events) -> None:
+        self._raise_error()
+        self.slots.acquire()
+        self._raise_error()
+        self.queue.put((k, states, phases, events))
+
+    def finish(self) -> None:
+        """Wait until the worker has done every submitted frame; raise its error, if any."""
+        if self.thread.is_alive():
+            self.queue.put(None)
+            self.thread.join()
+        self._raise_error()
+
+    def close(self) -> None:
+        """Stop the worker (after the frames already submitted) and restore the switch interval."""
+        if self.thread.is_alive():
+            self.queue.put(None)
+            self.thread.join()
+        sys.setswitchinterval(self.switch)
+
+    def _raise_error(self) -> None:
+        if self.error is not None:
+            error, self.error = self.error, None
+            raise error
 
 
 class _Wreck:

@@ -114,7 +114,8 @@ def station_optics_nb(ses, ideal_state, params, projectors, eye, words) -> None:
                     words.view(FRAME_DTYPE))
 
 
-@njit(cache=True)
+# nogil: the simulator may run the stations in a worker thread beside the vehicles' JSBSim.
+@njit(cache=True, nogil=True)
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                      other_q, dt, memory, interface_params, projectors, chain, ses, ses_params, ideal_state,
                      twin_params, start, eye, words) -> int:
@@ -312,7 +313,8 @@ class DomeStation:
                             self._ideal_state, self._twin_par.view(np.float64))
         self._hardware_on_commands(words)
         self._check_finite(first_nonfinite_nb(words, FRAME.float_words), own)
-        return self._finish(words, own)
+        frame, cockpit = self._advance(words, own)
+        return self._read_cockpit(cockpit, self._read_frame(frame))
 
     def step(self, own: VehicleState, other: VehicleState, dt: float) -> dict:
         """Advance the hardware over one frame, then make the commands for the next one.
@@ -330,6 +332,16 @@ class DomeStation:
         -------
         dict
             The frame's values by channel path.
+        """
+        frame, cockpit = self.step_words(own, other, dt)
+        return self._read_cockpit(cockpit, self._read_frame(frame))
+
+    def step_words(self, own: VehicleState, other: VehicleState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` without the dict: the frame's :data:`FRAME` and :data:`COCKPIT` words.
+
+        The simulator's per-frame path: it copies the logged fields into the log's row by
+        :meth:`log_records` (the arrays are fresh each frame; the station keeps the frame's).
+        ``own``, ``other``, ``dt`` as in :meth:`step`.
         """
         if abs(dt - self.frame_dt) > 1e-12 * self.frame_dt:
             raise DualdomeInputError(f"dt: station {self.name} was built for frames of "
@@ -351,7 +363,7 @@ class DomeStation:
                 self._no_line_of_sight(own, other, words)
         if code != FRAME_OK:
             self._check_finite(code, own)
-        return self._finish(words, own)
+        return self._advance(words, own)
 
     def _check_finite(self, code: int, own: VehicleState) -> None:
         """Raise :class:`NonFiniteError` naming the field of the frame's float word ``code`` (``FRAME_OK``: nothing)."""
@@ -397,12 +409,16 @@ class DomeStation:
         station_optics_nb(s, ideal, self._twin_par.view(np.float64), self._projectors.view(np.float64), self._eye,
                           words)
 
-    def _finish(self, words: np.ndarray, own: VehicleState) -> dict:
-        """Keep the frame for the next frame's hardware; step the cockpit; the values by channel path."""
+    def _advance(self, words: np.ndarray, own: VehicleState) -> tuple[np.ndarray, np.ndarray]:
+        """Keep the frame for the next frame's hardware; step the cockpit; the frame's and the cockpit's words."""
         self._start = words
         ck_words = self.cockpit.step_words(own)
         self._buffet_accel = float(ck_words[_BUFFET_ACCEL_WORD])     # sent to the buffet mechanism next frame
-        return self._read_cockpit(ck_words, self._read_frame(words))
+        return words, ck_words
+
+    def log_records(self) -> tuple[tuple[Record, str], tuple[Record, str]]:
+        """The records :meth:`step_words` returns, in its order, each with its channels' prefix."""
+        return (FRAME, self.name), (COCKPIT, self.name)
 
 
 def _record_of(record: Record, **values) -> np.ndarray:

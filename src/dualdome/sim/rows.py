@@ -1,0 +1,111 @@
+"""One frame's row of the log, filled straight from the vehicles' states and the stations' records.
+
+The recorder (:class:`dualdome.sim.recorder.Recorder`) keeps a frame as one row of three
+parts: the float64 channels side by side, the int8 channels, the text channels
+(``Recorder.columns(path)`` says where a channel's values go). A :class:`RowPlan` is worked
+out once, before the loop: for each station, which words of its :data:`~dualdome.sim.station.FRAME`
+and :data:`~dualdome.interface.cockpit.COCKPIT` records go to which columns (gathered with one
+numpy take per record and part), and for each vehicle which state field goes where. Each frame
+then costs a few array copies, no dict of values and no per-channel Python.
+
+A station without ``step_words``/``log_records`` (any object with the dict ``step`` of the
+:class:`~dualdome.sim.simulator.Station` protocol) is recorded through its dict, by path.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .channels import PHASE, vehicle_fields
+
+
+def _columns(recorder, path: str, kind: str, size: int) -> np.ndarray:
+    """The row indices of channel ``path`` (kind "f8", "i1" or "S"; ``size`` values), checked."""
+    got, where = recorder.columns(path)
+    idx = np.arange(where.start, where.stop)
+    if got != kind or idx.size != size:
+        raise ValueError(f"recorder: channel {path} is {got} x {idx.size} in the row, the source gives {kind} x {size}")
+    return idx
+
+
+class _RecordGather:
+    """Where a record's logged fields go: float words and flag bytes, source and row indices."""
+
+    def __init__(self, recorder, record, prefix: str):
+        f8_src, f8_dst, i1_src, i1_dst = [], [], [], []
+        for path, dtype, start, shape in record.log_layout(prefix):
+            n = math.prod(shape)
+            src = np.arange(start, start + n)
+            if dtype == "f8":
+                f8_src.append(src)
+                f8_dst.append(_columns(recorder, path, "f8", n))
+            else:
+                i1_src.append(src)
+                i1_dst.append(_columns(recorder, path, "i1", n))
+        cat = lambda parts: np.concatenate(parts) if parts else np.empty(0, np.intp)   # noqa: E731
+        self.f8_src, self.f8_dst, self.i1_src, self.i1_dst = map(cat, (f8_src, f8_dst, i1_src, i1_dst))
+        self.has_i1 = self.i1_src.size > 0
+
+    def fill(self, words: np.ndarray, f8_row: np.ndarray, i1_row: np.ndarray) -> None:
+        f8_row[self.f8_dst] = words[self.f8_src]
+        if self.has_i1:
+            i1_row[self.i1_dst] = words.view(np.int8)[self.i1_src]
+
+
+class _VehicleGather:
+    """Where a vehicle's recorded state fields go (float columns), and its phase (a text column)."""
+
+    def __init__(self, recorder, name: str, paths: set):
+        self.fields = []
+        for attr, path in vehicle_fields(name):
+            if path in paths:
+                kind, where = recorder.columns(path)
+                self.fields.append((attr, where if where.stop - where.start > 1 else where.start))
+        kind, where = recorder.columns(f"{name}/{PHASE}")
+        self.phase = where.start
+
+    def fill(self, state, phase: str, f8_row: np.ndarray, s_row: np.ndarray) -> None:
+        for attr, where in self.fields:
+            f8_row[where] = getattr(state, attr)
+        s_row[self.phase] = phase
+
+
+class RowPlan:
+    """How one frame goes into the recorder's row (module docstring).
+
+    Parameters
+    ----------
+    recorder : Recorder
+        The run's recorder (its ``columns``, ``next_row`` and ``commit``).
+    vehicle_names : sequence of str
+        The vehicles, in the loop's order.
+    stations : sequence of Station
+        The stations, in the loop's order.
+    """
+
+    def __init__(self, recorder, vehicle_names, stations):
+        self.recorder = recorder
+        paths = {c.path for c in recorder.channels}
+        self.vehicles = [_VehicleGather(recorder, name, paths) for name in vehicle_names]
+        self.stations = []
+        for s in stations:
+            if hasattr(s, "log_records"):
+                self.stations.append(tuple(_RecordGather(recorder, r, prefix) for r, prefix in s.log_records()))
+            else:
+                self.stations.append(None)
+
+    def write(self, t: float, states, phases, station_outputs) -> None:
+        """Record one frame at time ``t`` (s): the vehicles' ``states`` and ``phases`` (in the
+        loop's order), and each station's output (its ``step_words`` tuple, or its dict)."""
+        f8_row, i1_row, s_row = self.recorder.next_row()
+        for gather, state, phase in zip(self.vehicles, states, phases):
+            gather.fill(state, phase, f8_row, s_row)
+        for gathers, out in zip(self.stations, station_outputs):
+            if gathers is None:
+                self.recorder.fill_row(out)
+            else:
+                for gather, words in zip(gathers, out):
+                    gather.fill(words, f8_row, i1_row)
+        self.recorder.commit(t)

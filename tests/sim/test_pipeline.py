@@ -1,0 +1,148 @@
+"""The stations a frame behind the vehicles in a worker thread (``Simulator(pipeline="thread")``):
+the same log as the serial loop, bit for bit, and the same ending when something fails.
+
+The truth is the serial loop (``pipeline="serial"``), which runs every station and records each
+frame before the vehicles fly the next: every channel of the two logs must be equal bit for bit
+(``np.array_equal`` on the raw values), every attribute too, and a failure (a NaN in a station at
+a random frame, a NaN in a vehicle while the stations lag behind it, a station's other error)
+must end both runs with the same error at the same frame and the same frames in the log.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from dualdome.errors import DualdomeInputError, NonFiniteError
+from dualdome.sim.recorder import channel_paths, n_frames, open_log
+
+from standins import ConstantRateVehicle, record, standin_simulator
+
+rng = np.random.default_rng(20261218)
+
+
+def _assert_same_logs(a_path, b_path):
+    with open_log(a_path) as a, open_log(b_path) as b:
+        assert n_frames(a) == n_frames(b)
+        assert channel_paths(a) == channel_paths(b)
+        for path in channel_paths(a) + ["time"]:
+            assert np.array_equal(a[path][...], b[path][...]), path
+            assert dict(a[path].attrs).keys() == dict(b[path].attrs).keys(), path
+        assert [tuple(e) for e in a["events"][...]] == [tuple(e) for e in b["events"][...]]
+
+
+def _both(tmp_path, make, fly):
+    """``fly(make(pipeline), path)`` for the serial and the threaded loop: their outcomes and logs."""
+    out = {}
+    for pipeline in ("serial", "thread"):
+        sim = make()
+        sim.pipeline = pipeline
+        path = tmp_path / f"{pipeline}.h5"
+        try:
+            out[pipeline] = ("ok", fly(sim, path), path)
+        except (NonFiniteError, DualdomeInputError) as exc:
+            out[pipeline] = (type(exc).__name__, str(exc), path)
+    return out
+
+
+def test_threaded_log_equals_the_serial_log_bit_for_bit(tmp_path):
+    out = _both(tmp_path, lambda: standin_simulator(duration=3.0), record)
+    (s_kind, s_stats, s_path), (t_kind, t_stats, t_path) = out["serial"], out["thread"]
+    assert s_kind == t_kind == "ok"
+    assert s_stats.frames == t_stats.frames == 151
+    _assert_same_logs(s_path, t_path)
+
+
+def test_the_switch_interval_is_restored_after_a_threaded_run(tmp_path):
+    before = sys.getswitchinterval()
+    sim = standin_simulator(duration=0.5)
+    sim.pipeline = "thread"
+    record(sim, tmp_path / "log.h5")
+    assert sys.getswitchinterval() == before
+
+
+class _StationNanAt:
+    """Wraps a station so that its frame ``frame`` (1-based count of its steps) turns its alpha NaN."""
+
+    def __init__(self, station, frame):
+        # step_words: both the dict step and the loop's fast path go through it.
+        self.station, self.frame, self.count = station, frame, 0
+        station.step_words = self._wrap(station.step_words)
+
+    def _wrap(self, step_words):
+        def wrapped(own, other, dt):
+            self.count += 1
+            if self.count == self.frame:
+                self.station._mem[0]["alpha"] = math.nan
+            return step_words(own, other, dt)
+        return wrapped
+
+
+class _NanVehicle(ConstantRateVehicle):
+    def __init__(self, *args, frame, **kw):
+        super().__init__(*args, **kw)
+        self.bad_frame = frame
+
+    def step(self, dt, other):
+        state = super().step(dt, other)
+        if self.steps >= self.bad_frame:
+            state.mach = math.nan
+        return state
+
+
+def _fails_alike(out):
+    (s_kind, s_msg, s_path), (t_kind, t_msg, t_path) = out["serial"], out["thread"]
+    assert s_kind == t_kind != "ok"
+    assert s_msg == t_msg
+    _assert_same_logs(s_path, t_path)
+    return s_msg
+
+
+def test_a_nan_in_a_station_ends_both_loops_alike(tmp_path):
+    frame, which = int(rng.integers(3, 80)), int(rng.integers(0, 2))
+
+    def make():
+        sim = standin_simulator(duration=2.0)
+        _StationNanAt(sim.stations[which], frame)
+        return sim
+
+    msg = _fails_alike(_both(tmp_path, make, record))
+    assert msg.startswith(f"non-finite value in {'AB'[which]}/ses/commanded_angles at frame {frame},")
+
+
+def test_a_nan_in_a_vehicle_while_the_stations_lag_ends_both_loops_alike(tmp_path):
+    frame = int(rng.integers(3, 80))
+
+    def make():
+        sim = standin_simulator(duration=2.0)
+        a = sim.vehicles[0]
+        sim.vehicles[0] = _NanVehicle("A", a.omega_final, lag=a.lag, frame=frame)
+        return sim
+
+    msg = _fails_alike(_both(tmp_path, make, record))
+    assert msg.startswith("non-finite value in A/vehicle/mach at frame")
+
+
+def test_a_station_error_in_an_earlier_frame_wins_over_a_later_vehicle_nan(tmp_path):
+    # The serial loop meets the station's error (frame k) before the vehicle's NaN (frame k + 1):
+    # the worker, behind the vehicles, must report its error first too.
+    k = int(rng.integers(3, 60))
+
+    def make():
+        sim = standin_simulator(duration=2.0)
+        a = sim.vehicles[0]
+        sim.vehicles[0] = _NanVehicle("A", a.omega_final, lag=a.lag, frame=k + 1)
+        _StationNanAt(sim.stations[1], k)
+        return sim
+
+    msg = _fails_alike(_both(tmp_path, make, record))
+    assert msg.startswith(f"non-finite value in B/ses/commanded_angles at frame {k},")
+
+
+def test_a_bad_pipeline_is_refused():
+    with pytest.raises(DualdomeInputError, match="pipeline"):
+        type(standin_simulator())(standin_simulator().vehicles, [], frame_rate_hz=50.0, duration_s=1.0,
+                                  pipeline="processes")
