@@ -98,7 +98,7 @@ class RowPlan:
 
     def write(self, t: float, states, phases, station_outputs) -> None:
         """Record one frame at time ``t`` (s): the vehicles' ``states`` and ``phases`` (in the
-        loop's order), and each station's output (its ``step_words`` tuple, or its dict)."""
+        loop's order), and ``station_outputs``, each station's (its ``step_words`` tuple, or its dict)."""
         f8_row, i1_row, s_row = self.recorder.next_row()
         for gather, state, phase in zip(self.vehicles, states, phases):
             gather.fill(state, phase, f8_row, s_row)
