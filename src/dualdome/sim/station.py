@@ -341,7 +341,7 @@ class DomeStation:
 
         The simulator's per-frame path: it copies the logged fields into the log's row by
         :meth:`log_records` (the arrays are fresh each frame; the station keeps the frame's).
-        ``own``, ``other``, ``dt`` as in :meth:`step`.
+        ``own``, ``other`` as in :meth:`step`; ``dt``: the frame step, s.
         """
         if abs(dt - self.frame_dt) > 1e-12 * self.frame_dt:
             raise DualdomeInputError(f"dt: station {self.name} was built for frames of "
