@@ -10,6 +10,8 @@ part of a frame is called again and again on that state, best of ``--repeats``:
 * ``vehicle_step``      -- one piloted vehicle frame (pilot + JSBSim substeps + read_state);
 * ``station_step``      -- one station frame (``DomeStation.step``): all of the below, and the
   values dict;
+* ``station_step_words`` -- the same without the values dict (``DomeStation.step_words``, the
+  loop's path);
 * ``station_kernel``    -- ``station_frame_nb``: interface computing, hardware twin and optics;
 * ``commands_kernel``   -- its interface-computing part (geometry, sky-Earth, drive law, target:
   ``interface.frame.commands_frame_nb``);
@@ -68,6 +70,7 @@ def main() -> None:
     own, other = a.state, b.state
     # Station.
     t("station_step", lambda: st.step(own, other, st.frame_dt))
+    t("station_step_words", lambda: st.step_words(own, other, st.frame_dt))
     prev = st._start.copy()
     out = np.empty(S.FRAME.words)
     mem, ses, ideal = st._frame_args[0].copy(), st._ses.copy(), st._ideal_state.copy()

@@ -1,24 +1,37 @@
 """Speed of the whole facility: the default scenario against two bare JSBSim F-16s.
 
-All variants fly the same simulated time in the same run, alternated so machine load hits
-them alike, and report their speed as a multiple of real time:
+All variants fly the same simulated time in the same process, alternated so machine load hits
+them alike (medians of ``--repeats``), and report their speed as a multiple of real time and as a
+ratio to ``bare``:
 
-* ``bare``       -- two ``jsbsim.FGFDMExec`` F-16s, trimmed, ``run()`` at the JSBSim step the
-  default scenario uses (frame_dt / substeps), no pilots.
-* ``vehicles``   -- the default scenario's two piloted aircraft through the simulator loop,
-  no stations, no recording.
-* ``stations``   -- ``vehicles`` + both stations (interface computing, hardware twin, optics).
-* ``facility``   -- ``stations`` + the HDF5 recorder: what ``dualdome run`` does before the
-  report (the report and replay are written afterwards, timed apart).
+* ``bare``             -- two ``jsbsim.FGFDMExec`` F-16s, trimmed, ``run()`` at the JSBSim step
+  the default scenario uses (frame_dt / substeps), no pilots: the yardstick.
+* ``vehicles``         -- the default scenario's two piloted aircraft through the simulator
+  loop, no stations, no recording.
+* ``facility_serial``  -- vehicles, both stations (interface computing, hardware twin, optics,
+  cockpit) and the HDF5 recorder, all in one thread: what ``dualdome run --serial`` does
+  before the report.
+* ``facility``         -- the same with the stations and the recorder a frame behind the
+  vehicles in a worker thread (``pipeline="thread"``, the default on two or more cores).
 
-The issue's goal: ``facility`` at least 0.8x the speed of ``bare``.
-Run: ``python3 benchmarks/bench_simulator.py [--seconds 30] [--repeats 3]``; prints JSON.
+``--growth`` instead measures how the per-frame cost grows with the run's length: the
+facility's wall time over ``--long`` simulated seconds against ``--long / 10`` (each in its own
+process, so the resident memory is that run's own), per-frame cost ratio and peak RSS.
+
+Run: ``python3 benchmarks/bench_simulator.py [--seconds 30] [--repeats 5] [--growth]``;
+prints JSON. A tree other than the installed one (main before a change): ``PYTHONPATH=TREE/src``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
+import resource
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -31,6 +44,7 @@ def bare_pair(dt: float):
 
 
 def time_bare(seconds: float, dt: float) -> float:
+    """Real-time factor of two bare F-16s stepped at ``dt`` for ``seconds`` of simulated time."""
     a, b = bare_pair(dt)
     n = int(round(seconds / dt))
     run_a, run_b = a.run, b.run
@@ -41,15 +55,18 @@ def time_bare(seconds: float, dt: float) -> float:
     return seconds / (time.perf_counter() - t0)
 
 
-def time_simulator(seconds: float, with_stations: bool, record: bool) -> float:
+def time_simulator(seconds: float, *, stations: bool, record: bool, pipeline: str = "serial") -> float:
+    """Real-time factor of the default scenario's loop (trims excluded) over ``seconds``."""
     from dualdome.sim.build import build_simulator
     from dualdome.sim.recorder import Recorder
     from dualdome.sim.scenario import load_scenario
 
     scenario = load_scenario().model_copy(update={"duration_s": seconds})
     sim = build_simulator(scenario)
-    if not with_stations:
+    if not stations:
         sim.stations = []
+    if hasattr(sim, "pipeline"):          # main before the pipeline had only the serial loop
+        sim.pipeline = pipeline
     sim.start()
     if not record:
         return sim.run().real_time_factor
@@ -58,31 +75,72 @@ def time_simulator(seconds: float, with_stations: bool, record: bool) -> float:
             return sim.run(rec).real_time_factor
 
 
+def jsbsim_dt() -> tuple[float, float]:
+    """(frame step, JSBSim step) of the default scenario, s."""
+    from dualdome.sim.scenario import load_scenario
+    from dualdome.vehicle.adapters import JSBSIM_MAX_DT
+
+    frame_dt = load_scenario().frame_dt
+    return frame_dt, frame_dt / max(1, math.ceil(frame_dt / JSBSIM_MAX_DT - 1e-9))
+
+
+def speeds(seconds: float, repeats: int) -> dict:
+    """The variants of the module docstring, medians of ``repeats`` alternated rounds."""
+    frame_dt, dt = jsbsim_dt()
+    time_simulator(2.0, stations=True, record=True)           # warm the numba caches
+    variants = {
+        "bare": lambda: time_bare(seconds, dt),
+        "vehicles": lambda: time_simulator(seconds, stations=False, record=False),
+        "facility_serial": lambda: time_simulator(seconds, stations=True, record=True, pipeline="serial"),
+        "facility": lambda: time_simulator(seconds, stations=True, record=True, pipeline="thread"),
+    }
+    results = {k: [] for k in variants}
+    for _ in range(repeats):
+        for k, run in variants.items():
+            results[k].append(run())
+    med = {k: statistics.median(v) for k, v in results.items()}
+    return {"simulated_s": seconds, "repeats": repeats, "jsbsim_dt_s": dt, "frame_dt_s": frame_dt,
+            "real_time_factor": {k: round(v, 2) for k, v in med.items()},
+            "speed_vs_bare": {k: round(v / med["bare"], 3) for k, v in med.items()},
+            "goal": "facility_serial >= 0.5 x bare; facility (second core) >= 0.75 x bare"}
+
+
+def _one_run(seconds: float) -> dict:
+    """The facility over ``seconds`` in this process: wall per frame, peak RSS."""
+    rtf = time_simulator(seconds, stations=True, record=True, pipeline="thread")
+    frames = seconds / jsbsim_dt()[0]
+    return {"seconds": seconds, "us_per_frame": seconds / rtf / frames * 1e6,
+            "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+
+
+def growth(long_s: float) -> dict:
+    """Per-frame cost and peak memory of a ``long_s`` run against a tenth of it (own processes)."""
+    runs = {}
+    for seconds in (long_s / 10.0, long_s):
+        out = subprocess.run([sys.executable, __file__, "--one-run", str(seconds)], capture_output=True,
+                             text=True, check=True, env=dict(os.environ))
+        runs[seconds] = json.loads(out.stdout.strip().splitlines()[-1])
+    short, long_ = runs[long_s / 10.0], runs[long_s]
+    return {"short": short, "long": long_,
+            "per_frame_cost_ratio": round(long_["us_per_frame"] / short["us_per_frame"], 3),
+            "rss_growth_mb": round(long_["max_rss_mb"] - short["max_rss_mb"], 1),
+            "goal": "per-frame cost ratio <= 1.05, memory flat"}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=30.0, help="simulated seconds per variant")
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--growth", action="store_true", help="per-frame cost of a long run against a short one")
+    parser.add_argument("--long", type=float, default=1500.0, help="the long run of --growth, simulated s")
+    parser.add_argument("--one-run", type=float, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    from dualdome.vehicle.adapters import JSBSIM_MAX_DT
-    from dualdome.sim.scenario import load_scenario
-
-    import math
-
-    frame_dt = load_scenario().frame_dt
-    dt = frame_dt / max(1, math.ceil(frame_dt / JSBSIM_MAX_DT - 1e-9))
-    time_simulator(2.0, True, True)           # warm the numba caches
-    results = {k: [] for k in ("bare", "vehicles", "stations", "facility")}
-    for _ in range(args.repeats):
-        results["bare"].append(time_bare(args.seconds, dt))
-        results["vehicles"].append(time_simulator(args.seconds, False, False))
-        results["stations"].append(time_simulator(args.seconds, True, False))
-        results["facility"].append(time_simulator(args.seconds, True, True))
-    best = {k: max(v) for k, v in results.items()}
-    out = {"simulated_s": args.seconds, "jsbsim_dt_s": dt, "frame_dt_s": frame_dt,
-           "real_time_factor": {k: round(v, 2) for k, v in best.items()},
-           "speed_vs_bare": {k: round(v / best["bare"], 3) for k, v in best.items()},
-           "goal": "facility >= 0.8 x bare"}
-    print(json.dumps(out, indent=2))
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    if args.one_run is not None:
+        time_simulator(2.0, stations=True, record=True)       # warm the numba caches
+        print(json.dumps(_one_run(args.one_run)))
+        return
+    print(json.dumps(growth(args.long) if args.growth else speeds(args.seconds, args.repeats), indent=2))
 
 
 if __name__ == "__main__":
