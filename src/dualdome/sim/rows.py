@@ -9,7 +9,8 @@ numpy take per record and part), and for each vehicle which state field goes whe
 then costs a few array copies, no dict of values and no per-channel Python.
 
 A station without ``step_words``/``log_records`` (any object with the dict ``step`` of the
-:class:`~dualdome.sim.simulator.Station` protocol) is recorded through its dict, by path.
+:class:`~dualdome.sim.simulator.Station` protocol) is recorded through its dict, by the
+columns of its channels.
 """
 
 from __future__ import annotations
@@ -72,13 +73,29 @@ class _VehicleGather:
         s_row[self.phase] = phase
 
 
+class _DictGather:
+    """Where a dict station's values go: ``(path, row index, columns)`` for each of its channels."""
+
+    def __init__(self, recorder, station):
+        kinds = list(recorder.kinds)
+        self.places = []
+        for c in station.channels():
+            kind, where = recorder.columns(c.path)
+            self.places.append((c.path, kinds.index(kind), where if c.shape else where.start))
+
+    def fill(self, values: dict, row) -> None:
+        for path, kind, where in self.places:
+            value = values[path]
+            row[kind][where] = value.ravel() if isinstance(value, np.ndarray) and value.ndim > 1 else value
+
+
 class RowPlan:
     """How one frame goes into the recorder's row (module docstring).
 
     Parameters
     ----------
     recorder : Recorder
-        The run's recorder (its ``columns``, ``next_row`` and ``commit``).
+        The run's recorder (its ``columns``, ``kinds``, ``next_row`` and ``commit``).
     vehicle_names : sequence of str
         The vehicles, in the loop's order.
     stations : sequence of Station
@@ -94,17 +111,18 @@ class RowPlan:
             if hasattr(s, "log_records"):
                 self.stations.append(tuple(_RecordGather(recorder, r, prefix) for r, prefix in s.log_records()))
             else:
-                self.stations.append(None)
+                self.stations.append(_DictGather(recorder, s))
 
     def write(self, t: float, states, phases, station_outputs) -> None:
         """Record one frame at time ``t`` (s): the vehicles' ``states`` and ``phases`` (in the
         loop's order), and ``station_outputs``, each station's (its ``step_words`` tuple, or its dict)."""
-        f8_row, i1_row, s_row = self.recorder.next_row()
+        row = self.recorder.next_row()
+        f8_row, i1_row, s_row = row[0], row[1], row[2]      # the recorder's fixed kinds, in order
         for gather, state, phase in zip(self.vehicles, states, phases):
             gather.fill(state, phase, f8_row, s_row)
         for gathers, out in zip(self.stations, station_outputs):
-            if gathers is None:
-                self.recorder.fill_row(out)
+            if isinstance(gathers, _DictGather):
+                gathers.fill(out, row)
             else:
                 for gather, words in zip(gathers, out):
                     gather.fill(words, f8_row, i1_row)
