@@ -1,12 +1,23 @@
 """The run log: every channel of a run in one HDF5 file, written in chunks as the run goes.
 
-Layout of a log::
+Layout of a log (format ``dualdome-run-log/2``)::
 
     /                       attrs: format, package_version, scenario_toml, title,
                                    frame_rate_hz, created_utc, ...
-    /time                   (N,) simulation time, s
-    /<group>/<channel>      (N, *shape) one dataset per channel, resizable and chunked;
-                            attrs: unit, frame, description, components, limit (optional)
+    /time                   (N,) simulation time, s; its length N is the log's frame count
+                            (written last at every flush: a frame counts once all of it is in)
+    /_record/f8             (>= N, W) float64: the frames of every float64 channel, each
+                            channel in consecutive columns, in channel order; one HDF5 chunk
+                            holds one flush. Rows from N on are not frames (the dataset is
+                            grown ahead of the writes, whole flushes at a time)
+    /_record/i1, /_record/S the same for the int8 channels and for the text channels (fixed-
+                            length bytes as long as the longest text channel); one dataset
+                            per kind of value (``i4`` ... when a channel has that dtype)
+    /_record/channels       (C,) compound, channel order: path, kind, start, stop (the
+                            channel's columns start:stop of its kind's dataset), shape, dtype
+    /<group>/<channel>      one HDF5 group per channel, no data: attrs unit, frame,
+                            description, components, limit and limit_source (optional), and
+                            the channel's extra attributes
     /status                 (1,) int8: 0 while running, 1 when the run finished cleanly,
                             2 when it failed (stopped on a non-finite value); a failed
                             log has the root attrs run_status = "failed" and failure
@@ -17,22 +28,32 @@ Layout of a log::
     /events                 (M,) compound (t, source, kind, message): the run's events
                             (:mod:`dualdome.sim.events`), written with the frames of each flush
 
-Frames are appended to an in-memory buffer (no file access in the hot loop) and
-written out, then flushed to disk, whenever the buffer holds ``flush_interval_s`` of
-simulated time. The file is written in HDF5's single-writer/multiple-reader (SWMR)
-mode, whose ordered metadata writes keep the file readable whenever the writer is
-killed; a run killed midway (even by SIGKILL) leaves every channel readable up to its
-last flush. A write that fails (a full disk) stops the recorder at once: it makes no
-more writes, closes the file as it was at the last good flush (status stays 0,
-incomplete) and raises :class:`~dualdome.errors.LogWriteError`. Open such a log with :func:`open_log` (or ``h5py.File(path, "r",
-swmr=True)``, or clear its flag with ``h5clear -s``): plain HDF5 readers refuse a file
-that was still marked open for writing.
+A frame is one row of each kind's buffer: the loop either fills the row in place
+(:meth:`Recorder.next_row`, :meth:`Recorder.columns`, then :meth:`Recorder.commit`) or
+gives a dict of values by channel path (:meth:`Recorder.append`). Nothing touches the file
+in the hot loop; whenever the buffers hold ``flush_interval_s`` of simulated time, each
+kind's rows go out in one write, then ``time``, each followed by a flush to disk. The file
+is written in HDF5's single-writer/multiple-reader (SWMR) mode, whose ordered metadata
+writes keep the file readable whenever the writer is killed; a run killed midway (even by
+SIGKILL) leaves every channel readable up to its last flush. A write that fails (a full
+disk) stops the recorder at once: it makes no more writes, closes the file as it was at the
+last good flush (status stays 0, incomplete) and raises
+:class:`~dualdome.errors.LogWriteError`.
+
+Read a log with :func:`open_log`: ``log[channel_path]`` is an array-like of shape
+``(N, *shape)`` (slicing gives numpy arrays; ``attrs`` the channel's unit, frame ...), as
+each channel's own dataset was in format ``dualdome-run-log/1``, which :func:`open_log`
+still reads (as the plain h5py file). It also opens a log left by a killed run, whose SWMR
+flag is still set (plain HDF5 readers refuse it: ``h5py.File(path, "r", swmr=True)`` or
+``h5clear -s`` get past it).
 """
 
 from __future__ import annotations
 
+import collections
 import datetime as _dt
 import math
+import operator
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,10 +66,19 @@ from ..errors import DualdomeInputError, LogWriteError, require_positive
 from ..interrupt import Interrupted
 from .events import EVENT_DTYPE, EVENTS_DATASET, Event, to_records
 
-LOG_FORMAT = "dualdome-run-log/1"
-FLUSHES_PER_CHUNK = 10          # flushes held by one HDF5 chunk of every channel
-_RESERVED = ("time", "status", EVENTS_DATASET)      # root datasets that are not channels
+LOG_FORMAT = "dualdome-run-log/2"
+LOG_FORMAT_1 = "dualdome-run-log/1"     # one dataset per channel: still read by open_log
+RECORD_GROUP = "_record"                # the wide datasets and the channels' table
+FLUSHES_PER_CHUNK = 10          # flushes held by one HDF5 chunk of ``time``
+RESERVED_FLUSHES = 64           # the record datasets are grown this many flushes ahead of the writes
+_RESERVED = ("time", "status", EVENTS_DATASET, RECORD_GROUP)    # root names that are not channels
+_FIXED_KINDS = ("f8", "i1", "S")        # next_row's first three rows, always (empty when unused)
 STATUS_RUNNING, STATUS_COMPLETE, STATUS_FAILED, STATUS_INTERRUPTED = 0, 1, 2, 3
+# A reader holds a kind's whole record in memory when it is at most this large (one read,
+# then numpy slices: reading a channel costs a copy); a larger one is read per request
+# through a chunk cache of READ_CHUNK_CACHE_BYTES, so a reader's memory stays flat.
+READ_WHOLE_BYTES = 32 * 2**20
+READ_CHUNK_CACHE_BYTES = 4 * 2**20
 
 
 @dataclass(frozen=True)
@@ -58,7 +88,7 @@ class Channel:
     Attributes
     ----------
     path : str
-        HDF5 path inside the log, ``"<group>/<name>"`` (e.g. ``"A/vehicle/omega_body"``).
+        Path inside the log, ``"<group>/<name>"`` (e.g. ``"A/vehicle/omega_body"``).
     shape : tuple of int
         Shape of one sample (``()`` for a scalar).
     unit : str
@@ -75,9 +105,9 @@ class Channel:
     limit_source : str
         Where the limit comes from (``"paper Table 1"``, ``"servo data file"``).
     dtype : str
-        ``"f8"`` (default), ``"i4"`` or ``"i1"``.
+        ``"f8"`` (default), ``"i1"``, ``"i4"``, ``"i8"`` or fixed-length text ``"S<bytes>"``.
     extra : dict
-        More attributes of the dataset (strings, numbers or lists of them).
+        More attributes of the channel (strings, numbers or lists of them).
     """
 
     path: str
@@ -92,18 +122,65 @@ class Channel:
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        if not self.path or self.path.startswith("/") or self.path in _RESERVED:
+        if (not self.path or self.path.startswith("/") or self.path.endswith("/") or "//" in self.path
+                or self.path.split("/")[0] in _RESERVED):
             raise DualdomeInputError(f"channel.path: invalid channel path {self.path!r}")
         if self.components and len(self.components) != (self.shape[-1] if self.shape else 1):
             raise DualdomeInputError(f"channel.components: {self.path} has {len(self.components)} "
                                      f"component names for shape {self.shape}")
 
 
-@dataclass
-class _Buffer:
-    channel: Channel
-    data: np.ndarray
-    dataset: h5py.Dataset = field(repr=False)
+@dataclass(frozen=True)
+class _Place:
+    """Where a channel lives: columns ``start:stop`` of the ``kind`` record (``shape``: one
+    sample's shape, ``dtype``: the channel's own dtype)."""
+
+    kind: str
+    start: int
+    stop: int
+    shape: tuple
+    dtype: np.dtype
+
+
+def _kind_of(dtype: np.dtype) -> str:
+    return "S" if dtype.kind == "S" else dtype.str.lstrip("<>|=")
+
+
+def _layout(channels) -> tuple[dict[str, _Place], dict[str, np.dtype]]:
+    """Each channel's place (channel order) and each kind's record dtype (text: the longest)."""
+    dtypes: dict[str, np.dtype] = {}
+    for c in channels:
+        try:
+            dt = np.dtype(c.dtype)
+        except TypeError:
+            dt = None
+        if dt is None or dt.kind not in "biufS" or dt.itemsize == 0:
+            raise DualdomeInputError(f"channel.dtype: {c.path} has dtype {c.dtype!r}; expected a number "
+                                     "type (f8, i1, i4, ...) or fixed-length text (S48)")
+        kind = _kind_of(dt)
+        if kind not in dtypes or dt.itemsize > dtypes[kind].itemsize:
+            dtypes[kind] = dt
+    kinds = list(_FIXED_KINDS) + sorted(set(dtypes) - set(_FIXED_KINDS))
+    record_dtypes = {k: dtypes.get(k, np.dtype("S1") if k == "S" else np.dtype(k)) for k in kinds}
+    width = dict.fromkeys(kinds, 0)
+    places = {}
+    for c in channels:
+        dt = np.dtype(c.dtype)
+        kind, size = _kind_of(dt), int(np.prod(c.shape, dtype=int))
+        places[c.path] = _Place(kind, width[kind], width[kind] + size, tuple(c.shape), dt)
+        width[kind] += size
+    return places, record_dtypes
+
+
+def _column_view(buf: np.ndarray, place: _Place) -> np.ndarray:
+    """The channel's columns of ``buf`` (rows, W) as an array (rows, *shape): a view, no copy."""
+    cols = buf[:, place.start:place.stop]
+    return cols.reshape((buf.shape[0], *place.shape), copy=False)
+
+
+def _fill_value(dtype: np.dtype):
+    # A row the fast path left unfilled reads NaN (a float) rather than a stale frame.
+    return np.nan if dtype.kind == "f" else (b"" if dtype.kind == "S" else 0)
 
 
 class Recorder:
@@ -114,7 +191,7 @@ class Recorder:
     path : str or Path
         The log file to create (an existing file is replaced; the caller decides about that).
     channels : sequence of Channel
-        Every channel the run will append; fixed at creation (SWMR needs all datasets first).
+        Every channel the run will record; fixed at creation (SWMR needs all datasets first).
     frame_dt : float
         Frame period, s: sets how many frames one flush holds.
     flush_interval_s : float
@@ -122,7 +199,9 @@ class Recorder:
     attrs : dict
         Extra root attributes (the scenario TOML, its title ...); strings and numbers only.
 
-    Use as a context manager, or call :meth:`close`; ``append`` one frame at a time.
+    Use as a context manager, or call :meth:`close`. Record one frame at a time, either with
+    :meth:`append` (a dict of values by channel path) or, without a dict, by filling the row
+    :meth:`next_row` gives at the columns :meth:`columns` names, then :meth:`commit`.
     """
 
     def __init__(self, path, channels, *, frame_dt: float, flush_interval_s: float = 1.0,
@@ -135,17 +214,23 @@ class Recorder:
         if len(set(names)) != len(names):
             dup = sorted({n for n in names if names.count(n) > 1})
             raise DualdomeInputError(f"channels: duplicate channel paths {dup}")
+        inner = sorted(set(names) & {n.rsplit("/", k)[0] for n in names for k in range(1, n.count("/") + 1)})
+        if inner:
+            raise DualdomeInputError(f"channels: {inner} are both channels and groups of other channels")
+        self._places, self._dtypes = _layout(self.channels)
+        self.kinds = tuple(self._dtypes)
         # Frames per flush: never more than flush_interval_s of simulated time in memory.
         self.rows_per_flush = max(1, int(math.floor(flush_interval_s / frame_dt + 1e-9)))
         self.n_written = 0
         self.last_t: float | None = None     # time of the last frame flushed, s (None: none)
         self._n_buffered = 0
+        self._reserved = 0                   # rows the record datasets are grown to
         self._error: LogWriteError | None = None   # set by a failed write: no more writes
         self._error_raised = False
         self._closed = True
-        # No chunk cache: every flush writes whole chunks straight to the file. HDF5's default
-        # cache kept each written chunk, so memory and the time of each flush (which walks the
-        # cache) grew with the run: 0.6 ms a flush at the start, 29 ms after 1,500 s.
+        # No chunk cache: every flush writes whole chunks straight to the file (a chunk is one
+        # flush of one kind, so nothing is read back). HDF5's default cache kept each written
+        # chunk, so memory and the time of each flush (which walks the cache) grew with the run.
         try:
             self._file = h5py.File(self.path, "w", libver="latest", rdcc_nbytes=0, rdcc_nslots=1)
         except OSError as exc:
@@ -154,15 +239,18 @@ class Recorder:
         try:
             self._write_root_attrs(attrs or {}, frame_dt, flush_interval_s)
             self._time = np.empty(self.rows_per_flush)
-            self._time_ds = self._make_dataset("time", (), "f8")
+            self._time_ds = self._file.create_dataset(
+                "time", shape=(0,), maxshape=(None,), chunks=(self.rows_per_flush * FLUSHES_PER_CHUNK,), dtype="f8")
             self._time_ds.attrs.update(unit="s", frame="", description="simulation time")
             self._status = self._file.create_dataset("status", data=np.zeros(1, dtype="i1"))
             self._events_ds = self._file.create_dataset(EVENTS_DATASET, shape=(0,), maxshape=(None,),
                                                         chunks=(16,), dtype=EVENT_DTYPE)
             self._events: list[Event] = []       # not yet written
             self.n_events = 0
-            self._buffers = {c.path: self._make_buffer(c) for c in self.channels}
-            self._slots = [(path, buf.data) for path, buf in self._buffers.items()]
+            for channel in self.channels:
+                self._write_channel_attrs(channel)
+            self._write_channel_table()
+            self._make_buffers()
             self._file.swmr_mode = True
         except _H5_WRITE_ERRORS as exc:
             self._fail(exc)
@@ -182,29 +270,82 @@ class Recorder:
         for key, value in attrs.items():
             root[key] = value
 
-    def _make_dataset(self, path: str, shape: tuple, dtype: str) -> h5py.Dataset:
-        # A chunk holds FLUSHES_PER_CHUNK flushes: the last chunk is rewritten as it fills (SWMR
-        # allows it), and HDF5's index of chunks, which readers and the writer keep in memory,
-        # is that many times smaller. Measured on 130 channels over 3,600 s: flushes 3.6 ms
-        # instead of 4.4, memory +1 MB instead of +5, reading the log back 7 times faster.
-        return self._file.create_dataset(path, shape=(0, *shape), maxshape=(None, *shape),
-                                         chunks=(self.rows_per_flush * FLUSHES_PER_CHUNK, *shape), dtype=dtype)
-
-    def _make_buffer(self, channel: Channel) -> _Buffer:
-        ds = self._make_dataset(channel.path, tuple(channel.shape), channel.dtype)
-        ds.attrs["unit"] = channel.unit
-        ds.attrs["frame"] = channel.frame
-        ds.attrs["description"] = channel.description
-        ds.attrs["components"] = ",".join(channel.components)
+    def _write_channel_attrs(self, channel: Channel) -> None:
+        attrs = self._file.create_group(channel.path).attrs
+        attrs["unit"] = channel.unit
+        attrs["frame"] = channel.frame
+        attrs["description"] = channel.description
+        attrs["components"] = ",".join(channel.components)
         if channel.limit is not None:
-            ds.attrs["limit"] = np.asarray(channel.limit, dtype=float)
-            ds.attrs["limit_source"] = channel.limit_source
+            attrs["limit"] = np.asarray(channel.limit, dtype=float)
+            attrs["limit_source"] = channel.limit_source
         for key, value in channel.extra.items():
-            ds.attrs[key] = value
-        data = np.zeros((self.rows_per_flush, *channel.shape), dtype=channel.dtype)
-        return _Buffer(channel, data, ds)
+            attrs[key] = value
+
+    def _write_channel_table(self) -> None:
+        text = h5py.string_dtype()
+        table = np.array([(path, p.kind, p.start, p.stop, ",".join(map(str, p.shape)), p.dtype.str.lstrip("<>|="))
+                          for path, p in self._places.items()],
+                         dtype=[("path", text), ("kind", text), ("start", "i8"), ("stop", "i8"),
+                                ("shape", text), ("dtype", text)])
+        self._file.create_dataset(f"{RECORD_GROUP}/channels", data=table)
+
+    def _make_buffers(self) -> None:
+        """One (rows_per_flush, W) buffer and one record dataset per kind; each channel's view."""
+        width = collections.Counter()
+        for p in self._places.values():
+            width[p.kind] = max(width[p.kind], p.stop)
+        self._buffers = {k: np.full((self.rows_per_flush, width[k]), _fill_value(dt), dtype=dt)
+                         for k, dt in self._dtypes.items()}
+        self._records = []                   # (dataset, buffer) of each kind with columns
+        for kind, buf in self._buffers.items():
+            if buf.shape[1]:
+                ds = self._file.create_dataset(f"{RECORD_GROUP}/{kind}", shape=(0, buf.shape[1]),
+                                               maxshape=(None, buf.shape[1]), chunks=buf.shape, dtype=buf.dtype,
+                                               fillvalue=_fill_value(buf.dtype))
+                self._records.append((ds, buf))
+        self._slots = [(path, _column_view(self._buffers[p.kind], p)) for path, p in self._places.items()
+                       if p.dtype == self._dtypes[p.kind]]
+        # Text shorter than the record's longest: cut to its own length as it is stored, as
+        # numpy's assignment to a channel of that length would cut it.
+        self._narrow = [(path, _column_view(self._buffers[p.kind], p), p.dtype) for path, p in self._places.items()
+                        if p.dtype != self._dtypes[p.kind]]
+        Row = collections.namedtuple("Row", self.kinds)
+        self._rows = [Row(*(self._buffers[k][r] for k in self.kinds)) for r in range(self.rows_per_flush)]
 
     # ------------------------------------------------------------------ hot path
+
+    def columns(self, path: str) -> tuple[str, slice]:
+        """Where channel ``path`` lives in the rows of :meth:`next_row`: ``(kind, columns)``.
+
+        ``kind`` names the row (``"f8"``, ``"i1"``, ``"S"`` ...: the fields of the row tuple);
+        ``columns`` is the slice of that row holding the channel's sample, flattened in C
+        order (a scalar channel: one column).
+        """
+        try:
+            p = self._places[path]
+        except KeyError:
+            raise DualdomeInputError(f"channel: no channel {path!r} in this recorder") from None
+        return p.kind, slice(p.start, p.stop)
+
+    def next_row(self):
+        """The next frame's row, to fill in place: a named tuple of 1-D arrays, one per kind of
+        :attr:`kinds` (first ``f8``, ``i1``, ``S``: float64, int8 and text, each possibly empty).
+
+        Write every channel's columns (:meth:`columns`), then :meth:`commit` the frame. A
+        column left unwritten reads NaN (float), 0 (integer) or empty text, not an older
+        frame. The arrays are the recorder's buffers: valid until the :meth:`commit`.
+        """
+        return self._rows[self._n_buffered]
+
+    def commit(self, t: float) -> None:
+        """Close the frame filled through :meth:`next_row`, at simulation time ``t`` (s); the
+        recorder writes to the file when its buffers hold a flush interval of frames."""
+        row = self._n_buffered
+        self._time[row] = t
+        self._n_buffered = row + 1
+        if self._n_buffered == self.rows_per_flush:
+            self.flush()
 
     def append(self, t: float, values: dict) -> None:
         """Buffer one frame: time ``t`` (s) and a value for every channel path.
@@ -212,13 +353,15 @@ class Recorder:
         A channel missing from ``values`` is an error (a silent zero would lie in the log).
         """
         row = self._n_buffered
-        self._time[row] = t
         try:
             for path, data in self._slots:
                 data[row] = values[path]
+            for path, data, dtype in self._narrow:
+                data[row] = np.asarray(values[path], dtype=dtype)
         except KeyError as exc:
             raise DualdomeInputError(f"values: no value for channel {exc.args[0]!r} at t = {t:g} s") \
                 from None
+        self._time[row] = t
         self._n_buffered = row + 1
         if self._n_buffered == self.rows_per_flush:
             self.flush()
@@ -246,14 +389,16 @@ class Recorder:
                     self._raise_error()
             return
         start, end = self.n_written, self.n_written + n
-        # Data first, time last: a reader that trusts len(time) never sees a missing sample.
-        # The low-level calls skip h5py's per-call selection machinery (this runs for every
-        # channel once per flush); one H5Fflush at the end makes it all durable for readers.
+        # The frames' data reach the file (flushed) before the count that admits them: a
+        # reader that goes by len(time) never sees a frame whose samples are missing, whenever
+        # the writer is killed. The low-level calls skip h5py's per-call selection machinery.
         try:
-            for buf in self._buffers.values():
-                _append_rows(buf.dataset, buf.data[:n], start)
+            self._reserve(end)
+            for ds, buf in self._records:
+                _write_rows(ds, buf[:n], start)
             if self._events:
                 self._write_events()
+            self._file.flush()
             _append_rows(self._time_ds, self._time[:n], start)
             self._file.flush()
         except _H5_WRITE_ERRORS as exc:
@@ -262,6 +407,18 @@ class Recorder:
         self.n_written = end
         self.last_t = float(self._time[n - 1])
         self._n_buffered = 0
+        for ds, buf in self._records:
+            buf[:n] = _fill_value(buf.dtype)
+
+    def _reserve(self, rows: int) -> None:
+        """Grow the record datasets to hold ``rows`` rows (a count), RESERVED_FLUSHES flushes
+        at a time: their extent changes once a minute of a 1 s flush, not at every flush."""
+        if rows <= self._reserved:
+            return
+        step = self.rows_per_flush * RESERVED_FLUSHES
+        self._reserved = -(-rows // step) * step
+        for ds, buf in self._records:
+            ds.id.set_extent((self._reserved, buf.shape[1]))
 
     def _write_events(self) -> None:
         rows = to_records(self._events)
@@ -285,7 +442,7 @@ class Recorder:
         """
         self._error = LogWriteError(self.path, _errno_of(exc), strerror=_strerror_of(exc),
                                     readable_to_t=self.last_t)
-        shrink = [(b.dataset, self.n_written) for b in getattr(self, "_buffers", {}).values()]
+        shrink = [(ds, self.n_written) for ds, _ in getattr(self, "_records", [])]
         if hasattr(self, "_time_ds"):
             shrink.append((self._time_ds, self.n_written))
         if hasattr(self, "_events_ds"):
@@ -311,6 +468,7 @@ class Recorder:
         session is closed (SWMR forbids new attributes). ``interrupted`` (the signal's
         exception) marks it interrupted: status 3, ``run_status = "interrupted"``,
         ``interrupted_by`` (the signal's name) and ``interruption`` (the one-line reason).
+        The record datasets are cut back to the frames written.
 
         After a failed write nothing more is written: the file is closed as it was at the
         last good flush (status 0), and the :class:`~dualdome.errors.LogWriteError` is
@@ -321,6 +479,8 @@ class Recorder:
         if self._error is None:
             try:
                 self.flush()
+                for ds, buf in self._records:
+                    ds.id.set_extent((self.n_written, buf.shape[1]))
                 if failure is not None:
                     self._status[0] = STATUS_FAILED
                 elif interrupted is not None:
@@ -407,30 +567,302 @@ def _strerror_of(exc: Exception) -> str:
     return os.strerror(code) if code else " ".join(str(exc).split())[:200]
 
 
-def _append_rows(ds: h5py.Dataset, rows: np.ndarray, start: int) -> None:
-    """Grow ``ds`` along its first axis and write ``rows`` at ``start`` (low-level h5py)."""
+def _write_rows(ds: h5py.Dataset, rows: np.ndarray, start: int) -> None:
+    """Write ``rows`` into ``ds`` from row ``start`` on, within its extent (low-level h5py)."""
     rows = np.ascontiguousarray(rows)
-    n = rows.shape[0]
-    shape = (start + n, *rows.shape[1:])
-    ds.id.set_extent(shape)
     file_space = ds.id.get_space()
     file_space.select_hyperslab((start,) + (0,) * (rows.ndim - 1), rows.shape)
     mem_space = h5py.h5s.create_simple(rows.shape)
     ds.id.write(mem_space, file_space, rows)
 
 
+def _append_rows(ds: h5py.Dataset, rows: np.ndarray, start: int) -> None:
+    """Grow ``ds`` along its first axis to ``start + len(rows)`` and write ``rows`` at ``start``."""
+    ds.id.set_extent((start + rows.shape[0], *rows.shape[1:]))
+    _write_rows(ds, rows, start)
+
+
 # ---------------------------------------------------------------------- reading
 
 
-def open_log(path) -> h5py.File:
-    """Open the run log at ``path`` read-only, including one left by a killed run (SWMR flag still set)."""
+class RunLog:
+    """An open run log of format 2, read as if each channel were its own dataset.
+
+    ``log[path]`` is a :class:`LogChannel` for a channel, a :class:`LogGroup` for a group of
+    channels (``log["A/vehicle"]``), the h5py dataset for ``time``, ``status`` and
+    ``events``; ``path in log``, iteration over the top-level names, ``get``, ``keys``,
+    ``visititems``, ``attrs`` (the root attributes), ``close`` and ``with`` work as on an
+    h5py file. Made by :func:`open_log`.
+
+    Parameters
+    ----------
+    file : h5py.File
+        The log, open read-only; the RunLog closes it.
+    """
+
+    def __init__(self, file: h5py.File):
+        self.file = file
+        self.filename = file.filename
+        self.attrs = file.attrs
+        # The frame count, as of the opening (like an h5py dataset's shape in a SWMR reader).
+        self.n_frames = int(file["time"].shape[0])
+        self._places: dict[str, _Place] = {}
+        for row in file[f"{RECORD_GROUP}/channels"][()]:
+            shape = tuple(int(s) for s in _text(row["shape"]).split(",") if s)
+            self._places[_text(row["path"])] = _Place(_text(row["kind"]), int(row["start"]), int(row["stop"]),
+                                                      shape, np.dtype(_text(row["dtype"])))
+        self._records: dict[str, _RecordReader] = {}
+        self._views: dict[str, LogChannel] = {}
+
+    @property
+    def channel_paths(self) -> list[str]:
+        """Every channel's path, in the order the recorder was given them."""
+        return list(self._places)
+
+    def __getitem__(self, name: str):
+        key = name.strip("/")
+        view = self._views.get(key)
+        if view is not None:
+            return view
+        place = self._places.get(key)
+        if place is not None:
+            view = self._views[key] = LogChannel(self, key, place)
+            return view
+        obj = self.file[key] if key else self.file
+        return LogGroup(self, key) if isinstance(obj, h5py.Group) else obj
+
+    def __contains__(self, name: str) -> bool:
+        key = name.strip("/")
+        return key in self._places or (bool(key) and key in self.file)
+
+    def __iter__(self):
+        return (k for k in self.file if k != RECORD_GROUP)
+
+    def __len__(self) -> int:
+        return len(self.keys())
+
+    def keys(self) -> list[str]:
+        """The top-level names: the groups of channels, ``time``, ``status``, ``events``."""
+        return [k for k in self]
+
+    def get(self, name: str, default=None):
+        """``log[name]``, or ``default`` when the log has no ``name``."""
+        return self[name] if name in self else default
+
+    def visititems(self, func):
+        """Call ``func(name, obj)`` for every group and channel below the root (h5py's
+        ``visititems``; the record's own datasets are not visited)."""
+        return LogGroup(self, "").visititems(func)
+
+    def read(self, place: _Place, lo: int, hi: int) -> np.ndarray:
+        """Rows ``lo:hi`` (indices, ``lo <= hi <= n_frames``) of the channel at ``place``, a new
+        array of shape ``(hi - lo, *place.shape)`` and the channel's dtype."""
+        reader = self._records.get(place.kind)
+        if reader is None:
+            reader = self._records[place.kind] = _RecordReader(self.file, place.kind, self.n_frames)
+        cols = reader.read(lo, hi, place.start, place.stop)
+        if cols.dtype != place.dtype:                   # text shorter than the record's longest
+            cols = cols.astype(place.dtype)
+        return cols.reshape((hi - lo, *place.shape))
+
+    def close(self) -> None:
+        """Close the file and drop what was read."""
+        self._records.clear()
+        self._views.clear()
+        self.file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        self.close()
+        return False
+
+    def __repr__(self):
+        return f"<dualdome run log {self.filename!r}: {len(self._places)} channels, {self.n_frames} frames>"
+
+
+class _RecordReader:
+    """Reads columns of one kind's record: from memory when the whole record is small enough
+    (read once), else from the file through a bounded chunk cache."""
+
+    def __init__(self, file: h5py.File, kind: str, n_frames: int):
+        dapl = h5py.h5p.create(h5py.h5p.DATASET_ACCESS)
+        dapl.set_chunk_cache(10007, READ_CHUNK_CACHE_BYTES, 1.0)
+        self.ds = h5py.Dataset(h5py.h5d.open(file.id, f"{RECORD_GROUP}/{kind}".encode(), dapl))
+        self.n = n_frames
+        small = n_frames * self.ds.shape[1] * self.ds.dtype.itemsize <= READ_WHOLE_BYTES
+        self.whole = self._rows(0, n_frames) if small else None
+
+    def _rows(self, lo: int, hi: int) -> np.ndarray:
+        out = np.empty((hi - lo, self.ds.shape[1]), dtype=self.ds.dtype)
+        if hi > lo:
+            self.ds.read_direct(out, np.s_[lo:hi])
+        return out
+
+    def read(self, lo: int, hi: int, start: int, stop: int) -> np.ndarray:
+        if self.whole is not None:
+            return self.whole[lo:hi, start:stop].copy()
+        if hi <= lo:
+            return np.empty((0, stop - start), dtype=self.ds.dtype)
+        return self.ds[lo:hi, start:stop]
+
+
+class LogChannel:
+    """One channel of a :class:`RunLog`, read like its own h5py dataset of shape (N, *shape).
+
+    Slicing (``ch[:]``, ``ch[a:b]``, ``ch[k]``, ``ch[:n, 0]``, ``ch[()]``) reads the frames
+    asked for and returns a new numpy array; ``shape``, ``len``, ``dtype``, ``ndim``,
+    ``size`` and ``attrs`` (unit, frame, description, components, limit ...) as on h5py.
+
+    Parameters
+    ----------
+    log : RunLog
+        The open log.
+    path : str
+        The channel's path (a name).
+    place : _Place
+        Where its samples live in the log's record.
+    """
+
+    def __init__(self, log: RunLog, path: str, place: _Place):
+        self._log = log
+        self._place = place
+        self.path = path
+        self.name = "/" + path
+        self.dtype = place.dtype
+        self.shape = (log.n_frames, *place.shape)
+        self.ndim = len(self.shape)
+        self.size = int(np.prod(self.shape, dtype=int))
+        self.maxshape = (None, *place.shape)
+
+    @property
+    def attrs(self):
+        """The channel's attributes (h5py attributes: unit, frame, description, components ...)."""
+        return self._log.file[self.path].attrs
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, key):
+        key = key if isinstance(key, tuple) else (key,)
+        n = self.shape[0]
+        if not key or key[0] is Ellipsis:
+            return self._log.read(self._place, 0, n)[key]
+        first, rest = key[0], key[1:]
+        if isinstance(first, slice):
+            rows = range(*first.indices(n))
+            if not rows:
+                return self._log.read(self._place, 0, 0)[(slice(None),) + rest]
+            lo, hi = min(rows[0], rows[-1]), max(rows[0], rows[-1]) + 1
+            stop = rows.stop - lo
+            local = slice(rows.start - lo, stop if stop >= 0 else None, rows.step)
+        elif isinstance(first, (list, np.ndarray)):
+            index = np.asarray(first)
+            if index.dtype == bool:
+                if index.shape != (n,):
+                    raise IndexError(f"{self.path}: a boolean row index of shape {index.shape} for {n} frames")
+                index = np.flatnonzero(index)
+            index = np.where(index < 0, index + n, index)
+            if index.size and (index.min() < 0 or index.max() >= n):
+                raise IndexError(f"{self.path}: row index out of range for {n} frames")
+            lo, hi = (int(index.min()), int(index.max()) + 1) if index.size else (0, 0)
+            local = index - lo
+        else:
+            k = operator.index(first)
+            k = k + n if k < 0 else k
+            if not 0 <= k < n:
+                raise IndexError(f"{self.path}: frame {first} out of range for {n} frames")
+            lo, hi, local = k, k + 1, 0
+        return self._log.read(self._place, lo, hi)[(local,) + rest]
+
+    def __array__(self, dtype=None, copy=None):
+        data = self[()]
+        return data if dtype is None else data.astype(dtype, copy=False)
+
+    def __iter__(self):
+        return iter(self[()])
+
+    def __repr__(self):
+        return f"<run log channel {self.name!r}: shape {self.shape}, dtype {self.dtype.str}>"
+
+
+class LogGroup:
+    """A group of channels of a :class:`RunLog` (``log["A/vehicle"]``): ``group[name]``,
+    ``name in group``, iteration over its names, ``keys``, ``visititems``, ``attrs``.
+
+    Parameters
+    ----------
+    log : RunLog
+        The open log.
+    path : str
+        The group's path ("" for the root).
+    """
+
+    def __init__(self, log: RunLog, path: str):
+        self._log = log
+        self.path = path
+        self.name = "/" + path
+
+    def _full(self, name: str) -> str:
+        return f"{self.path}/{name.strip('/')}" if self.path else name.strip("/")
+
+    def __getitem__(self, name: str):
+        return self._log[self._full(name)]
+
+    def __contains__(self, name: str) -> bool:
+        return self._full(name) in self._log
+
+    def __iter__(self):
+        return (k for k in self._h5() if self.path or k != RECORD_GROUP)
+
+    def __len__(self) -> int:
+        return len(self.keys())
+
+    def _h5(self):
+        return self._log.file[self.path] if self.path else self._log.file
+
+    def keys(self) -> list[str]:
+        """The names in the group."""
+        return [k for k in self]
+
+    @property
+    def attrs(self):
+        """The group's attributes (h5py attributes)."""
+        return self._h5().attrs
+
+    def visititems(self, func):
+        """Call ``func(name, obj)`` (``name`` relative to the group) for every group and
+        channel below it, as h5py's ``visititems``; stops at the first value that is not None."""
+        names: list[str] = []
+        self._h5().visit(names.append)
+        for name in names:
+            if not self.path and name.split("/")[0] == RECORD_GROUP:
+                continue
+            out = func(name, self[name])
+            if out is not None:
+                return out
+        return None
+
+
+def _text(value) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def open_log(path):
+    """Open the run log at ``path`` read-only, including one left by a killed run (SWMR flag still set).
+
+    A log of format 2 (this recorder's) comes back as a :class:`RunLog`; one of format 1 (one
+    dataset per channel) as the plain h5py file. Both are read the same way: ``log[path][...]``.
+    """
     path = Path(path)
     if not path.is_file():
         raise DualdomeInputError(f"log: no such file {path}")
     if not h5py.is_hdf5(path):
         raise DualdomeInputError(f"log: {path} is not a dualdome run log (not an HDF5 file)")
-    # No chunk cache, as in the writer: a reader that walks an hour-long log block by block
-    # (export) otherwise keeps every chunk it has read (380 MB for a 3,600 s log).
+    # No chunk cache for the file's datasets: a reader that walks an hour-long log of format 1
+    # block by block (export) otherwise keeps every chunk it has read (380 MB for 3,600 s).
+    # The record's datasets get their own bounded cache (_RecordReader).
     nocache = {"rdcc_nbytes": 0, "rdcc_nslots": 1}
     try:
         log = h5py.File(path, "r", **nocache)
@@ -450,7 +882,12 @@ def open_log(path) -> h5py.File:
         log.close()
         raise DualdomeInputError(f"log: {path} is an HDF5 file but not a dualdome run log "
                                  "(no time and status datasets)")
-    return log
+    if _text(log.attrs.get("format", "")) != LOG_FORMAT:
+        return log
+    if not isinstance(log.get(f"{RECORD_GROUP}/channels"), h5py.Dataset):
+        log.close()
+        raise DualdomeInputError(f"log: {path} says it is a {LOG_FORMAT} log but has no channel table")
+    return RunLog(log)
 
 
 def read_blocks(ds, n: int, rows: int):
@@ -461,8 +898,10 @@ def read_blocks(ds, n: int, rows: int):
         yield start, np.asarray(ds[start:min(n, start + rows)])
 
 
-def channel_paths(log: h5py.File) -> list[str]:
+def channel_paths(log) -> list[str]:
     """Paths of every recorded channel in ``log`` (not ``time``, ``status`` or ``events``), sorted."""
+    if isinstance(log, RunLog):
+        return sorted(log.channel_paths)
     found: list[str] = []
 
     def visit(name, obj):
@@ -473,24 +912,24 @@ def channel_paths(log: h5py.File) -> list[str]:
     return sorted(found)
 
 
-def n_frames(log: h5py.File) -> int:
+def n_frames(log) -> int:
     """Number of complete frames in ``log`` (time is written last at each flush)."""
     return int(log["time"].shape[0])
 
 
-def is_complete(log: h5py.File) -> bool:
+def is_complete(log) -> bool:
     """Whether the run that wrote ``log`` finished and closed it."""
     return bool(log["status"][0] == STATUS_COMPLETE)
 
 
-def interruption(log: h5py.File) -> str | None:
+def interruption(log) -> str | None:
     """Why the interrupted run of the open ``log`` stopped ("interrupted by SIGINT at t = ..."), or None."""
     if log["status"][0] != STATUS_INTERRUPTED:
         return None
     return str(log.attrs.get("interruption", "interrupted (no reason recorded)"))
 
 
-def failure(log: h5py.File) -> str | None:
+def failure(log) -> str | None:
     """The reason the failed run of the open ``log`` stopped (one line), or None if it did not fail."""
     if log["status"][0] != STATUS_FAILED:
         return None
