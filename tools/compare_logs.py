@@ -4,6 +4,9 @@ For every channel both logs hold (same path, same shape, same attributes: unit, 
 relative to the channel's own scale, max |a - b| / max(|a|, tiny), and exits 1 when any
 exceeds ``--rtol`` (default 1e-12) or a channel is in one log only (listed, not an error
 with ``--allow-missing``). Used to show that a refactoring left the default run's log as it was.
+
+Either log may be of format 2 (one wide dataset per kind of value) or of format 1 (one h5py
+dataset per channel): :func:`dualdome.sim.recorder.open_log` reads both, channel by channel.
 """
 
 from __future__ import annotations
@@ -11,18 +14,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-import h5py
 import numpy as np
 
+from dualdome.sim.recorder import channel_paths, open_log
 
-def channels(f: h5py.File) -> dict[str, h5py.Dataset]:
-    out = {}
 
-    def visit(name, obj):
-        if isinstance(obj, h5py.Dataset):
-            out[name] = obj
-    f.visititems(visit)
-    return out
+def channels(log) -> dict:
+    """Every dataset of the open ``log`` by path: its channels, and ``time``, ``status``, ``events``."""
+    names = channel_paths(log) + [name for name in ("time", "status", "events") if name in log]
+    return {name: log[name] for name in names}
 
 
 def _attr_differences(a, b) -> str:
@@ -47,7 +47,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rtol", type=float, default=1e-12)
     ap.add_argument("--allow-missing", action="store_true")
     args = ap.parse_args(argv)
-    with h5py.File(args.before, "r") as fa, h5py.File(args.after, "r") as fb:
+    with open_log(args.before) as fa, open_log(args.after) as fb:
         ca, cb = channels(fa), channels(fb)
         worst, bad = 0.0, []
         for name in sorted(set(ca) & set(cb)):
