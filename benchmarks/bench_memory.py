@@ -57,17 +57,17 @@ def main() -> None:
         folder = Path(tmp)
         scenario = _scenario(folder)
         out = {}
-        import h5py
+        from dualdome.sim.recorder import open_log
 
         for key, seconds in (("short", a.short), ("long", a.long)):
             out[f"run_{seconds:g}_s_maxrss_mb"] = _child_maxrss_mb(
                 ["run", str(scenario), "--duration", str(seconds), "--out", str(folder / key), "--no-progress"])
-            with h5py.File(folder / key / "log.h5", "r") as log:
+            with open_log(folder / key / "log.h5") as log:
                 out[f"run_{seconds:g}_s_frames"] = int(log["time"].shape[0])
         out["long_over_short"] = out[f"run_{a.long:g}_s_maxrss_mb"] / out[f"run_{a.short:g}_s_maxrss_mb"]
         subprocess.run([sys.executable, "-m", "dualdome", "run", str(scenario), "--duration", str(a.export),
                         "--out", str(folder / "hour"), "--no-progress"], check=True, capture_output=True)
-        with h5py.File(folder / "hour" / "log.h5", "r") as log:
+        with open_log(folder / "hour" / "log.h5") as log:
             out[f"export_{a.export:g}_s_frames"] = int(log["time"].shape[0])
         code = ("import json, resource, sys; from dualdome.outputs.export import export_csv; "
                 "export_csv(sys.argv[1], sys.argv[2]); "

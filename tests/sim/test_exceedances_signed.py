@@ -4,11 +4,11 @@ report alike."""
 
 import math
 
-import h5py
 import numpy as np
 
 from dualdome.paper_tables import TABLE1_LIMITS
 from dualdome.job import format_summary, run_scenario
+from dualdome.sim.recorder import open_log
 from dualdome.sim.scenario import parse_scenario
 from dualdome.units import FOOT, G0
 
@@ -34,7 +34,7 @@ tacview = false
 def test_negative_g_and_short_range_are_exceedances_with_their_sign(tmp_path):
     summary = run_scenario(parse_scenario(PUSHOVER), tmp_path / "run")
     text = format_summary(summary)
-    with h5py.File(tmp_path / "run" / "log.h5", "r") as log:
+    with open_log(tmp_path / "run" / "log.h5") as log:
         nz = log["A/vehicle/load_factor_normal"][:]
         tas = log["A/vehicle/true_airspeed"][:]
         rng = log["B/geometry/range"][:]

@@ -6,6 +6,7 @@ import h5py
 import numpy as np
 
 from dualdome.outputs.export import export_csv
+from dualdome.sim.recorder import LogChannel, open_log
 
 
 def test_csv_holds_every_channel(standin_log, tmp_path):
@@ -19,7 +20,7 @@ def test_csv_holds_every_channel(standin_log, tmp_path):
     body = np.array([[x for i, x in enumerate(r) if i != col["vehicle/phase [text]"]]
                      for r in rows[1:]], dtype=float)
     col = {name: i for i, name in enumerate(h for h in header if h != "vehicle/phase [text]")}
-    with h5py.File(standin_log, "r") as log:
+    with open_log(standin_log) as log:
         n = log["time"].shape[0]
         assert body.shape[0] == n
         np.testing.assert_array_equal(body[:, col["time [s]"]], log["time"][:])
@@ -35,5 +36,5 @@ def test_csv_holds_every_channel(standin_log, tmp_path):
 
 def _datasets(group):
     out = []
-    group.visititems(lambda name, obj: out.append(name) if isinstance(obj, h5py.Dataset) else None)
+    group.visititems(lambda name, obj: out.append(name) if isinstance(obj, (h5py.Dataset, LogChannel)) else None)
     return out

@@ -11,7 +11,6 @@ import contextlib
 import io
 import math
 
-import h5py
 import numpy as np
 import pyacmi
 import pytest
@@ -82,7 +81,7 @@ def test_station_ranges_are_the_distances_to_their_targets(fleet_run):
     # A's eye relative to its CG (body axes): the F-16 file's eye point, as trimmed at the start.
     eye_a = build_vehicle(parse_scenario(FLEET), "A").initialize().eye_body
     assert 0.5 < np.linalg.norm(eye_a) < 10.0
-    with h5py.File(out / "log.h5", "r") as log:
+    with open_log(out / "log.h5") as log:
         p = {v: log[f"{v}/vehicle/position_ecef"][:] for v in "ABC"}
         lat, lon, q = (log[f"A/vehicle/{k}"][:] for k in ("latitude", "longitude", "quat_body_from_ned"))
         range_a, range_b = log["A/geometry/range"][:], log["B/geometry/range"][:]
@@ -100,7 +99,7 @@ def test_station_ranges_are_the_distances_to_their_targets(fleet_run):
 
 def test_the_pursuer_chases_its_own_target(fleet_run):
     _, out, _ = fleet_run
-    with h5py.File(out / "log.h5", "r") as log:
+    with open_log(out / "log.h5") as log:
         v = log["A/vehicle/velocity_ned"][:]
         los_ned_start = log["C/vehicle/position_ned"][0] - log["A/vehicle/position_ned"][0]
     # C is ahead and to the right (B behind and to the left): A's track turns right, toward C.
@@ -115,7 +114,7 @@ def test_replay_holds_one_object_per_vehicle(fleet_run):
     assert len(acmi.objects) == 3
     by_pilot = {obj.get_value("Pilot"): (obj_id, obj) for obj_id, obj in acmi.objects.items()}
     assert set(by_pilot) == {"A", "B", "C"}
-    with h5py.File(out / "log.h5", "r") as log:
+    with open_log(out / "log.h5") as log:
         t = log["time"][:]
         for name, (obj_id, obj) in by_pilot.items():
             tf = acmi.timeframes[-1]

@@ -58,10 +58,10 @@ def test_recorder_memory_is_flat_in_run_length(logs):
 
 def test_export_memory_is_flat_in_log_length(logs):
     folder, _ = logs
-    import h5py
+    from dualdome.sim.recorder import open_log
 
     for s in (150.0, 1500.0):
-        with h5py.File(folder / f"log{s:g}.h5", "r+") as f:
+        with open_log(folder / f"log{s:g}.h5") as f:
             assert f["time"].shape[0] == int(s * 50)
     short = _measure(EXPORT, folder / "log150.h5", folder / "csv150")
     long = _measure(EXPORT, folder / "log1500.h5", folder / "csv1500")

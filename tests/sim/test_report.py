@@ -9,13 +9,14 @@ import numpy as np
 
 from dualdome.outputs.report import (INCH_PER_DEG, peaks_from_log, phase_intervals, read_report_peaks,
                                  write_report)
+from dualdome.sim.recorder import open_log
 
 
 def test_report_peaks_equal_the_log_peaks(standin_log, tmp_path):
     html_path = write_report(standin_log, tmp_path / "report.html")
     reported = read_report_peaks(html_path)
     assert len(reported) > 20
-    with h5py.File(standin_log, "r") as log:
+    with open_log(standin_log) as log:
         for p in reported:
             if "-" in p["channel"]:           # derived: first dataset minus second
                 first, second = p["channel"].split("-")
@@ -52,7 +53,7 @@ def test_report_is_self_contained_and_labels_phases(standin_log, tmp_path):
     text = write_report(standin_log, tmp_path / "r.html").read_text()
     assert text.count("data:image/png;base64,") == 5   # 2 per station + trajectories
     assert not re.search(r"""(src|href)=['"]https?:""", text)
-    with h5py.File(standin_log, "r") as log:
+    with open_log(standin_log) as log:
         phases = phase_intervals(log, "A", log["time"].shape[0])
     assert [name for name, _, _ in phases] == ["entry", "roll", "exit"]
     assert math.isclose(phases[1][1], 2.0, abs_tol=0.021)

@@ -15,9 +15,10 @@ import subprocess
 import sys
 import textwrap
 
-import h5py
 import numpy as np
 import pytest
+
+from dualdome.sim.recorder import open_log
 
 SOAK_S = float(os.environ.get("DUALDOME_SOAK_S", "360"))
 
@@ -75,7 +76,7 @@ def soak(tmp_path_factory):
 
 def test_soak_completes_with_unit_quaternions(soak):
     log, _, _ = soak
-    with h5py.File(log, "r") as f:
+    with open_log(log) as f:
         assert f["status"][0] == 1                       # complete: no NaN stopped it
         assert f["time"].shape[0] == int(round(SOAK_S * 50)) + 1
         for v in ("A", "B"):
@@ -93,7 +94,7 @@ def test_soak_memory_is_flat(soak):
 
 def test_soak_delta_peaks_are_flat_per_tenth(soak):
     log, _, _ = soak
-    with h5py.File(log, "r") as f:
+    with open_log(log) as f:
         n = f["time"].shape[0]
         for s in ("A", "B"):
             d = np.linalg.norm(f[f"{s}/display/delta_rotation"][:], axis=1)

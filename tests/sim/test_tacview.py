@@ -3,12 +3,12 @@ round-trips both aircraft's positions and attitudes."""
 
 import math
 
-import h5py
 import numpy as np
 import pytest
 
 from dualdome.frames import quat_to_scipy
 from dualdome.outputs.tacview import write_acmi
+from dualdome.sim.recorder import open_log
 
 # pyacmi (test extra) is the independent, third-party ACMI reader. pyacmi 1.2.4 imports
 # the package "constantly" without declaring it: the test extra must list both.
@@ -22,7 +22,7 @@ def test_round_trip_with_pyacmi(standin_log, tmp_path):
     assert acmi.file_type == "text/acmi/tacview" and acmi.file_version == 2.2
     assert len(acmi.objects) == 2
     assert len(acmi.timeframes) == 61                  # 6 s at 10 Hz, both ends
-    with h5py.File(standin_log, "r") as log:
+    with open_log(standin_log) as log:
         t = log["time"][:]
         for obj_id, name in (("101", "A"), ("102", "B")):
             obj = acmi.objects[obj_id]

@@ -37,12 +37,12 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from ..paper_tables import OFFSET_BETA
 from ..sim.channels import (DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, SES_ACCELS, SES_ANGLES,
                             SES_COMMANDED_RATES, SES_RATES, SES_TORQUES, station_path)
+from ..sim.recorder import open_log
 from ..outputs.report import _motion_intervals
 from .maneuvers import PROFILE_DIR, load_profile
 
@@ -202,7 +202,7 @@ def error_statistics(log_path: Path, station: str = "A") -> dict:
     ``peak_torque`` (per gimbal, SI) and
     ``slew``, ``stall`` (the drives' limits recorded in the log).
     """
-    with h5py.File(log_path, "r") as log:
+    with open_log(log_path) as log:
         t = log["time"][:]
         n = len(t)
         delta = np.degrees(log[station_path(station, DELTA_DIFFERENCES)][:n])
