@@ -140,11 +140,13 @@ def test_a_run_that_fills_its_disk_ends_with_one_line_and_a_readable_log(tmp_pat
             np.testing.assert_array_equal(log[path][:], full[path][:n], err_msg=path)
 
 
-@pytest.mark.parametrize("size", ["40k", "200k"])
+@pytest.mark.parametrize("size", ["40k", "90k", "160k"])
 def test_no_room_for_the_log_itself_ends_with_one_line_not_a_crash(tmp_path, small_fs, size):
     # The log's datasets and the SWMR start (h5py: RuntimeError "Unable to start swmr writing",
     # "File optional failed") do not fit: this is where the process used to die of SIGSEGV
-    # when h5py closed the failed file at exit.
+    # when h5py closed the failed file at exit. A log of format 2 starts at about 95 kB and
+    # grows by one flush of about 100 kB (format 1: 76 kB, then 1 MB), so 200k held a frame:
+    # 90k stops it near the SWMR start, 160k at its first flush.
     scenario = tmp_path / "run.toml"
     scenario.write_text(SCENARIO.format(duration=10.0))
     fs = small_fs(size)
