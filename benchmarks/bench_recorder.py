@@ -17,7 +17,10 @@ the new one from this checkout's ``src``; the runs are interleaved (old, new, ol
 ``--repeats`` times, and the figures are medians. Per frame: CPU time of the process (user +
 system: what the recorder costs the loop's core, less sensitive to other work on the machine
 than the wall clock, also given). Memory: peak RSS of each process, and its growth over the
-RSS before the first frame (``VmHWM`` and ``VmRSS`` of ``/proc/self/status``).
+RSS before the first frame (``VmHWM`` and ``VmRSS`` of ``/proc/self/status``). Then the
+log is read back with that code's ``open_log``: every channel whole, one after the other
+(the report's order), and blocks of 1,000 frames of every channel (the CSV export's), CPU
+time, and the peak RSS after reading.
 
 Run: ``python3 benchmarks/bench_recorder.py [--old-src /work/wt/base12/src] [--short 150]
 [--long 1500] [--repeats 3]``; prints JSON.
@@ -40,7 +43,7 @@ CHILD = r"""
 import json, os, pickle, sys, time
 sys.path.insert(0, sys.argv[1])
 import numpy as np
-from dualdome.sim.recorder import Channel, Recorder
+from dualdome.sim.recorder import Channel, Recorder, channel_paths, open_log
 spec_path, mode, seconds, log_path = sys.argv[2], sys.argv[3], float(sys.argv[4]), sys.argv[5]
 with open(spec_path, "rb") as fh:
     specs = pickle.load(fh)
@@ -87,9 +90,26 @@ else:
 rec.close()
 cpu, wall = time.process_time() - c0, time.perf_counter() - w0
 maxrss = status_mb("VmHWM")
+# Reading it back as the report does: every channel whole, one after the other, then
+# blocks of 1,000 frames of every channel (the CSV export's order).
+c0 = time.process_time()
+with open_log(log_path) as log:
+    paths = channel_paths(log)
+    for path in paths:
+        log[path][:]
+read_all = time.process_time() - c0
+c0 = time.process_time()
+with open_log(log_path) as log:
+    n = log["time"].shape[0]
+    for start in range(0, n, 1000):
+        for path in paths:
+            log[path][start:start + 1000]
+read_blocks = time.process_time() - c0
 print(json.dumps({"cpu_us_per_frame": 1e6 * cpu / frames, "wall_us_per_frame": 1e6 * wall / frames,
                   "maxrss_mb": maxrss, "rss_growth_mb": maxrss - rss0, "frames": frames,
-                  "log_mb": os.path.getsize(log_path) / 2**20}))
+                  "log_mb": os.path.getsize(log_path) / 2**20, "read_every_channel_ms": 1e3 * read_all,
+                  "read_1000_frame_blocks_ms": 1e3 * read_blocks,
+                  "reader_maxrss_mb": status_mb("VmHWM")}))
 """
 
 

@@ -654,13 +654,13 @@ class RunLog:
         return self[name] if name in self else default
 
     def visititems(self, func):
-        """Call ``func(name, obj)`` for every group and channel below the root (h5py's
+        """Call ``func`` as ``func(name, obj)`` for every group and channel below the root (h5py's
         ``visititems``; the record's own datasets are not visited)."""
         return LogGroup(self, "").visititems(func)
 
     def read(self, place: _Place, lo: int, hi: int) -> np.ndarray:
-        """Rows ``lo:hi`` (indices, ``lo <= hi <= n_frames``) of the channel at ``place``, a new
-        array of shape ``(hi - lo, *place.shape)`` and the channel's dtype."""
+        """Rows ``lo`` (an index) up to ``hi`` (an index, exclusive; ``lo <= hi <= n_frames``) of
+        the channel at ``place``: a new array of shape ``(hi - lo, *place.shape)``, the channel's dtype."""
         reader = self._records.get(place.kind)
         if reader is None:
             reader = self._records[place.kind] = _RecordReader(self.file, place.kind, self.n_frames)
@@ -836,8 +836,8 @@ class LogGroup:
         return self._h5().attrs
 
     def visititems(self, func):
-        """Call ``func(name, obj)`` (``name`` relative to the group) for every group and
-        channel below it, as h5py's ``visititems``; stops at the first value that is not None."""
+        """Call ``func`` as ``func(name, obj)`` (``name`` relative to the group) for every group
+        and channel below it, as h5py's ``visititems``; stops at the first value that is not None."""
         names: list[str] = []
         self._h5().visit(names.append)
         for name in names:
