@@ -113,7 +113,8 @@ class PilotedJSBSim:
         construction; not read here); ``other`` is the reference vehicle's state at the start of the
         frame (None when ``reference`` is None)."""
         if self.pilot is not None:
-            self.fdm.set_controls(**self.pilot.controls(self.state, other).as_kwargs())
+            # The pilot's compiled law writes the four commands into one array; no dict, no record.
+            self.fdm.set_control_values(*self.pilot.command(self.state, other).tolist())
         self.state = self.fdm.step()
         return self.state
 

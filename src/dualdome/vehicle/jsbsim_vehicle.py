@@ -62,7 +62,6 @@ attitude is, so the adapter subtracts the transport rate ``w`` (about 5e-5 rad/s
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import operator
 import os
@@ -76,7 +75,7 @@ from ..errors import DualdomeInputError, require_finite, require_number, require
 from ..frames import cross3, dcm_from_quat, mat_vec3, quat_from_euler321
 from ..units import FOOT, INCH, POUND_MASS
 from .earth import geodetic_from_ned, ned_from_geodetic_nb, transport_rate_ned_nb
-from .state import VehicleState
+from .state import VEHICLE, W, VehicleState
 
 # ----------------------------------------------------------------------------
 # Properties read every step, in the order _si_state_nb expects them.
@@ -107,26 +106,25 @@ _STATE_PROPERTIES = (
     "velocities/vtrue-fps",             # 22
     "aero/alpha-rad",                   # 23
     "aero/beta-rad",                    # 24
-    "metrics/eyepoint-x-in",            # 25  structural frame: x aft, y right, z up
-    "metrics/eyepoint-y-in",            # 26
-    "metrics/eyepoint-z-in",            # 27
-    "inertia/cg-x-in",                  # 28
-    "inertia/cg-y-in",                  # 29
-    "inertia/cg-z-in",                  # 30
-    "position/ecef-x-ft",               # 31  JSBSim's own ECEF position (its integrated state)
-    "position/ecef-y-ft",               # 32
-    "position/ecef-z-ft",               # 33
-    "velocities/ecef-x-fps",            # 34  velocity relative to the Earth, ECEF components
-    "velocities/ecef-y-fps",            # 35
-    "velocities/ecef-z-fps",            # 36
-    "position/h-agl-ft",                # 37  CG above JSBSim's terrain (flat, 0 ft ASL unless set)
-    "propulsion/total-fuel-lbs",        # 38
-    "forces/fbx-gear-lbs",              # 39  ground reactions of every contact point (gear and
-    "forces/fby-gear-lbs",              # 40  structure) in body axes: nonzero when any of them
-    "forces/fbz-gear-lbs",              # 41  touches the terrain
+    "inertia/cg-x-in",                  # 25  structural frame: x aft, y right, z up
+    "inertia/cg-y-in",                  # 26
+    "inertia/cg-z-in",                  # 27
+    "position/ecef-x-ft",               # 28  JSBSim's own ECEF position (its integrated state)
+    "position/ecef-y-ft",               # 29
+    "position/ecef-z-ft",               # 30
+    "velocities/ecef-x-fps",            # 31  velocity relative to the Earth, ECEF components
+    "velocities/ecef-y-fps",            # 32
+    "velocities/ecef-z-fps",            # 33
+    "position/h-agl-ft",                # 34  CG above JSBSim's terrain (flat, 0 ft ASL unless set)
+    "propulsion/total-fuel-lbs",        # 35
 )
-_GEAR_FORCES = slice(39, 42)
 _N_RAW = len(_STATE_PROPERTIES)
+# Ground reactions of every contact point (gear and structure) in body axes, lb: nonzero when
+# any of them touches the terrain. Read (after the state, raw[36:39]) only within
+# _CONTACT_REACH_M of the ground: farther up no contact point can touch, and they are 0.
+_GEAR_PROPERTIES = ("forces/fbx-gear-lbs", "forces/fby-gear-lbs", "forces/fbz-gear-lbs")
+# The aircraft file's design eye point (structural frame, in), fixed: read once.
+_EYEPOINT_PROPERTIES = ("metrics/eyepoint-x-in", "metrics/eyepoint-y-in", "metrics/eyepoint-z-in")
 
 _CONTROL_PROPERTIES = {
     "elevator": "fcs/elevator-cmd-norm",
@@ -205,7 +203,9 @@ def _quiet_stdout():
 def _si_state_nb(raw: np.ndarray, params: np.ndarray) -> np.ndarray:
     """JSBSim raw values (order of ``_STATE_PROPERTIES``) -> SI state vector (layout in ``_state_from_si``).
 
-    ``params``: [origin lat, origin lon, 1.0 to use the fixed eye point else 0.0, eye x, y, z (m)].
+    ``raw`` holds the ``_N_RAW`` state values, then the three gear forces where they were read
+    (near the ground; not there: no contact). ``params``: [origin lat, origin lon, 1.0 to use the
+    fixed eye point else 0.0, eye x, y, z (m), the aircraft file's eye point x, y, z (in)].
     (Two array arguments: numba's dispatch cost grows with the argument count.)
     """
     out = np.empty(_N_SI)
@@ -241,37 +241,27 @@ def _si_state_nb(raw: np.ndarray, params: np.ndarray) -> np.ndarray:
         out[30:33] = params[3:6]
     else:
         # Structural frame (x aft, y right, z up) offset -> body frame (x forward, y right, z down).
-        out[30] = -(raw[25] - raw[28]) * INCH
-        out[31] = (raw[26] - raw[29]) * INCH
-        out[32] = -(raw[27] - raw[30]) * INCH
+        out[30] = -(params[6] - raw[25]) * INCH
+        out[31] = (params[7] - raw[26]) * INCH
+        out[32] = -(params[8] - raw[27]) * INCH
     for i in range(6):
-        out[33 + i] = raw[31 + i] * FOOT     # ECEF position, ECEF velocity
-    out[39] = raw[37] * FOOT
-    out[40] = raw[38] * POUND_MASS
-    touching = raw[39] != 0.0 or raw[40] != 0.0 or raw[41] != 0.0
-    out[41] = 1.0 if (touching or raw[37] <= 0.0) else 0.0
+        out[33 + i] = raw[28 + i] * FOOT     # ECEF position, ECEF velocity
+    out[39] = raw[34] * FOOT
+    out[40] = raw[35] * POUND_MASS
+    touching = raw.shape[0] > _N_RAW and (raw[36] != 0.0 or raw[37] != 0.0 or raw[38] != 0.0)
+    out[41] = 1.0 if (touching or raw[34] <= 0.0) else 0.0
     return out
 
 
-# _state_from_si passes VehicleState's fields by position (keywords cost 0.4 us a step): make
-# sure the dataclass still has them in this order.
-_FIELD_ORDER = ("t", "position_ned", "latitude", "longitude", "altitude", "velocity_ned",
-                "velocity_body", "quat_body_from_ned", "omega_body", "omega_dot_body",
-                "load_factor_normal", "load_factor_lateral", "mach", "true_airspeed",
-                "angle_of_attack", "sideslip", "rate_of_climb", "eye_body", "name",
-                "position_ecef", "velocity_ecef", "height_agl", "fuel", "on_ground")
-if tuple(f.name for f in dataclasses.fields(VehicleState))[:len(_FIELD_ORDER)] != _FIELD_ORDER:
-    raise ImportError("VehicleState's field order changed: update jsbsim_vehicle._state_from_si")
+if _N_SI != VEHICLE.words or _FINITE_FLAG != W["valid"] or W["on_ground"] != 41 or W["fuel"] != 40:
+    raise ImportError("VEHICLE's layout changed: update jsbsim_vehicle._si_state_nb")
 
 
 def _state_from_si(v: np.ndarray, name: str) -> VehicleState:
-    """VehicleState whose arrays are views of the SI vector ``v`` (one fresh vector a step)."""
-    s = v.tolist()      # Python floats for the scalars, in one call
-    if s[_FINITE_FLAG] != 1.0:
-        raise FloatingPointError(f"{name}: JSBSim returned a non-finite state at t = {s[0]!r} s")
-    return VehicleState(s[0], v[1:4], s[4], s[5], s[6], v[7:10], v[10:13], v[13:17], v[17:20],
-                        v[20:23], s[23], s[24], s[25], s[26], s[27], s[28], s[29], v[30:33], name,
-                        v[33:36], v[36:39], s[39], s[40], s[41] != 0.0)
+    """VehicleState made from the SI vector ``v`` (:data:`VEHICLE`'s layout; one fresh vector a step)."""
+    if v[_FINITE_FLAG] != 1.0:
+        raise FloatingPointError(f"{name}: JSBSim returned a non-finite state at t = {float(v[0])!r} s")
+    return VehicleState.from_words(v, name)
 
 
 class JSBSimVehicle:
@@ -351,18 +341,22 @@ class JSBSimVehicle:
         self._trim_error = getattr(jsbsim, "TrimFailureError", RuntimeError)   # jsbsim < 1.2: RuntimeError
 
         catalog = {entry.split(" (")[0] for entry in fdm.get_property_catalog()}
-        wanted = (*_STATE_PROPERTIES, *_CONTROL_PROPERTIES.values(), *_IC_PROPERTIES.values())
+        wanted = (*_STATE_PROPERTIES, *_GEAR_PROPERTIES, *_EYEPOINT_PROPERTIES, *_CONTROL_PROPERTIES.values(),
+                  *_IC_PROPERTIES.values())
         missing = [p for p in wanted if p not in catalog]
         if missing:
             raise DualdomeInputError(
                 f"aircraft: {aircraft!r} lacks JSBSim properties {missing} that the adapter needs")
         pm = fdm.get_property_manager()
         self._read = tuple(pm.get_node(p, False).get_double_value for p in _STATE_PROPERTIES)
+        gear = tuple(pm.get_node(p, False).get_double_value for p in _GEAR_PROPERTIES)
+        self._read_near = self._read + gear
         control_nodes = {k: pm.get_node(p, False) for k, p in _CONTROL_PROPERTIES.items()}
         self._set_control = {k: n.set_double_value for k, n in control_nodes.items()}
         self._get_control = {k: n.get_double_value for k, n in control_nodes.items()}
+        # The pilot's commands in the order of set_control_values, as bound setters.
+        self._set_controls4 = tuple(self._set_control[k] for k in ("elevator", "aileron", "rudder", "throttle"))
         self._ic = {k: pm.get_node(p, False) for k, p in _IC_PROPERTIES.items()}
-        gear = tuple(self._read[_GEAR_FORCES])
         agl = self._read[_STATE_PROPERTIES.index("position/h-agl-ft")]
         # Substeps stop at the first ground contact: JSBSim's contact springs at impact speed
         # produce non-finite states within a few steps (a split S into the ground: 19 g, then NaN).
@@ -375,8 +369,10 @@ class JSBSimVehicle:
             t.set_double_value(_TANK_PROBE_LBS)
             self._tank_capacity_lbs.append(t.get_double_value())
             t.set_double_value(lbs)
+        eyepoint = [pm.get_node(p, False).get_double_value() for p in _EYEPOINT_PROPERTIES]
         self._kernel_params = np.array([self.origin_lat, self.origin_lon, float(self._use_fixed_eye),
-                                        *self._eye_fixed])
+                                        *self._eye_fixed, *eyepoint])
+        self._near_ground = True      # read the gear forces (until a state says the ground is far)
         self._state: VehicleState | None = None
         self._initial_conditions: dict | None = None
 
@@ -571,6 +567,22 @@ class JSBSimVehicle:
                 raise DualdomeInputError(f"{key}: must be in [{lo:g}, {hi:g}], got {value!r}")
             self._set_control[key](value)
 
+    def set_control_values(self, elevator: float, aileron: float, rudder: float, throttle: float) -> None:
+        """Set all four normalized commands at once (what a pilot does every frame): the ranges and
+        signs of :meth:`set_controls`, checked in one expression, no dict.
+
+        ``elevator``, ``aileron``, ``rudder`` in [-1, 1], ``throttle`` in [0, 1] (dimensionless).
+        """
+        # Chained comparisons are False for NaN: NaN is refused too.
+        if not (-1.0 <= elevator <= 1.0 and -1.0 <= aileron <= 1.0 and -1.0 <= rudder <= 1.0
+                and 0.0 <= throttle <= 1.0):
+            self.set_controls(elevator=elevator, aileron=aileron, rudder=rudder, throttle=throttle)   # names it
+        e, a, r, t = self._set_controls4
+        e(elevator)
+        a(aileron)
+        r(rudder)
+        t(throttle)
+
     def controls(self) -> dict[str, float]:
         """The commands now set (after a trim: the trimmed throttle; the F-16 keeps its pitch
         trim apart, so ``elevator`` is 0 in trim)."""
@@ -582,7 +594,10 @@ class JSBSimVehicle:
             raise DualdomeInputError("initialize: call initialize() before step()")
         run = self._run
         s = self._state
-        if self.substeps == 1 or s.height_agl > _CONTACT_REACH_M + 2.0 * s.true_airspeed * self._dt:
+        # Far from the ground (farther than any contact point reaches, with two frames of travel
+        # to spare) no contact point can touch it during this frame.
+        far = s.height_agl > _CONTACT_REACH_M + 2.0 * s.true_airspeed * self._dt
+        if self.substeps == 1 or far:
             for _ in range(self.substeps):
                 run()
         else:                        # near the ground: look for contact after every JSBSim step
@@ -591,7 +606,7 @@ class JSBSimVehicle:
                 run()
                 if touching():       # the rest of the frame would integrate the crash
                     break
-        self._state = self._read_state()
+        self._state = self._read_state(near_ground=not far)
         return self._state
 
     def state(self) -> VehicleState:
@@ -600,10 +615,13 @@ class JSBSimVehicle:
             raise DualdomeInputError("initialize: call initialize() before state()")
         return self._state
 
-    def _read_state(self) -> VehicleState:
-        raw = np.fromiter(map(operator.call, self._read), float, _N_RAW)     # 0.5 us less than a list
-        si = _si_state_nb(raw, self._kernel_params)
-        return _state_from_si(si, self.name)
+    def _read_state(self, near_ground: bool = True) -> VehicleState:
+        """The state JSBSim holds now; the gear forces are read only ``near_ground``."""
+        if near_ground:
+            raw = np.fromiter(map(operator.call, self._read_near), float, _N_RAW + 3)
+        else:
+            raw = np.fromiter(map(operator.call, self._read), float, _N_RAW)   # 0.5 us less than a list
+        return _state_from_si(_si_state_nb(raw, self._kernel_params), self.name)
 
     def __repr__(self) -> str:
         return (f"JSBSimVehicle(aircraft={self.aircraft!r}, name={self.name!r}, dt={self._dt:g}, "

@@ -16,10 +16,17 @@ therefore close three outer loops (:func:`elevator_for_load_factor`,
 perpendicular to the flight path becomes a bank (roll) error and a normal load factor.
 
 State is explicit. Every pilot has a pure ``law(state, other, memory) -> (Controls,
-memory)``; ``memory`` is a frozen dataclass (phase machine, integrators, references) that
-the law never mutates. :meth:`Pilot.controls` is the convenient stateful wrapper: it keeps
-the latest memory on the object and records the named phases with their start and end
-times in :attr:`Pilot.phases`, for plots labelled as the paper's Figs. 11-12.
+memory)``; ``memory`` is a frozen :class:`PilotMemory` (phase machine, integrators, references
+as float64 words) that the law never mutates. :meth:`Pilot.controls` is the convenient stateful
+wrapper: it keeps the latest memory on the object and records the named phases with their
+start and end times in :attr:`Pilot.phases`, for plots labelled as the paper's Figs. 11-12;
+:meth:`Pilot.command` is the same without the :class:`Controls` record (what the simulator calls).
+
+Each law is compiled whole: one numba kernel a frame (``_legs_nb`` for the maneuvers, cruise
+legs and sequences, ``_pursuit_step_nb``, ``_formation_step_nb``) on the states' float64 words
+(:attr:`VehicleState.words`), the pilot's parameters (packed from its attributes at the first
+call) and its memory words, updated in place; the Python objects name the phases and keep
+their record.
 
 Maneuvers (Section 8.4 of the paper: "split S, spiral, or loop in which the normal
 acceleration did not exceed 4g at Mach 1", repeated "at twice the amplitude"):
@@ -34,7 +41,7 @@ the leader, the cooperative mode).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -43,7 +50,7 @@ from ..data_files import aircraft_file
 from ..errors import DualdomeInputError, require_in_range, require_number, require_positive
 from ..frames import cross3, dcm_from_quat, euler321_from_quat
 from ..units import G0
-from .state import VehicleState
+from .state import W, VehicleState
 
 # The aircraft the pilots fly: its flight-control system and the outer-loop gains tuned on
 # it come from its data file (data/aircraft/f16.toml: unit and source on every number).
@@ -52,13 +59,6 @@ AIRCRAFT = aircraft_file("f16")
 # aileron / fcs/roll-rate-norm rad/s.
 ROLL_RATE_PER_AILERON = 1.0 / AIRCRAFT.fcs.roll_rate_norm_per_rad_s   # rad/s
 ELEVATOR_LIMITS = (AIRCRAFT.fcs.elevator_min, AIRCRAFT.fcs.elevator_max)   # the FCS clips the stick to these
-
-
-# Small helpers: the pilots run once per 1/120 s step beside JSBSim (about 10 us a step),
-# where numpy's general clip and cross cost several microseconds each.
-def _clip(x: float, lo: float, hi: float) -> float:
-    """``x`` limited to [lo, hi], as a Python float."""
-    return float(lo if x < lo else hi if x > hi else x)
 
 
 def _norm(v) -> float:
@@ -168,6 +168,8 @@ def attitude_angles(state: VehicleState) -> np.ndarray:
 
 def flight_path_angle(state: VehicleState) -> float:
     """Climb angle of the velocity of ``state`` relative to the Earth, rad (> 0 climbing)."""
+    # Python's math.hypot (the compiled laws get this angle from here: numba's hypot differs
+    # from Python's in the last bit for about 0.2 % of arguments).
     v = state.velocity_ned
     return math.atan2(-v[2], math.hypot(v[0], v[1]))
 
@@ -180,12 +182,7 @@ def track_angle(state: VehicleState) -> float:
 
 def wrap_angle(a: float) -> float:
     """The angle ``a`` (rad) wrapped to (-pi, pi]."""
-    return math.atan2(math.sin(a), math.cos(a))
-
-
-def _step_dt(memory: LoopMemory, t: float) -> float:
-    """Time since the last call (0 at the first), s."""
-    return 0.0 if math.isnan(memory.t_prev) else max(t - memory.t_prev, 0.0)
+    return float(_wrap_nb(float(a)))
 
 
 def elevator_for_load_factor(nz_cmd: float, state: VehicleState, memory: LoopMemory,
@@ -214,25 +211,22 @@ def elevator_for_load_factor(nz_cmd: float, state: VehicleState, memory: LoopMem
     (elevator, memory) : the stick, dimensionless in the FCS's limits (JSBSim's sign: < 0
     pulls), and the loops' memory with the new load-factor integral.
     """
-    error = nz_cmd - state.load_factor_normal
-    pull = gains.nz_feedforward * (nz_cmd - 1.0) + gains.nz_kp * error + memory.nz_integral
     lo, hi = ELEVATOR_LIMITS
-    elevator = -pull
-    saturated = (elevator <= lo and error > 0.0) or (elevator >= hi and error < 0.0)
-    integral = memory.nz_integral if saturated else memory.nz_integral + gains.nz_ki * error * dt
-    return _clip(elevator, lo, hi), LoopMemory(integral, memory.throttle_integral, memory.t_prev)
+    elevator, integral = _elevator_nb(float(nz_cmd), float(state.load_factor_normal), float(memory.nz_integral),
+                                      float(dt), gains.nz_feedforward, gains.nz_kp, gains.nz_ki, lo, hi)
+    return float(elevator), LoopMemory(float(integral), memory.throttle_integral, memory.t_prev)
 
 
 def aileron_for_roll_rate(p_cmd: float) -> float:
     """Lateral stick (dimensionless, -1 to 1) for the roll-rate command ``p_cmd`` (rad/s), through the
     FCS's roll-rate channel."""
-    return _clip(p_cmd / ROLL_RATE_PER_AILERON, -1.0, 1.0)
+    return float(_clip_nb(float(p_cmd) / ROLL_RATE_PER_AILERON, -1.0, 1.0))
 
 
 def roll_rate_for_bank(phi_cmd: float, phi: float, p_max: float, gains: LoopGains) -> float:
     """Roll rate (rad/s) toward the bank ``phi_cmd`` (rad) from the present bank ``phi`` (rad) along the
     shorter way, limited to ``p_max`` (rad/s); ``gains`` gives the bank-error gain ``roll_kp``."""
-    return _clip(gains.roll_kp * wrap_angle(phi_cmd - phi), -p_max, p_max)
+    return float(_roll_rate_for_bank_nb(float(phi_cmd), float(phi), float(p_max), float(gains.roll_kp)))
 
 
 def throttle_for_speed(v_cmd: float, v: float, memory: LoopMemory, dt: float,
@@ -244,10 +238,9 @@ def throttle_for_speed(v_cmd: float, v: float, memory: LoopMemory, dt: float,
     dimensionless, 0 to 1); ``dt`` is the time since the last call, s; ``gains`` the outer
     loops' gains.
     """
-    error = v_cmd - v
-    integral = _clip(memory.throttle_integral + gains.speed_ki * error * dt, 0.0, 1.0)
-    throttle = _clip(integral + gains.speed_kp * error, 0.0, 1.0)
-    return throttle, LoopMemory(memory.nz_integral, integral, memory.t_prev)
+    throttle, integral = _throttle_nb(float(v_cmd), float(v), float(memory.throttle_integral), float(dt),
+                                      gains.speed_kp, gains.speed_ki)
+    return float(throttle), LoopMemory(memory.nz_integral, float(integral), memory.t_prev)
 
 
 def lift_vector_steering(accel_cmd_ned: np.ndarray, state: VehicleState, nz_max: float,
@@ -353,12 +346,524 @@ def _angle_in_plane_nb(v, e1, n):
                       v[0] * e1[0] + v[1] * e1[1] + v[2] * e1[2])
 
 
-# ============================================================================ pilot base
-class Pilot:
-    """A pilot: a pure law, an explicit memory, and a record of phases.
+@njit(cache=True)
+def _pointing_accel_nb(quat, velocity_ned, aim_ned, aim_rate_ned, gain):
+    """Kernel of :func:`_pointing_accel`."""
+    nose = dcm_from_quat(quat)[0]
+    speed = math.sqrt(velocity_ned @ velocity_ned)
+    d = aim_ned / math.sqrt(aim_ned @ aim_ned)
+    along = d @ nose
+    off_nose = d - along * nose
+    if along < 0.0:
+        # Target behind the wing line: turn as hard as allowed toward it.
+        off_nose = off_nose / max(math.sqrt(off_nose @ off_nose), 1e-9)
+    return cross3(aim_rate_ned, velocity_ned) + gain * speed * off_nose
 
-    Subclasses implement :meth:`initial_memory` and :meth:`law`; their memory is a frozen
-    dataclass with at least ``phase`` (str) and ``done`` (bool) fields.
+
+# ============================================================================ compiled laws
+# Every pilot's per-frame law is one numba kernel on flat float64 arrays: the own state's words
+# (VehicleState.words, layout VEHICLE), the other aircraft's, the pilot's parameters and its
+# memory (updated in place), the controls written to ``out`` (elevator, aileron, rudder,
+# throttle). The kernel returns the phase code (an index into PHASE_NAMES, a Sequence's leg
+# times _LEG_CODE plus that; -1 once done), also kept in memory word 0. The Python classes only
+# pack the parameters, name the phases and keep the record of them.
+
+PHASE_NAMES = ("level entry", "pull-up", "over the top", "pull-out", "level exit", "half roll",
+               "pull-through", "roll-in", "spiral", "roll-out", "done", "cruise", "level turn",
+               "closing", "tracking", "joining", "station")
+(_LEVEL_ENTRY, _PULL_UP, _OVER_TOP, _PULL_OUT, _LEVEL_EXIT, _HALF_ROLL, _PULL_THROUGH, _ROLL_IN,
+ _SPIRAL, _ROLL_OUT, _DONE, _CRUISE, _LEVEL_TURN, _CLOSING, _TRACKING, _JOINING, _STATION) = range(17)
+_DONE_CODE = -1          # the code a finished pilot reports (phase Pilot.DONE)
+_LEG_CODE = 32           # a Sequence's code: leg index * _LEG_CODE + the leg's phase
+
+# State words (dualdome.vehicle.state.VEHICLE).
+_S_T, _S_POS, _S_ALT, _S_VNED, _S_QUAT = W["t"], W["position_ned"], W["altitude"], W["velocity_ned"], W["quat_body_from_ned"]
+_S_OMEGA, _S_NZ, _S_MACH, _S_TAS, _S_EYE = (W["omega_body"], W["load_factor_normal"], W["mach"], W["true_airspeed"],
+                                           W["eye_body"])
+
+# Leg kinds (a maneuver or a cruise leg; a single maneuver is a Sequence of one leg).
+_K_LOOP, _K_SPLIT_S, _K_SPIRAL, _K_CRUISE = 1.0, 2.0, 3.0, 4.0
+# Leg parameters (one row per leg): kind; load factor (g; a cruise: its nz_max); roll rate
+# (rad/s; a cruise: p_max); onset (g/s); entry and exit durations (s); trim throttle; the gains
+# (LoopGains' fields in order); response lag (s); level bandwidth (rad/s) and tolerance (rad);
+# five kind-specific values (_P_A.._P_E, see the classes' _leg_params); the FCS's stick limits
+# and its roll rate per unit aileron (rad/s).
+(_P_KIND, _P_NZ, _P_P, _P_ONSET, _P_ENTRY, _P_EXIT, _P_TRIM, _P_FF, _P_NZKP, _P_NZKI, _P_ROLLKP, _P_SPKP,
+ _P_SPKI, _P_LAG, _P_LEVEL_BW, _P_LEVEL_TOL, _P_A, _P_B, _P_C, _P_D, _P_E, _P_ELO, _P_EHI, _P_RRA) = range(24)
+_LEG_PARAMS = 24
+# Leg memory (after the Sequence's code and leg index): phase; start of the phase (a cruise:
+# of the leg), s; load-factor and speed integrals; time of the last call (s, NaN at first);
+# maneuver plane e1 and normal (NED); plane angle, turned track, last wrapped angle (rad); entry
+# Mach; last load factor command (g); done flag; a cruise's held altitude (m), track (rad) and
+# speed (m/s).
+(_M_PHASE, _M_T_PHASE, _M_NZI, _M_THRI, _M_TPREV, _M_E1, _M_N, _M_PLANE, _M_TURNED, _M_LAST, _M_MACH,
+ _M_NZCMD, _M_DONE, _M_REF) = (0, 1, 2, 3, 4, 5, 8, 11, 12, 13, 14, 15, 16, 17)
+_LEG_WORDS = 20
+_SEQ_HEAD = 2            # a Sequence's memory: code, leg index, then the leg's memory
+
+# Angles the laws use, computed here once (math.radians in Python: the values the readable
+# laws had).
+_THREE_DEG = math.radians(3.0)
+_BANK_LIMIT = math.radians(88.0)
+_NAN = math.nan
+
+
+@njit(cache=True)
+def _clip_nb(x, lo, hi):
+    """``x`` limited to [lo, hi] (any unit)."""
+    return lo if x < lo else hi if x > hi else x
+
+
+@njit(cache=True)
+def _wrap_nb(a):
+    """The angle ``a`` (rad) wrapped to (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+@njit(cache=True)
+def _step_dt_nb(t_prev, t):
+    """Time since the last call at ``t_prev`` (NaN: none, 0), s."""
+    return 0.0 if math.isnan(t_prev) else max(t - t_prev, 0.0)
+
+
+@njit(cache=True)
+def _elevator_nb(nz_cmd, nz, integral, dt, feedforward, kp, ki, lo, hi):
+    """Kernel of :func:`elevator_for_load_factor`: (stick, new integral)."""
+    error = nz_cmd - nz
+    pull = feedforward * (nz_cmd - 1.0) + kp * error + integral
+    elevator = -pull
+    saturated = (elevator <= lo and error > 0.0) or (elevator >= hi and error < 0.0)
+    if not saturated:
+        integral = integral + ki * error * dt
+    return _clip_nb(elevator, lo, hi), integral
+
+
+@njit(cache=True)
+def _throttle_nb(v_cmd, v, integral, dt, kp, ki):
+    """Kernel of :func:`throttle_for_speed`: (throttle, new integral)."""
+    error = v_cmd - v
+    integral = _clip_nb(integral + ki * error * dt, 0.0, 1.0)
+    return _clip_nb(integral + kp * error, 0.0, 1.0), integral
+
+
+@njit(cache=True)
+def _roll_rate_for_bank_nb(phi_cmd, phi, p_max, roll_kp):
+    """Kernel of :func:`roll_rate_for_bank`, rad/s."""
+    return _clip_nb(roll_kp * _wrap_nb(phi_cmd - phi), -p_max, p_max)
+
+
+@njit(cache=True)
+def _spiral_bank_nb(gamma, p):
+    """Kernel of :meth:`Spiral.spiral_bank` (``p``: the spiral's leg parameters), rad."""
+    level = math.acos(min(math.cos(p[_P_B]) / p[_P_NZ], 1.0))
+    bank = level + p[_P_E] * (gamma - p[_P_B])
+    return _clip_nb(bank, 0.0, _BANK_LIMIT)
+
+
+@njit(cache=True)
+def _fly_nb(s, m, p, nz_target, p_cmd, dt, throttle, out):
+    """Controls for a load-factor target (g) and a roll-rate command (rad/s); the throttle holds the
+    entry Mach number unless given (NaN: not given). Updates the loops' memory."""
+    # The load factor command follows its target at the onset rate (g/s), both ways: no step
+    # in g between phases. The speed of sound comes from the state's own Mach and airspeed.
+    step = p[_P_ONSET] * dt
+    nz_cmd = m[_M_NZCMD] + _clip_nb(nz_target - m[_M_NZCMD], -step, step)
+    elevator, nzi = _elevator_nb(nz_cmd, s[_S_NZ], m[_M_NZI], dt, p[_P_FF], p[_P_NZKP], p[_P_NZKI],
+                                 p[_P_ELO], p[_P_EHI])
+    thri = m[_M_THRI]
+    if math.isnan(throttle):
+        a_sound = s[_S_TAS] / max(s[_S_MACH], 1e-6)
+        throttle, thri = _throttle_nb(m[_M_MACH] * a_sound, s[_S_TAS], thri, dt, p[_P_SPKP], p[_P_SPKI])
+    m[_M_NZI] = nzi
+    m[_M_THRI] = thri
+    m[_M_TPREV] = s[_S_T]
+    m[_M_NZCMD] = nz_cmd
+    out[0] = elevator
+    out[1] = _clip_nb(p_cmd / p[_P_RRA], -1.0, 1.0)
+    out[2] = 0.0
+    out[3] = throttle
+
+
+@njit(cache=True)
+def _level_nb(s, m, p, dt, out):
+    """Level flight (the entry and exit): the flight path returned to level at the level bandwidth."""
+    accel = _level_accel_nb(s[_S_VNED:_S_VNED + 3], 0.0, p[_P_LEVEL_BW], 0.0)
+    nz_cmd, p_cmd = _steer_nb(accel, s[_S_QUAT:_S_QUAT + 4], p[_P_NZ], p[_P_P], p[_P_ROLLKP])
+    _fly_nb(s, m, p, nz_cmd, p_cmd, dt, _NAN, out)
+
+
+@njit(cache=True)
+def _next_nb(m, phase, t):
+    """Start phase ``phase`` at ``t`` (s)."""
+    m[_M_PHASE] = phase
+    m[_M_T_PHASE] = t
+
+
+@njit(cache=True)
+def _start_plane_nb(s, m):
+    """Maneuver plane: the initial flight direction (horizontal) and the plane normal (body y made
+    horizontal), NED unit vectors; the plane angle starts at 0."""
+    v = s[_S_VNED:_S_VNED + 3]
+    chi = math.atan2(v[1], v[0])
+    e1 = np.array([math.cos(chi), math.sin(chi), 0.0])
+    y = dcm_from_quat(s[_S_QUAT:_S_QUAT + 4])[1]
+    d = y[0] * e1[0] + y[1] * e1[1] + y[2] * e1[2]
+    n = y - d * e1
+    n[2] = 0.0
+    n = n / math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    m[_M_E1:_M_E1 + 3] = e1
+    m[_M_N:_M_N + 3] = n
+    m[_M_PLANE] = 0.0
+    m[_M_LAST] = _angle_in_plane_nb(v, e1, n)
+
+
+@njit(cache=True)
+def _advance_plane_nb(s, m):
+    """Unwrapped and wrapped angle (rad) the flight path has turned in the maneuver plane."""
+    a = _angle_in_plane_nb(s[_S_VNED:_S_VNED + 3], m[_M_E1:_M_E1 + 3], m[_M_N:_M_N + 3])
+    return m[_M_PLANE] + _wrap_nb(a - m[_M_LAST]), a
+
+
+@njit(cache=True)
+def _exit_margin_nb(s, p):
+    """Flight-path angle (rad) turned while the load factor winds down from the maneuver's to 1 g
+    at the onset rate, plus what the aircraft turns in its response lag: the exit starts that
+    much early."""
+    v = s[_S_VNED:_S_VNED + 3]
+    speed = max(math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]), 50.0)
+    excess = p[_P_NZ] - 1.0
+    turn_rate = excess * G0 / speed
+    return max(_THREE_DEG, turn_rate * (0.5 * excess / p[_P_ONSET] + p[_P_LAG]))
+
+
+@njit(cache=True)
+def _pull_in_plane_nb(s, m, p, dt, angle, last, phase, throttle, out):
+    """Hold the maneuver's load factor with the wings in the maneuver plane."""
+    p_cmd = -p[_P_ROLLKP] * _roll_in_plane_nb(s[_S_QUAT:_S_QUAT + 4], m[_M_N:_M_N + 3])
+    p_cmd = _clip_nb(p_cmd, -p[_P_P], p[_P_P])
+    _fly_nb(s, m, p, p[_P_NZ], p_cmd, dt, throttle, out)
+    m[_M_PLANE] = angle
+    m[_M_LAST] = last
+    m[_M_PHASE] = phase
+
+
+@njit(cache=True)
+def _entry_or_exit_nb(s, m, p, dt, gamma, out):
+    """Level flight of the entry and exit phases (True: flown); False outside them."""
+    t = s[_S_T]
+    phase = m[_M_PHASE]
+    if phase == _LEVEL_ENTRY:
+        if t - m[_M_T_PHASE] >= p[_P_ENTRY]:
+            return False
+        _level_nb(s, m, p, dt, out)
+        return True
+    if phase == _LEVEL_EXIT:
+        # At least the exit duration, and until the flight path is back within the level
+        # tolerance (at most three times the exit duration).
+        held = t - m[_M_T_PHASE]
+        level = abs(gamma) < p[_P_LEVEL_TOL]
+        if (held >= p[_P_EXIT] and level) or held >= 3.0 * p[_P_EXIT]:
+            _next_nb(m, _DONE, t)
+            m[_M_DONE] = 1.0
+        _level_nb(s, m, p, dt, out)
+        return True
+    if phase == _DONE:
+        _level_nb(s, m, p, dt, out)
+        return True
+    return False
+
+
+@njit(cache=True)
+def _loop_nb(s, m, p, dt, gamma, out):
+    """One frame of :class:`Loop`."""
+    if _entry_or_exit_nb(s, m, p, dt, gamma, out):
+        return
+    t = s[_S_T]
+    if m[_M_PHASE] == _LEVEL_ENTRY:
+        _next_nb(m, _PULL_UP, t)
+        _start_plane_nb(s, m)
+    angle, last = _advance_plane_nb(s, m)
+    phase = m[_M_PHASE]
+    if phase == _PULL_UP and angle >= 0.5 * math.pi:
+        phase = _OVER_TOP
+    if phase == _OVER_TOP and angle >= 1.5 * math.pi:
+        phase = _PULL_OUT
+    if phase == _PULL_OUT and angle >= 2.0 * math.pi - _exit_margin_nb(s, p):
+        _next_nb(m, _LEVEL_EXIT, t)
+        m[_M_PLANE] = angle
+        m[_M_LAST] = last
+        _level_nb(s, m, p, dt, out)
+        return
+    _pull_in_plane_nb(s, m, p, dt, angle, last, phase, _NAN, out)
+
+
+@njit(cache=True)
+def _split_s_nb(s, m, p, dt, gamma, out):
+    """One frame of :class:`SplitS` (``_P_A``: the bank that ends the half roll, rad; ``_P_B``: the
+    pull-through's throttle)."""
+    if _entry_or_exit_nb(s, m, p, dt, gamma, out):
+        return
+    t = s[_S_T]
+    if m[_M_PHASE] == _LEVEL_ENTRY:
+        _next_nb(m, _HALF_ROLL, t)
+    if m[_M_PHASE] == _HALF_ROLL:
+        phi = euler321_from_quat(s[_S_QUAT:_S_QUAT + 4])[0]
+        if abs(phi) < p[_P_A]:
+            _fly_nb(s, m, p, 1.0, p[_P_P], dt, _NAN, out)
+            return
+        _next_nb(m, _PULL_THROUGH, t)
+        _start_plane_nb(s, m)
+    angle, last = _advance_plane_nb(s, m)
+    if angle >= math.pi - _exit_margin_nb(s, p):
+        _next_nb(m, _LEVEL_EXIT, t)
+        m[_M_PLANE] = angle
+        m[_M_LAST] = last
+        _level_nb(s, m, p, dt, out)
+        return
+    _pull_in_plane_nb(s, m, p, dt, angle, last, m[_M_PHASE], p[_P_B], out)
+
+
+@njit(cache=True)
+def _spiral_nb(s, m, p, dt, gamma, out):
+    """One frame of :class:`Spiral` (``_P_A`` turn angle, ``_P_B`` descent angle, rad; ``_P_C``
+    direction; ``_P_D`` bank tolerance, rad; ``_P_E`` bank per flight-path error)."""
+    if _entry_or_exit_nb(s, m, p, dt, gamma, out):
+        return
+    t = s[_S_T]
+    phi = euler321_from_quat(s[_S_QUAT:_S_QUAT + 4])[0]
+    chi = math.atan2(s[_S_VNED + 1], s[_S_VNED])
+    if m[_M_PHASE] == _LEVEL_ENTRY:
+        _next_nb(m, _ROLL_IN, t)
+        m[_M_LAST] = chi
+        m[_M_TURNED] = 0.0
+    # Heading turned so far, unwrapped; written back with the frame's other changes.
+    direction = p[_P_C]
+    turned = m[_M_TURNED] + direction * _wrap_nb(chi - m[_M_LAST])
+    bank_cmd = direction * _spiral_bank_nb(gamma, p)
+    if m[_M_PHASE] == _ROLL_IN:
+        if abs(_wrap_nb(bank_cmd - phi)) < p[_P_D]:
+            _next_nb(m, _SPIRAL, t)
+        else:
+            # Load factor of a level turn at the present bank: no climb or sink while rolling in.
+            nz = min(math.cos(gamma) / max(math.cos(phi), 0.2), p[_P_NZ])
+            _fly_nb(s, m, p, nz, _roll_rate_for_bank_nb(bank_cmd, phi, p[_P_P], p[_P_ROLLKP]), dt, _NAN, out)
+            m[_M_TURNED] = turned
+            m[_M_LAST] = chi
+            return
+    if m[_M_PHASE] == _SPIRAL:
+        if turned < p[_P_A]:
+            _fly_nb(s, m, p, p[_P_NZ], _roll_rate_for_bank_nb(bank_cmd, phi, p[_P_P], p[_P_ROLLKP]), dt,
+                    _NAN, out)
+            m[_M_TURNED] = turned
+            m[_M_LAST] = chi
+            return
+        _next_nb(m, _ROLL_OUT, t)
+    # Roll-out: unload toward 1 g first and roll as the load comes off (a rolling pull at full
+    # g couples into a load factor spike), then the level exit pulls out.
+    if abs(phi) < p[_P_D]:
+        _next_nb(m, _LEVEL_EXIT, t)
+        _level_nb(s, m, p, dt, out)
+    else:
+        unloaded = (p[_P_NZ] - m[_M_NZCMD]) / (0.5 * (p[_P_NZ] - 1.0))
+        p_max = p[_P_P] * _clip_nb(unloaded, 0.0, 1.0)
+        _fly_nb(s, m, p, 1.0, _roll_rate_for_bank_nb(0.0, phi, p_max, p[_P_ROLLKP]), dt, _NAN, out)
+    m[_M_TURNED] = turned
+    m[_M_LAST] = chi
+
+
+@njit(cache=True)
+def _cruise_nb(s, m, p, dt, out):
+    """One frame of :class:`Cruise` (``_P_A`` duration, s, inf for none; ``_P_B`` bank, rad)."""
+    t = s[_S_T]
+    v = s[_S_VNED:_S_VNED + 3]
+    # Altitude hold: a climb angle proportional to the error (about 30 s time constant).
+    speed = max(s[_S_TAS], 1.0)
+    gamma_cmd = _clip_nb((m[_M_REF] - s[_S_ALT]) / (30.0 * speed), -0.1, 0.1)
+    if p[_P_B] == 0.0:
+        lateral = speed * 0.3 * _wrap_nb(m[_M_REF + 1] - math.atan2(v[1], v[0]))
+        lateral = _clip_nb(lateral, -2 * G0, 2 * G0)
+    else:
+        lateral = G0 * math.tan(p[_P_B])
+    accel = _level_accel_nb(v, gamma_cmd, 0.5, lateral)
+    nz_cmd, p_cmd = _steer_nb(accel, s[_S_QUAT:_S_QUAT + 4], p[_P_NZ], p[_P_P], p[_P_ROLLKP])
+    elevator, nzi = _elevator_nb(nz_cmd, s[_S_NZ], m[_M_NZI], dt, p[_P_FF], p[_P_NZKP], p[_P_NZKI],
+                                 p[_P_ELO], p[_P_EHI])
+    throttle, thri = _throttle_nb(m[_M_REF + 2], s[_S_TAS], m[_M_THRI], dt, p[_P_SPKP], p[_P_SPKI])
+    m[_M_NZI] = nzi
+    m[_M_THRI] = thri
+    m[_M_TPREV] = t
+    if t - m[_M_T_PHASE] >= p[_P_A]:
+        m[_M_PHASE] = _DONE
+        m[_M_DONE] = 1.0
+    else:
+        m[_M_DONE] = 0.0
+    out[0] = elevator
+    out[1] = _clip_nb(p_cmd / p[_P_RRA], -1.0, 1.0)
+    out[2] = 0.0
+    out[3] = throttle
+
+
+@njit(cache=True)
+def _leg_initial_nb(s, p, m):
+    """A leg's memory at its first frame, from the own state words ``s`` and its parameters ``p``."""
+    m[:] = 0.0
+    m[_M_T_PHASE] = s[_S_T]
+    m[_M_THRI] = p[_P_TRIM]
+    m[_M_TPREV] = _NAN
+    if p[_P_KIND] == _K_CRUISE:
+        # The held values are part of the memory: the pilot object itself never changes.
+        m[_M_PHASE] = _CRUISE if p[_P_B] == 0.0 else _LEVEL_TURN
+        m[_M_REF] = s[_S_ALT] if math.isnan(p[_P_C]) else p[_P_C]
+        m[_M_REF + 1] = math.atan2(s[_S_VNED + 1], s[_S_VNED]) if math.isnan(p[_P_D]) else p[_P_D]
+        m[_M_REF + 2] = s[_S_TAS] if math.isnan(p[_P_E]) else p[_P_E]
+    else:
+        m[_M_PHASE] = _LEVEL_ENTRY
+        m[_M_MACH] = s[_S_MACH]
+        m[_M_NZCMD] = s[_S_NZ]
+
+
+@njit(cache=True)
+def _legs_initial_nb(s, par):
+    """A Sequence's memory (legs ``par``, one row each) at its first frame, from the own state words."""
+    mem = np.zeros(_SEQ_HEAD + _LEG_WORDS)
+    m = mem[_SEQ_HEAD:]
+    _leg_initial_nb(s, par[0], m)
+    mem[0] = m[_M_PHASE]
+    return mem
+
+
+@njit(cache=True)
+def _legs_nb(s, gamma, par, mem, out):
+    """One frame of a :class:`Sequence` of legs ``par`` (a single maneuver: one leg): the present
+    leg's law, moving to the next leg once it is done. ``gamma``: the own flight-path angle,
+    rad. Returns the phase code (kept in ``mem[0]``)."""
+    n = par.shape[0]
+    index = int(mem[1])
+    m = mem[_SEQ_HEAD:]
+    if m[_M_DONE] != 0.0 and index + 1 < n:
+        index += 1
+        # Carry the throttle integrator (and the clock) across, so the next entry starts from
+        # the present trim.
+        throttle_integral, t_prev = m[_M_THRI], m[_M_TPREV]
+        _leg_initial_nb(s, par[index], m)
+        m[_M_THRI] = throttle_integral
+        m[_M_TPREV] = t_prev
+        mem[1] = index
+    p = par[index]
+    dt = _step_dt_nb(m[_M_TPREV], s[_S_T])
+    kind = p[_P_KIND]
+    if kind == _K_LOOP:
+        _loop_nb(s, m, p, dt, gamma, out)
+    elif kind == _K_SPLIT_S:
+        _split_s_nb(s, m, p, dt, gamma, out)
+    elif kind == _K_SPIRAL:
+        _spiral_nb(s, m, p, dt, gamma, out)
+    else:
+        _cruise_nb(s, m, p, dt, out)
+    if m[_M_DONE] == 0.0:
+        code = index * _LEG_CODE + int(m[_M_PHASE])
+    elif index == n - 1:
+        code = _DONE_CODE
+    else:
+        # This frame ends the leg; the next one starts the next leg.
+        nxt = par[index + 1]
+        first = (_LEVEL_ENTRY if nxt[_P_KIND] != _K_CRUISE else _CRUISE if nxt[_P_B] == 0.0 else _LEVEL_TURN)
+        code = (index + 1) * _LEG_CODE + first
+    mem[0] = code
+    return code
+
+
+# Pursuit parameters: lead flag, projectile speed (m/s), pointing gain (1/s), nz_max (g), p_max
+# (rad/s), roll_kp (1/s), closing gain (1/s), tracking range (m), max closing speed (m/s), then
+# the loops (feedforward, nz kp, nz ki, speed kp, speed ki), stick limits, roll rate per aileron.
+# Memory: code, load-factor and speed integrals, time of the last call (s).
+_PURSUIT_WORDS = 4
+
+
+@njit(cache=True)
+def _pursuit_step_nb(s, o, p, m, out):
+    """One frame of :class:`Pursuit`: own state words ``s``, the target's ``o``. Returns the phase code."""
+    t = s[_S_T]
+    dt = _step_dt_nb(m[3], t)
+    nz_cmd, p_cmd, rng, target_speed_los, own_speed = _pursuit_nb(
+        s[_S_QUAT:_S_QUAT + 4], s[_S_POS:_S_POS + 3], s[_S_VNED:_S_VNED + 3], s[_S_EYE:_S_EYE + 3],
+        o[_S_POS:_S_POS + 3], o[_S_VNED:_S_VNED + 3], p[0] != 0.0, p[1], p[2], p[3], p[4], p[5])
+    elevator, nzi = _elevator_nb(nz_cmd, s[_S_NZ], m[1], dt, p[9], p[10], p[11], p[14], p[15])
+    # Speed: the target's speed along the line of sight (what the chaser must match to hold
+    # the range when pointing at it) plus a closing speed proportional to the range error.
+    closing = _clip_nb(p[6] * (rng - p[7]), -p[8], p[8])
+    v_cmd = max(target_speed_los + closing, 0.0)
+    throttle, thri = _throttle_nb(v_cmd, own_speed, m[2], dt, p[12], p[13])
+    m[1] = nzi
+    m[2] = thri
+    m[3] = t
+    if m[0] == _CLOSING and rng < 1.2 * p[7]:
+        m[0] = _TRACKING
+    out[0] = elevator
+    out[1] = _clip_nb(p_cmd / p[16], -1.0, 1.0)
+    out[2] = 0.0
+    out[3] = throttle
+    return int(m[0])
+
+
+# Formation parameters: offset (3, m), bandwidth (rad/s), damping, integral gain, integral
+# limit (m/s^2), along-track gain (1/s), nz_max (g), p_max (rad/s), roll_kp (1/s), join radius
+# (m), then the loops as the pursuit's. Memory: code, integrals, last time (s), position integral (3, m s).
+_FORMATION_WORDS = 7
+
+
+@njit(cache=True)
+def _formation_step_nb(s, o, p, m, out):
+    """One frame of :class:`Formation`: own state words ``s``, the leader's ``o``. Returns the phase code."""
+    t = s[_S_T]
+    dt = _step_dt_nb(m[3], t)
+    nz_cmd, p_cmd, v_cmd, own_speed, distance, integral = _formation_nb(
+        s[_S_QUAT:_S_QUAT + 4], s[_S_POS:_S_POS + 3], s[_S_VNED:_S_VNED + 3], o[_S_QUAT:_S_QUAT + 4],
+        o[_S_POS:_S_POS + 3], o[_S_VNED:_S_VNED + 3], o[_S_OMEGA:_S_OMEGA + 3], p[0:3], m[4:7], dt,
+        m[0] == _STATION, p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10])
+    elevator, nzi = _elevator_nb(nz_cmd, s[_S_NZ], m[1], dt, p[12], p[13], p[14], p[17], p[18])
+    throttle, thri = _throttle_nb(v_cmd, own_speed, m[2], dt, p[15], p[16])
+    m[1] = nzi
+    m[2] = thri
+    m[3] = t
+    m[4:7] = integral
+    if m[0] == _JOINING and distance < p[11]:
+        m[0] = _STATION
+    out[0] = elevator
+    out[1] = _clip_nb(p_cmd / p[19], -1.0, 1.0)
+    out[2] = 0.0
+    out[3] = throttle
+    return int(m[0])
+
+
+# ============================================================================ pilot base
+@dataclass(frozen=True)
+class PilotMemory:
+    """Explicit state of a pilot: what its compiled law reads and writes.
+
+    Attributes
+    ----------
+    phase : str
+        Current phase name (``Pilot.DONE`` once done).
+    words : ndarray
+        The law's memory as float64 words (the kernel's layout, in the pilot's class: phase
+        code, integrators, the time of the last call in s, references such as the maneuver
+        plane, the entry Mach number or the held altitude).
+    done : bool
+        All phases flown.
+    """
+
+    phase: str
+    words: np.ndarray
+    done: bool = False
+
+
+class Pilot:
+    """A pilot: a pure compiled law, an explicit memory, and a record of phases.
+
+    Subclasses implement :meth:`_pack` (the law's parameters as a float64 array, from the
+    pilot's attributes as they are at the first call), :meth:`_initial_words`, :meth:`_run`
+    (the kernel call) and :meth:`_phase_name`.
 
     Parameters
     ----------
@@ -371,29 +876,66 @@ class Pilot:
 
     def __init__(self, gains: LoopGains | None = None):
         self.gains = gains or LoopGains()
-        self.memory = None
         self.phases: list[Phase] = []
+        self._words = None          # memory of the flight under way (None before the first call)
+        self._params = None         # parameters packed at its first call
+        self._code = None           # phase code of the last call
+        self._out = np.zeros(4)     # controls of the last call
 
     # -- to implement
-    def initial_memory(self, state: VehicleState, other: VehicleState | None):
-        """The memory at the first call, from the own ``state`` and the reference aircraft's ``other``
-        (None for a pilot that needs none)."""
+    def _pack(self) -> np.ndarray:
         raise NotImplementedError
 
-    def law(self, state: VehicleState, other: VehicleState | None, memory):
+    def _initial_words(self, state: VehicleState, other: VehicleState | None, params: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _run(self, state, other, params, words, out) -> int:
+        raise NotImplementedError
+
+    def _phase_name(self, code: int) -> str:
+        return self.DONE if code == _DONE_CODE else PHASE_NAMES[code]
+
+    # -- the pure interface
+    def initial_memory(self, state: VehicleState, other: VehicleState | None = None) -> PilotMemory:
+        """The memory at the first call, from the own ``state`` and the reference aircraft's ``other``
+        (None for a pilot that needs none)."""
+        words = self._initial_words(state, other, self._pack())
+        code = int(words[0])
+        return PilotMemory(self._phase_name(code), words, code == _DONE_CODE)
+
+    def law(self, state: VehicleState, other: VehicleState | None, memory: PilotMemory):
         """Pure: ``(Controls, new memory)`` for the own ``state`` and the reference aircraft's ``other``
         (at the start of the frame; None for a pilot that needs none); ``memory`` is not changed."""
-        raise NotImplementedError
+        words = memory.words.copy()
+        out = np.empty(4)
+        code = self._run(state, other, self._pack(), words, out)
+        return Controls(*out.tolist()), PilotMemory(self._phase_name(code), words, code == _DONE_CODE)
 
     # -- stateful wrapper
     def controls(self, state: VehicleState, other_state: VehicleState | None = None) -> Controls:
         """Commands for the own ``state`` and the reference aircraft's ``other_state`` (None for a pilot
         that needs none); keeps the new memory and records phase changes."""
-        memory = self.memory if self.memory is not None else self.initial_memory(state, other_state)
-        ctrl, new_memory = self.law(state, other_state, memory)
-        self._record_phase(new_memory.phase, state.t)
-        self.memory = new_memory
-        return ctrl
+        return Controls(*self.command(state, other_state).tolist())
+
+    def command(self, state: VehicleState, other_state: VehicleState | None = None) -> np.ndarray:
+        """What :meth:`controls` does, without making a :class:`Controls`: the commands as an array
+        (elevator, aileron, rudder, throttle; dimensionless, JSBSim's signs), overwritten by the next
+        call (copy it to keep it). What the simulator calls every frame."""
+        if self._words is None:
+            self._params = self._pack()
+            self._words = self._initial_words(state, other_state, self._params)
+        code = self._run(state, other_state, self._params, self._words, self._out)
+        if code != self._code:
+            self._code = code
+            self._record_phase(self._phase_name(code), state.t)
+        return self._out
+
+    @property
+    def memory(self) -> PilotMemory | None:
+        """The memory after the last :meth:`controls` (a copy), None before the first."""
+        if self._words is None:
+            return None
+        return PilotMemory(self._phase_name(self._code), self._words.copy(), self._code == _DONE_CODE)
 
     def _record_phase(self, name: str, t: float) -> None:
         current = self.phases[-1] if self.phases else None
@@ -411,18 +953,24 @@ class Pilot:
 
     def reset(self) -> None:
         """Forget the memory and the phase record."""
-        self.memory = None
+        self._words = self._params = self._code = None
         self.phases = []
 
     @property
     def phase(self) -> str | None:
         """The current phase name (None before the first call)."""
-        return None if self.memory is None else self.memory.phase
+        return None if self._words is None else self._phase_name(self._code)
 
     @property
     def done(self) -> bool:
         """True once the maneuver has flown all its phases."""
-        return self.memory is not None and self.memory.done
+        return self._code == _DONE_CODE
+
+    def _loop_params(self) -> list:
+        """The outer loops' gains and the FCS's limits, in the kernels' order."""
+        g = self.gains
+        return [g.nz_feedforward, g.nz_kp, g.nz_ki, g.speed_kp, g.speed_ki, ELEVATOR_LIMITS[0],
+                ELEVATOR_LIMITS[1], ROLL_RATE_PER_AILERON]
 
 
 def _check_maneuver_args(load_factor, roll_rate, onset, entry_duration, exit_duration):
@@ -433,50 +981,33 @@ def _check_maneuver_args(load_factor, roll_rate, onset, entry_duration, exit_dur
     require_positive("exit_duration", exit_duration, allow_zero=True)
 
 
+class _Legs(Pilot):
+    """A pilot flown by the legs kernel (:func:`_legs_nb`): a maneuver or cruise (one leg) or a
+    :class:`Sequence` of them. Its memory words: phase code, leg index, the leg's memory."""
+
+    def _legs(self) -> list:
+        return [self]
+
+    def _pack(self) -> np.ndarray:
+        return np.array([leg._leg_params() for leg in self._legs()], dtype=np.float64)
+
+    def _leg_row(self, kind: float, nz: float, p: float, onset: float, entry: float, exit_: float,
+                 extra: tuple) -> list:
+        g = self.gains
+        return [kind, nz, p, onset, entry, exit_, self.throttle_trim, g.nz_feedforward, g.nz_kp, g.nz_ki,
+                g.roll_kp, g.speed_kp, g.speed_ki, getattr(self, "RESPONSE_LAG", 0.0),
+                getattr(self, "LEVEL_BANDWIDTH", 0.0), getattr(self, "LEVEL_TOLERANCE", 0.0), *extra,
+                ELEVATOR_LIMITS[0], ELEVATOR_LIMITS[1], ROLL_RATE_PER_AILERON]
+
+    def _initial_words(self, state, other, params) -> np.ndarray:
+        return _legs_initial_nb(state.words, params)
+
+    def _run(self, state, other, params, words, out) -> int:
+        return _legs_nb(state.words, flight_path_angle(state), params, words, out)
+
+
 # ============================================================================ maneuvers
-@dataclass(frozen=True)
-class ManeuverMemory:
-    """Explicit state of a maneuver pilot.
-
-    Attributes
-    ----------
-    phase : str
-        Current phase name.
-    t_phase : float
-        Start time of the current phase, s.
-    loops : LoopMemory
-        Integrators of the outer loops.
-    e1, plane_normal : ndarray (3,)
-        NED unit vectors: initial direction of flight and normal of the maneuver plane
-        (loop, split S pull-through); zero when unused.
-    plane_angle : float
-        Unwrapped angle the flight path has turned in that plane, rad.
-    turned : float
-        Unwrapped change of the track angle (spiral), rad.
-    last_angle : float
-        Last wrapped angle used to unwrap ``plane_angle`` or ``turned``, rad.
-    mach_ref : float
-        Entry Mach number, held by the throttle.
-    nz_cmd : float
-        Last load-factor command, g (commands change at most at the onset rate).
-    done : bool
-        All phases flown.
-    """
-
-    phase: str
-    t_phase: float
-    loops: LoopMemory
-    e1: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    plane_normal: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    plane_angle: float = 0.0
-    turned: float = 0.0
-    last_angle: float = 0.0
-    mach_ref: float = 1.0
-    nz_cmd: float = 1.0
-    done: bool = False
-
-
-class Maneuver(Pilot):
+class Maneuver(_Legs):
     """Common machinery of the loop, split S and spiral pilots.
 
     Parameters
@@ -498,10 +1029,14 @@ class Maneuver(Pilot):
     """
 
     PHASES: tuple[str, ...] = ()
+    KIND = 0.0
     # The paper's amplitude (Section 8.4: 4 g at Mach 1); :meth:`scaled` multiplies all three.
     BASE_LOAD_FACTOR = 4.0              # g
     BASE_ROLL_RATE = math.radians(60.0)  # rad/s
     BASE_ONSET = 2.0                    # g/s
+    LEVEL_BANDWIDTH = 0.25   # rad/s, flight-path return in the entry and exit
+    RESPONSE_LAG = AIRCRAFT.loops.response_lag_s   # s, load factor behind its command (FCS, pitch dynamics)
+    LEVEL_TOLERANCE = math.radians(1.0)   # flight-path angle that ends the level exit
 
     def __init__(self, load_factor: float = BASE_LOAD_FACTOR, roll_rate: float = BASE_ROLL_RATE,
                  onset: float = BASE_ONSET, entry_duration: float = 2.0, exit_duration: float = 6.0,
@@ -524,98 +1059,13 @@ class Maneuver(Pilot):
                    roll_rate=cls.BASE_ROLL_RATE * amplitude,
                    onset=cls.BASE_ONSET * amplitude, **kwargs)
 
-    def initial_memory(self, state, other=None) -> ManeuverMemory:
-        """Memory at the first call: ``level entry`` from the own ``state`` (its Mach number is the
-        one held; ``other`` is not used)."""
-        return ManeuverMemory(phase="level entry", t_phase=state.t,
-                              loops=LoopMemory(throttle_integral=self.throttle_trim),
-                              mach_ref=state.mach, nz_cmd=state.load_factor_normal)
+    def _extra(self) -> tuple:
+        """The kind-specific parameters ``_P_A`` .. ``_P_E`` of the leg kernel."""
+        return (0.0, 0.0, 0.0, 0.0, 0.0)
 
-    # -- pieces shared by the phases
-    def _exit_margin(self, state) -> float:
-        """Flight-path angle (rad) turned while the load factor winds down from
-        ``load_factor`` to 1 g at the onset rate, plus what the aircraft turns in its
-        response lag (``RESPONSE_LAG``): the exit starts that much early."""
-        speed = max(_norm(state.velocity_ned), 50.0)
-        excess = self.load_factor - 1.0
-        turn_rate = excess * G0 / speed
-        return max(math.radians(3.0),
-                   turn_rate * (0.5 * excess / self.onset + self.RESPONSE_LAG))
-
-    def _fly(self, state, memory: ManeuverMemory, nz_target: float, p_cmd: float, dt: float,
-             throttle: float | None = None, **changes) -> tuple[Controls, ManeuverMemory]:
-        """Controls for a load-factor target and a roll-rate command; ``changes`` are
-        other memory fields to set (one ``replace`` per step: it is not cheap)."""
-        # The load factor command follows its target at the onset rate (g/s), both ways:
-        # no step in g between phases. The throttle (unless given) holds the entry Mach
-        # number, the speed of sound taken from the state's own Mach and airspeed.
-        step = self.onset * dt
-        nz_cmd = memory.nz_cmd + _clip(nz_target - memory.nz_cmd, -step, step)
-        elevator, loops = elevator_for_load_factor(nz_cmd, state, memory.loops, dt, self.gains)
-        if throttle is None:
-            a_sound = state.true_airspeed / max(state.mach, 1e-6)
-            throttle, loops = throttle_for_speed(memory.mach_ref * a_sound, state.true_airspeed,
-                                                 loops, dt, self.gains)
-        loops = LoopMemory(loops.nz_integral, loops.throttle_integral, state.t)
-        return (Controls(elevator, aileron_for_roll_rate(p_cmd), 0.0, throttle),
-                replace(memory, loops=loops, nz_cmd=nz_cmd, **changes))
-
-    LEVEL_BANDWIDTH = 0.25   # rad/s, flight-path return in the entry and exit
-    RESPONSE_LAG = AIRCRAFT.loops.response_lag_s   # s, load factor behind its command (FCS, pitch dynamics)
-    LEVEL_TOLERANCE = math.radians(1.0)   # flight-path angle that ends the level exit
-
-    def _level(self, state, memory, dt, gamma_cmd: float = 0.0, **changes):
-        accel = level_flight_accel(state, gamma_cmd, bandwidth=self.LEVEL_BANDWIDTH)
-        nz_cmd, p_cmd = lift_vector_steering(accel, state,
-                                             nz_max=self.load_factor, p_max=self.roll_rate,
-                                             gains=self.gains)
-        return self._fly(state, memory, nz_cmd, p_cmd, dt, **changes)
-
-    @staticmethod
-    def _next(memory: ManeuverMemory, phase: str, t: float, **changes) -> ManeuverMemory:
-        return replace(memory, phase=phase, t_phase=t, **changes)
-
-    @staticmethod
-    def _start_plane(state) -> tuple[np.ndarray, np.ndarray]:
-        """Initial flight direction (horizontal) and plane normal (body y made horizontal)."""
-        chi = track_angle(state)
-        e1 = np.array([math.cos(chi), math.sin(chi), 0.0])
-        y_body = dcm_from_quat(np.asarray(state.quat_body_from_ned, dtype=float))[1]
-        n = y_body - (y_body @ e1) * e1
-        n[2] = 0.0
-        return e1, n / np.linalg.norm(n)
-
-    @staticmethod
-    def _advance_plane_angle(state, memory: ManeuverMemory) -> tuple[float, float]:
-        """Unwrapped and wrapped angle (rad) the flight path has turned in the plane."""
-        a = angle_in_plane(state.velocity_ned, memory.e1, memory.plane_normal)
-        return memory.plane_angle + wrap_angle(a - memory.last_angle), a
-
-    def _pull_in_plane(self, state, memory, dt, angle, last_angle, phase, throttle=None):
-        """Hold ``load_factor`` with the wings in the maneuver plane."""
-        p_cmd = -self.gains.roll_kp * roll_angle_in_plane(state, memory.plane_normal)
-        p_cmd = _clip(p_cmd, -self.roll_rate, self.roll_rate)
-        return self._fly(state, memory, self.load_factor, p_cmd, dt, throttle,
-                         plane_angle=angle, last_angle=last_angle, phase=phase)
-
-    def _entry_or_exit(self, state, memory, dt):
-        """Level flight of the entry and exit phases; None outside them."""
-        t = state.t
-        if memory.phase == "level entry":
-            if t - memory.t_phase >= self.entry_duration:
-                return None
-            return self._level(state, memory, dt)
-        if memory.phase == "level exit":
-            # At least exit_duration, and until the flight path is back within
-            # LEVEL_TOLERANCE of level (at most three times exit_duration).
-            held = t - memory.t_phase
-            level = abs(flight_path_angle(state)) < self.LEVEL_TOLERANCE
-            if (held >= self.exit_duration and level) or held >= 3.0 * self.exit_duration:
-                memory = replace(memory, phase=self.DONE, done=True, t_phase=t)
-            return self._level(state, memory, dt)
-        if memory.phase == self.DONE:
-            return self._level(state, memory, dt)
-        return None
+    def _leg_params(self) -> list:
+        return self._leg_row(self.KIND, self.load_factor, self.roll_rate, self.onset, self.entry_duration,
+                             self.exit_duration, self._extra())
 
 
 class Loop(Maneuver):
@@ -626,33 +1076,11 @@ class Loop(Maneuver):
     the load factor winds down to 1 g at the onset rate over the last few degrees),
     ``level exit``. The load factor is held at ``load_factor`` from the pull-up to the
     pull-out, and the wings are held in the loop plane (the Euler roll angle is
-    undefined with the nose vertical).
+    undefined with the nose vertical). The law: :func:`_loop_nb`.
     """
 
     PHASES = ("level entry", "pull-up", "over the top", "pull-out", "level exit")
-
-    def law(self, state, other, memory: ManeuverMemory):
-        """Pure law of the loop: ``(Controls, new memory)`` for the own ``state`` and the maneuver's
-        ``memory`` (not changed); ``other`` is not used."""
-        dt = _step_dt(memory.loops, state.t)
-        flown = self._entry_or_exit(state, memory, dt)
-        if flown is not None:
-            return flown
-        t = state.t
-        if memory.phase == "level entry":
-            e1, n = self._start_plane(state)
-            memory = self._next(memory, "pull-up", t, e1=e1, plane_normal=n, plane_angle=0.0,
-                                last_angle=angle_in_plane(state.velocity_ned, e1, n))
-        angle, last = self._advance_plane_angle(state, memory)
-        phase = memory.phase
-        if phase == "pull-up" and angle >= 0.5 * math.pi:
-            phase = "over the top"
-        if phase == "over the top" and angle >= 1.5 * math.pi:
-            phase = "pull-out"
-        if phase == "pull-out" and angle >= 2.0 * math.pi - self._exit_margin(state):
-            return self._level(state, self._next(memory, "level exit", t, plane_angle=angle,
-                                                 last_angle=last), dt)
-        return self._pull_in_plane(state, memory, dt, angle, last, phase)
+    KIND = _K_LOOP
 
 
 class SplitS(Maneuver):
@@ -662,36 +1090,16 @@ class SplitS(Maneuver):
     bank is within 10 deg of 180), ``pull-through`` (``load_factor`` until the flight
     path has turned nearly 180 deg in the vertical plane, less the wind-down margin;
     wings held in the plane; throttle at idle, as a pilot would to limit the speed
-    gained in the dive), ``level exit``.
+    gained in the dive), ``level exit``. The law: :func:`_split_s_nb`.
     """
 
     PHASES = ("level entry", "half roll", "pull-through", "level exit")
+    KIND = _K_SPLIT_S
     ROLL_DONE = math.radians(170.0)
     PULL_THROTTLE = 0.0
 
-    def law(self, state, other, memory: ManeuverMemory):
-        """Pure law of the split S: ``(Controls, new memory)`` for the own ``state`` and the maneuver's
-        ``memory`` (not changed); ``other`` is not used."""
-        dt = _step_dt(memory.loops, state.t)
-        flown = self._entry_or_exit(state, memory, dt)
-        if flown is not None:
-            return flown
-        t = state.t
-        if memory.phase == "level entry":
-            memory = self._next(memory, "half roll", t)
-        if memory.phase == "half roll":
-            phi = attitude_angles(state)[0]
-            if abs(phi) < self.ROLL_DONE:
-                return self._fly(state, memory, 1.0, self.roll_rate, dt)
-            e1, n = self._start_plane(state)
-            memory = self._next(memory, "pull-through", t, e1=e1, plane_normal=n, plane_angle=0.0,
-                                last_angle=angle_in_plane(state.velocity_ned, e1, n))
-        angle, last = self._advance_plane_angle(state, memory)
-        if angle >= math.pi - self._exit_margin(state):
-            return self._level(state, self._next(memory, "level exit", t, plane_angle=angle,
-                                                 last_angle=last), dt)
-        return self._pull_in_plane(state, memory, dt, angle, last, memory.phase,
-                                   throttle=self.PULL_THROTTLE)
+    def _extra(self) -> tuple:
+        return (self.ROLL_DONE, self.PULL_THROTTLE, 0.0, 0.0, 0.0)
 
 
 class Spiral(Maneuver):
@@ -701,6 +1109,7 @@ class Spiral(Maneuver):
     ``spiral`` (``load_factor`` held; the bank set so the flight path angle holds
     ``descent_angle``; until the track has turned ``turn_angle``), ``roll-out`` (wings
     level at ``roll_rate``), ``level exit`` (pull out of the descent to level flight).
+    The law: :func:`_spiral_nb`.
 
     Parameters
     ----------
@@ -721,6 +1130,7 @@ class Spiral(Maneuver):
     """
 
     PHASES = ("level entry", "roll-in", "spiral", "roll-out", "level exit")
+    KIND = _K_SPIRAL
     BANK_TOLERANCE = math.radians(5.0)
     GAMMA_TO_BANK = 1.0   # rad of extra bank per rad of flight-path angle above the target
 
@@ -736,87 +1146,30 @@ class Spiral(Maneuver):
             raise DualdomeInputError(f"direction: must be +1 (right) or -1 (left), got {direction!r}")
         self.direction = direction
 
+    def _extra(self) -> tuple:
+        return (self.turn_angle, self.descent_angle, float(self.direction), self.BANK_TOLERANCE,
+                self.GAMMA_TO_BANK)
+
     def spiral_bank(self, gamma: float) -> float:
         """Bank (rad, > 0) that holds ``descent_angle`` at ``load_factor``, with feedback on the present
         flight-path angle ``gamma`` (rad)."""
-        level = math.acos(min(math.cos(self.descent_angle) / self.load_factor, 1.0))
-        bank = level + self.GAMMA_TO_BANK * (gamma - self.descent_angle)
-        return _clip(bank, 0.0, math.radians(88.0))
-
-    def law(self, state, other, memory: ManeuverMemory):
-        """Pure law of the spiral: ``(Controls, new memory)`` for the own ``state`` and the maneuver's
-        ``memory`` (not changed); ``other`` is not used."""
-        dt = _step_dt(memory.loops, state.t)
-        flown = self._entry_or_exit(state, memory, dt)
-        if flown is not None:
-            return flown
-        t = state.t
-        phi = attitude_angles(state)[0]
-        gamma = flight_path_angle(state)
-        chi = track_angle(state)
-        if memory.phase == "level entry":
-            memory = self._next(memory, "roll-in", t, last_angle=chi, turned=0.0)
-        # Heading turned so far, unwrapped; written back with the step's other changes.
-        turned = memory.turned + self.direction * wrap_angle(chi - memory.last_angle)
-        track = {"turned": turned, "last_angle": chi}
-        bank_cmd = self.direction * self.spiral_bank(gamma)
-        if memory.phase == "roll-in":
-            if abs(wrap_angle(bank_cmd - phi)) < self.BANK_TOLERANCE:
-                memory = self._next(memory, "spiral", t)
-            else:
-                # Load factor of a level turn at the present bank: no climb or sink while rolling in.
-                nz = min(math.cos(gamma) / max(math.cos(phi), 0.2), self.load_factor)
-                p = roll_rate_for_bank(bank_cmd, phi, self.roll_rate, self.gains)
-                return self._fly(state, memory, nz, p, dt, **track)
-        if memory.phase == "spiral":
-            if turned < self.turn_angle:
-                p = roll_rate_for_bank(bank_cmd, phi, self.roll_rate, self.gains)
-                return self._fly(state, memory, self.load_factor, p, dt, **track)
-            memory = self._next(memory, "roll-out", t)
-        # Roll-out: unload toward 1 g first and roll as the load comes off (a rolling pull
-        # at full g couples into a load factor spike), then the level exit pulls out.
-        if abs(phi) < self.BANK_TOLERANCE:
-            return self._level(state, self._next(memory, "level exit", t), dt, **track)
-        unloaded = (self.load_factor - memory.nz_cmd) / (0.5 * (self.load_factor - 1.0))
-        p_max = self.roll_rate * _clip(unloaded, 0.0, 1.0)
-        return self._fly(state, memory, 1.0, roll_rate_for_bank(0.0, phi, p_max, self.gains), dt,
-                         **track)
+        return float(_spiral_bank_nb(float(gamma), np.array(self._leg_params())))
 
 
 # ============================================================================ sequence
-@dataclass(frozen=True)
-class SequenceMemory:
-    """Index of the maneuver being flown and its memory.
-
-    Attributes
-    ----------
-    index : int
-        The index of the maneuver being flown in :attr:`Sequence.maneuvers`.
-    child : object
-        That maneuver's own memory (e.g. :class:`ManeuverMemory`).
-    phase : str
-        Phase name, ``"<label>: <child phase>"`` (or ``Pilot.DONE``).
-    done : bool
-        The last maneuver has flown all its phases.
-    """
-
-    index: int
-    child: object
-    phase: str
-    done: bool = False
-
-
-class Sequence(Pilot):
+class Sequence(_Legs):
     """Several maneuvers flown back to back; phase names are prefixed ``"<label>: "``.
 
     The simulator's default scenario: aircraft A flies loop, split S and spiral in turn,
     while B pursues. Each maneuver starts from where the last one's level exit left
-    the aircraft.
+    the aircraft, with the throttle integrator carried across. The legs are flown by one
+    kernel (:func:`_legs_nb`), each with its own parameters (read at the first call).
 
     Parameters
     ----------
     maneuvers : sequence of Pilot
-        The maneuvers (each with its own memory; they are not used elsewhere).
+        The maneuvers (:class:`Loop`, :class:`SplitS`, :class:`Spiral` or :class:`Cruise`; each
+        with its own parameters; they are not used elsewhere).
     labels : sequence of str, optional
         Names for the phase prefixes (class names, lower case, by default).
     gains : LoopGains, optional
@@ -828,11 +1181,16 @@ class Sequence(Pilot):
         self.maneuvers = list(maneuvers)
         if not self.maneuvers:
             raise DualdomeInputError("maneuvers: need at least one maneuver")
+        bad = [m for m in self.maneuvers if not hasattr(m, "_leg_params")]
+        if bad:
+            raise DualdomeInputError(f"maneuvers: a sequence flies Loop, SplitS, Spiral and Cruise legs, "
+                                     f"got {type(bad[0]).__name__}")
         self.labels = list(labels) if labels is not None else [
             type(m).__name__.lower() for m in self.maneuvers]
         if len(self.labels) != len(self.maneuvers):
             raise DualdomeInputError(
                 f"labels: {len(self.labels)} labels for {len(self.maneuvers)} maneuvers")
+        self._names: dict[int, str] = {}
 
     @classmethod
     def default(cls, amplitude: float = 1.0, throttle_trim: float = 0.7) -> "Sequence":
@@ -843,66 +1201,20 @@ class Sequence(Pilot):
                     Spiral.scaled(amplitude, throttle_trim=throttle_trim)],
                    labels=["loop", "split S", "spiral"])
 
-    def _label(self, index: int, child_phase: str) -> str:
-        return f"{self.labels[index]}: {child_phase}"
+    def _legs(self) -> list:
+        return self.maneuvers
 
-    def initial_memory(self, state, other=None) -> SequenceMemory:
-        """Memory at the first call: the first maneuver's, from the own ``state`` and ``other``."""
-        child = self.maneuvers[0].initial_memory(state, other)
-        return SequenceMemory(0, child, self._label(0, child.phase))
-
-    def law(self, state, other, memory: SequenceMemory):
-        """Pure law of the sequence: the present maneuver's law for the own ``state`` and ``other``,
-        moving to the next maneuver once it is done; ``memory`` is not changed."""
-        index, child = memory.index, memory.child
-        if child.done and index + 1 < len(self.maneuvers):
-            index += 1
-            # Carry the throttle integrator across, so the next entry starts from the present trim.
-            child = replace(self.maneuvers[index].initial_memory(state, other),
-                            loops=replace(child.loops, nz_integral=0.0))
-        ctrl, child = self.maneuvers[index].law(state, other, child)
-        last = index == len(self.maneuvers) - 1
-        done = last and child.done
-        if done:
-            phase = self.DONE
-        elif child.done:
-            # This step ends the leg; the next call starts the next one.
-            phase = self._label(index + 1, self.maneuvers[index + 1].initial_memory(state, other).phase)
-        else:
-            phase = self._label(index, child.phase)
-        return ctrl, SequenceMemory(index, child, phase, done)
+    def _phase_name(self, code: int) -> str:
+        name = self._names.get(code)
+        if name is None:
+            name = self.DONE if code == _DONE_CODE else \
+                f"{self.labels[code // _LEG_CODE]}: {PHASE_NAMES[code % _LEG_CODE]}"
+            self._names[code] = name
+        return name
 
 
 # ============================================================================ two-aircraft pilots
-@dataclass(frozen=True)
-class TrackingMemory:
-    """Explicit state of the cruise, pursuit and formation pilots.
-
-    Attributes
-    ----------
-    phase : str
-        Current phase name.
-    loops : LoopMemory
-        Integrators of the outer loops.
-    done : bool
-        The pilot has finished (a cruise leg of given duration).
-    position_integral : ndarray (3,)
-        The formation's position-error integral, leader's heading frame, m s.
-    t_start : float
-        Start time, s.
-    reference : tuple
-        The cruise's held (altitude m, track rad, speed m/s); empty for the others.
-    """
-
-    phase: str
-    loops: LoopMemory
-    done: bool = False
-    position_integral: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    t_start: float = 0.0
-    reference: tuple = ()
-
-
-class Cruise(Pilot):
+class Cruise(_Legs):
     """Straight and level flight, or a level turn: holds altitude, track and speed.
 
     Parameters
@@ -921,7 +1233,7 @@ class Cruise(Pilot):
     gains : LoopGains, optional
         Gains of the outer loops (None: :class:`LoopGains`' defaults, the aircraft file's).
 
-    Phases: ``cruise`` (or ``level turn``).
+    Phases: ``cruise`` (or ``level turn``). The law: :func:`_cruise_nb`.
     """
 
     def __init__(self, altitude=None, track=None, speed=None, bank: float = 0.0,
@@ -937,39 +1249,12 @@ class Cruise(Pilot):
         self.nz_max = 6.0
         self.p_max = math.radians(90.0)
 
-    def initial_memory(self, state, other=None) -> TrackingMemory:
-        """Memory at the first call: the held altitude, track and speed, from the own ``state`` where
-        not given (``other`` is not used)."""
-        # The held values are part of the memory: the pilot object itself never changes.
-        reference = (state.altitude if self.altitude is None else self.altitude,
-                     track_angle(state) if self.track is None else self.track,
-                     state.true_airspeed if self.speed is None else self.speed)
-        return TrackingMemory("cruise" if self.bank == 0 else "level turn",
-                              LoopMemory(throttle_integral=self.throttle_trim), t_start=state.t,
-                              reference=reference)
-
-    def law(self, state, other, memory: TrackingMemory):
-        """Pure law of the cruise: ``(Controls, new memory)`` for the own ``state`` and ``memory`` (not
-        changed); ``other`` is not used."""
-        dt = _step_dt(memory.loops, state.t)
-        altitude_ref, track_ref, speed_ref = memory.reference
-        # Altitude hold: a climb angle proportional to the error (about 30 s time constant).
-        speed = max(state.true_airspeed, 1.0)
-        gamma_cmd = _clip((altitude_ref - state.altitude) / (30.0 * speed), -0.1, 0.1)
-        if self.bank == 0.0:
-            lateral = speed * 0.3 * wrap_angle(track_ref - track_angle(state))
-            lateral = _clip(lateral, -2 * G0, 2 * G0)
-        else:
-            lateral = G0 * math.tan(self.bank)
-        accel = level_flight_accel(state, gamma_cmd, bandwidth=0.5, lateral=lateral)
-        nz_cmd, p_cmd = lift_vector_steering(accel, state, self.nz_max, self.p_max, self.gains)
-        elevator, loops = elevator_for_load_factor(nz_cmd, state, memory.loops, dt, self.gains)
-        throttle, loops = throttle_for_speed(speed_ref, state.true_airspeed, loops, dt, self.gains)
-        loops = LoopMemory(loops.nz_integral, loops.throttle_integral, state.t)
-        done = self.duration is not None and state.t - memory.t_start >= self.duration
-        return (Controls(elevator, aileron_for_roll_rate(p_cmd), 0.0, throttle),
-                TrackingMemory(self.DONE if done else memory.phase, loops, done,
-                               memory.position_integral, memory.t_start, memory.reference))
+    def _leg_params(self) -> list:
+        def held(x):
+            return math.nan if x is None else x
+        return self._leg_row(_K_CRUISE, self.nz_max, self.p_max, 0.0, 0.0, 0.0,
+                             (math.inf if self.duration is None else self.duration, self.bank,
+                              held(self.altitude), held(self.track), held(self.speed)))
 
 
 def _pointing_accel(state: VehicleState, aim_ned: np.ndarray, aim_rate_ned: np.ndarray,
@@ -986,20 +1271,6 @@ def _pointing_accel(state: VehicleState, aim_ned: np.ndarray, aim_rate_ned: np.n
                               float(gain))
 
 
-@njit(cache=True)
-def _pointing_accel_nb(quat, velocity_ned, aim_ned, aim_rate_ned, gain):
-    """Kernel of :func:`_pointing_accel`."""
-    nose = dcm_from_quat(quat)[0]
-    speed = math.sqrt(velocity_ned @ velocity_ned)
-    d = aim_ned / math.sqrt(aim_ned @ aim_ned)
-    along = d @ nose
-    off_nose = d - along * nose
-    if along < 0.0:
-        # Target behind the wing line: turn as hard as allowed toward it.
-        off_nose = off_nose / max(math.sqrt(off_nose @ off_nose), 1e-9)
-    return cross3(aim_rate_ned, velocity_ned) + gain * speed * off_nose
-
-
 class Pursuit(Pilot):
     """Pursuit of the other aircraft (the noncooperative mode).
 
@@ -1010,7 +1281,7 @@ class Pursuit(Pilot):
     ``tracking_range`` and holds it.
 
     Phases: ``closing`` until the range is within 20 % of the tracking range, then
-    ``tracking``.
+    ``tracking``. The law: :func:`_pursuit_step_nb`.
 
     Parameters
     ----------
@@ -1050,10 +1321,19 @@ class Pursuit(Pilot):
         self.throttle_trim = require_in_range("throttle_trim", throttle_trim, 0.0, 1.0)
         self.p_max = math.radians(150.0)
 
-    def initial_memory(self, state, other=None) -> TrackingMemory:
-        """Memory at the first call: ``closing``, the throttle integrator at the trim (the own ``state``
-        and the target's ``other`` are not used)."""
-        return TrackingMemory("closing", LoopMemory(throttle_integral=self.throttle_trim))
+    def _pack(self) -> np.ndarray:
+        return np.array([1.0 if self.mode == "lead" else 0.0, self.projectile_speed, self.pointing_gain,
+                         self.nz_max, self.p_max, self.gains.roll_kp, self.closing_gain, self.tracking_range,
+                         self.max_closing_speed, *self._loop_params()], dtype=np.float64)
+
+    def _initial_words(self, state, other, params) -> np.ndarray:
+        """``closing``, the throttle integrator at the trim (the states are not used)."""
+        return np.array([_CLOSING, 0.0, self.throttle_trim, math.nan])
+
+    def _run(self, state, other, params, words, out) -> int:
+        if other is None:
+            raise DualdomeInputError("other_state: the pursuit pilot needs the target's state")
+        return _pursuit_step_nb(state.words, other.words, params, words, out)
 
     def aim_vector(self, state: VehicleState, target: VehicleState) -> np.ndarray:
         """Aim direction (NED, not normalized, m) from the own ``state``'s eye: the ``target``'s position
@@ -1065,32 +1345,6 @@ class Pursuit(Pilot):
         if self.mode == "pure":
             return r
         return r + rel_v * (_norm(r) / self.projectile_speed)
-
-    def law(self, state, other, memory: TrackingMemory):
-        """Pure law of the pursuit: ``(Controls, new memory)`` for the own ``state`` and the target's
-        ``other`` (required); ``memory`` is not changed."""
-        if other is None:
-            raise DualdomeInputError("other_state: the pursuit pilot needs the target's state")
-        dt = _step_dt(memory.loops, state.t)
-        nz_cmd, p_cmd, rng, target_speed_los, own_speed = _pursuit_nb(
-            np.asarray(state.quat_body_from_ned, dtype=float), state.position_ned, state.velocity_ned,
-            np.asarray(state.eye_body, dtype=float), other.position_ned, other.velocity_ned,
-            self.mode == "lead", self.projectile_speed, self.pointing_gain, self.nz_max, self.p_max,
-            self.gains.roll_kp)
-        elevator, loops = elevator_for_load_factor(nz_cmd, state, memory.loops, dt, self.gains)
-        # Speed: the target's speed along the line of sight (what the chaser must match to
-        # hold the range when pointing at it) plus a closing speed proportional to the
-        # range error.
-        closing = _clip(self.closing_gain * (rng - self.tracking_range),
-                        -self.max_closing_speed, self.max_closing_speed)
-        v_cmd = max(target_speed_los + closing, 0.0)
-        throttle, loops = throttle_for_speed(v_cmd, own_speed, loops, dt, self.gains)
-        loops = LoopMemory(loops.nz_integral, loops.throttle_integral, state.t)
-        phase = memory.phase
-        if phase == "closing" and rng < 1.2 * self.tracking_range:
-            phase = "tracking"
-        return (Controls(elevator, aileron_for_roll_rate(p_cmd), 0.0, throttle),
-                TrackingMemory(phase, loops))
 
 
 @njit(cache=True)
@@ -1196,7 +1450,8 @@ class Formation(Pilot):
     steady offset left by what the steering does not model (lift is not exactly along
     body -z, thrust and drag components).
 
-    Phases: ``joining`` until within 30 m of the station, then ``station``.
+    Phases: ``joining`` until within 30 m of the station, then ``station``. The law:
+    :func:`_formation_step_nb`.
 
     Parameters
     ----------
@@ -1235,10 +1490,19 @@ class Formation(Pilot):
         self.p_max = math.radians(90.0)
         self.join_radius = 30.0
 
-    def initial_memory(self, state, other=None) -> TrackingMemory:
-        """Memory at the first call: ``joining``, the throttle integrator at the trim (the own ``state``
-        and the leader's ``other`` are not used)."""
-        return TrackingMemory("joining", LoopMemory(throttle_integral=self.throttle_trim))
+    def _pack(self) -> np.ndarray:
+        return np.array([*self.offset, self.bandwidth, self.damping, self.integral_gain, self.INTEGRAL_LIMIT,
+                         self.ALONG_TRACK_GAIN, self.nz_max, self.p_max, self.gains.roll_kp, self.join_radius,
+                         *self._loop_params()], dtype=np.float64)
+
+    def _initial_words(self, state, other, params) -> np.ndarray:
+        """``joining``, the throttle integrator at the trim, no position integral (the states are not used)."""
+        return np.array([_JOINING, 0.0, self.throttle_trim, math.nan, 0.0, 0.0, 0.0])
+
+    def _run(self, state, other, params, words, out) -> int:
+        if other is None:
+            raise DualdomeInputError("other_state: the formation pilot needs the leader's state")
+        return _formation_step_nb(state.words, other.words, params, words, out)
 
     def station(self, leader: VehicleState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Station position (m), velocity (m/s) and acceleration (m/s^2), NED, for the ``leader``'s state."""
@@ -1251,24 +1515,3 @@ class Formation(Pilot):
     def station_error(self, state: VehicleState, leader: VehicleState) -> np.ndarray:
         """Station (for the ``leader``'s state) minus the own CG position of ``state``, NED, m."""
         return self.station(leader)[0] - state.position_ned
-
-    def law(self, state, other, memory: TrackingMemory):
-        """Pure law of the formation: ``(Controls, new memory)`` for the own ``state`` and the leader's
-        ``other`` (required); ``memory`` is not changed."""
-        if other is None:
-            raise DualdomeInputError("other_state: the formation pilot needs the leader's state")
-        dt = _step_dt(memory.loops, state.t)
-        nz_cmd, p_cmd, v_cmd, own_speed, distance, integral = _formation_nb(
-            np.asarray(state.quat_body_from_ned, dtype=float), state.position_ned, state.velocity_ned,
-            np.asarray(other.quat_body_from_ned, dtype=float), other.position_ned, other.velocity_ned,
-            np.asarray(other.omega_body, dtype=float), self.offset, memory.position_integral,
-            dt, memory.phase == "station", self.bandwidth, self.damping, self.integral_gain,
-            self.INTEGRAL_LIMIT, self.ALONG_TRACK_GAIN, self.nz_max, self.p_max, self.gains.roll_kp)
-        elevator, loops = elevator_for_load_factor(nz_cmd, state, memory.loops, dt, self.gains)
-        throttle, loops = throttle_for_speed(v_cmd, own_speed, loops, dt, self.gains)
-        loops = LoopMemory(loops.nz_integral, loops.throttle_integral, state.t)
-        phase = memory.phase
-        if phase == "joining" and distance < self.join_radius:
-            phase = "station"
-        return (Controls(elevator, aileron_for_roll_rate(p_cmd), 0.0, throttle),
-                TrackingMemory(phase, loops, position_integral=integral))

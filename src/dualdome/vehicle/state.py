@@ -14,7 +14,44 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..frames import dcm_from_quat
+from ..records import Field, Record
 from .earth import dcm_ned_from_ecef_nb, ecef_from_geodetic_nb
+
+XYZ = ("x", "y", "z")
+NED = ("north", "east", "down")
+
+# A vehicle's state as one flat float64 array (``VehicleState.words``), what the JSBSim
+# adapter's kernel writes and the pilots' kernels read: every field a float64 word, in this
+# order (``VEHICLE.words_of(name)`` gives a field's slice). ``on_ground`` is 1.0 or 0.0;
+# ``valid`` is 1.0 when every value the vehicle model returned was finite.
+VEHICLE = Record("vehicle_state", [
+    Field("t", (), "s", "", "simulation time"),
+    Field("position_ned", (3,), "m", "NED", "CG in the flat scenario mapping (display only)", NED),
+    Field("latitude", (), "rad", "WGS84", "geodetic latitude"),
+    Field("longitude", (), "rad", "WGS84", "geodetic longitude"),
+    Field("altitude", (), "m", "MSL", "height above mean sea level"),
+    Field("velocity_ned", (3,), "m/s", "NED", "CG velocity relative to the Earth, own local NED", NED),
+    Field("velocity_body", (3,), "m/s", "body", "CG velocity, body axes", ("u", "v", "w")),
+    Field("quat_body_from_ned", (4,), "1", "NED->body", "attitude, scalar first", ("w", "x", "y", "z")),
+    Field("omega_body", (3,), "rad/s", "body", "body rates relative to NED", ("p", "q", "r")),
+    Field("omega_dot_body", (3,), "rad/s^2", "body", "body angular accelerations", ("p_dot", "q_dot", "r_dot")),
+    Field("load_factor_normal", (), "g", "body", "normal load factor, +1 in level flight"),
+    Field("load_factor_lateral", (), "g", "body", "lateral load factor, + right"),
+    Field("mach", (), "1", "", "Mach number"),
+    Field("true_airspeed", (), "m/s", "", "true airspeed"),
+    Field("angle_of_attack", (), "rad", "body", "angle of attack"),
+    Field("sideslip", (), "rad", "body", "sideslip angle"),
+    Field("rate_of_climb", (), "m/s", "NED", "vertical speed, + up"),
+    Field("eye_body", (3,), "m", "body", "design eye point relative to the CG", XYZ),
+    Field("position_ecef", (3,), "m", "ECEF", "CG position, WGS-84 ECEF", XYZ),
+    Field("velocity_ecef", (3,), "m/s", "ECEF", "CG velocity relative to the Earth, ECEF axes", XYZ),
+    Field("height_agl", (), "m", "", "CG above the ground below it"),
+    Field("fuel", (), "kg", "", "fuel on board (inf: no fuel model)"),
+    Field("on_ground", (), "1", "", "1.0 when the vehicle touches the ground, else 0.0"),
+    Field("valid", (), "1", "", "1.0 when every value the model returned was finite"),
+])
+# Word indices of VEHICLE's fields, for kernels (a vector field: its first word).
+W = {f.name: VEHICLE.offsets[f.name] // 8 for f in VEHICLE.fields}
 
 
 @dataclass
@@ -115,6 +152,40 @@ class VehicleState:
             c = dcm_ned_from_ecef_nb(float(self.latitude), float(self.longitude))
             self.velocity_ecef = c.T @ np.asarray(self.velocity_ned, dtype=float)
 
+    @classmethod
+    def from_words(cls, words: np.ndarray, name: str) -> "VehicleState":
+        """The state whose fields are ``words`` (a float64 array of :data:`VEHICLE`'s layout, SI):
+        the vector fields are views of it, the scalars Python floats; ``words`` is kept as
+        :attr:`words`. Bypasses ``__init__`` (the fields are complete): about 1.5 us against 5."""
+        s = words.tolist()
+        self = object.__new__(_WordsState)
+        object.__setattr__(self, "__dict__", {
+            "t": s[0], "position_ned": words[1:4], "latitude": s[4], "longitude": s[5], "altitude": s[6],
+            "velocity_ned": words[7:10], "velocity_body": words[10:13], "quat_body_from_ned": words[13:17],
+            "omega_body": words[17:20], "omega_dot_body": words[20:23], "load_factor_normal": s[23],
+            "load_factor_lateral": s[24], "mach": s[25], "true_airspeed": s[26], "angle_of_attack": s[27],
+            "sideslip": s[28], "rate_of_climb": s[29], "eye_body": words[30:33], "name": name,
+            "position_ecef": words[33:36], "velocity_ecef": words[36:39], "height_agl": s[39], "fuel": s[40],
+            "on_ground": s[41] != 0.0, "_words": words})
+        return self
+
+    @property
+    def words(self) -> np.ndarray:
+        """The state as one float64 array of :data:`VEHICLE`'s layout (SI units, the fields' frames).
+
+        A state made by :meth:`from_words` returns the array it was made from (do not change it);
+        any other state returns a fresh array built from its present fields."""
+        w = self.__dict__.get("_words")
+        if w is not None:
+            return w
+        return np.concatenate((
+            [self.t], self.position_ned, [self.latitude, self.longitude, self.altitude], self.velocity_ned,
+            self.velocity_body, self.quat_body_from_ned, self.omega_body, self.omega_dot_body,
+            [self.load_factor_normal, self.load_factor_lateral, self.mach, self.true_airspeed,
+             self.angle_of_attack, self.sideslip, self.rate_of_climb], self.eye_body, self.position_ecef,
+            self.velocity_ecef, [self.height_agl, self.fuel, 1.0 if self.on_ground else 0.0, 1.0]),
+            dtype=np.float64, casting="unsafe")
+
     @property
     def dcm_body_from_ned(self) -> np.ndarray:
         """Passive DCM NED -> body from the attitude quaternion."""
@@ -124,3 +195,15 @@ class VehicleState:
     def eye_position_ned(self) -> np.ndarray:
         """Pilot's eye point in the flat scenario mapping (display only), m."""
         return self.position_ned + self.dcm_body_from_ned.T @ self.eye_body
+
+
+class _WordsState(VehicleState):
+    """A :class:`VehicleState` made by :meth:`VehicleState.from_words`: assigning a field
+    forgets the words it was made from (:attr:`VehicleState.words` then rebuilds them)."""
+
+    def __setattr__(self, name, value):
+        object.__setattr__(self, name, value)
+        self.__dict__.pop("_words", None)
+
+
+_WordsState.__qualname__ = _WordsState.__name__ = "VehicleState"    # repr and messages as the parent's
