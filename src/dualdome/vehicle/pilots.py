@@ -918,9 +918,10 @@ class Pilot:
         return Controls(*self.command(state, other_state).tolist())
 
     def command(self, state: VehicleState, other_state: VehicleState | None = None) -> np.ndarray:
-        """What :meth:`controls` does, without making a :class:`Controls`: the commands as an array
-        (elevator, aileron, rudder, throttle; dimensionless, JSBSim's signs), overwritten by the next
-        call (copy it to keep it). What the simulator calls every frame."""
+        """What :meth:`controls` does for the own ``state`` and the reference aircraft's ``other_state``,
+        without making a :class:`Controls`: the commands as an array (elevator, aileron, rudder,
+        throttle; dimensionless, JSBSim's signs), overwritten by the next call (copy it to keep
+        it). What the simulator calls every frame."""
         if self._words is None:
             self._params = self._pack()
             self._words = self._initial_words(state, other_state, self._params)

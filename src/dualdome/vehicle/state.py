@@ -154,9 +154,10 @@ class VehicleState:
 
     @classmethod
     def from_words(cls, words: np.ndarray, name: str) -> "VehicleState":
-        """The state whose fields are ``words`` (a float64 array of :data:`VEHICLE`'s layout, SI):
-        the vector fields are views of it, the scalars Python floats; ``words`` is kept as
-        :attr:`words`. Bypasses ``__init__`` (the fields are complete): about 1.5 us against 5."""
+        """The state of vehicle ``name`` whose fields are ``words`` (a float64 array of :data:`VEHICLE`'s
+        layout, SI units: s, m, rad, m/s, rad/s, g, kg as its fields say): the vector fields are
+        views of it, the scalars Python floats; ``words`` is kept as :attr:`words`. Bypasses
+        ``__init__`` (the fields are complete): about 2 us against 5."""
         s = words.tolist()
         self = object.__new__(_WordsState)
         object.__setattr__(self, "__dict__", {
