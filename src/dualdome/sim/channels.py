@@ -26,7 +26,7 @@ import numpy as np
 
 from ..paper_tables import TABLE1_LIMITS
 from ..units import G0
-from ..vehicle.state import VehicleState
+from ..vehicle.state import VEHICLE, VehicleState
 from .recorder import Channel
 
 GIMBALS = ("alpha", "phi", "theta", "psi")
@@ -147,6 +147,17 @@ def vehicle_values(name: str, state: VehicleState, phase: str, out: dict) -> Non
         out[g + f] = getattr(state, f)
     out[g + "phase"] = phase
     out[g + "fuel"] = state.fuel     # recorded only where the vehicle has the channel (JSBSim)
+
+
+def vehicle_words_map(name: str, fuel: bool = False) -> list[tuple[str, slice]]:
+    """Where each recorded value of vehicle ``name`` lies in its state's words: ``(channel path,
+    slice of VehicleState.words)`` for the channels of :func:`vehicle_channels` but the phase
+    (text, from the pilot), in their order; ``fuel`` as there. A scalar channel's slice is one
+    word long (the values in SI units, as the channels say).
+    """
+    g = f"{name}/vehicle/"
+    fields = _STATE_FIELDS + (("fuel",) if fuel else ())
+    return [(g + f, VEHICLE.words_of(f)) for f in fields]
 
 
 def load_factor_g(acceleration: np.ndarray) -> np.ndarray:
