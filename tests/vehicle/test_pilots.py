@@ -453,3 +453,14 @@ def test_formation_kernel_agrees_with_the_station_geometry():
              + pilot.integral_gain * P.heading_frame_offset(leader, integral))
     assert (nz, p) == pytest.approx(P.lift_vector_steering(accel, own, pilot.nz_max, pilot.p_max,
                                                            pilot.gains), rel=1e-9)
+
+
+def test_compiled_hypot_is_pythons_bit_for_bit():
+    # The legs kernel computes the flight-path angle itself: its hypot must be math.hypot's.
+    rng = np.random.default_rng(11)
+    a = rng.normal(size=20000) * 10.0 ** rng.uniform(-6, 6, size=20000)
+    b = rng.normal(size=20000) * 10.0 ** rng.uniform(-6, 6, size=20000)
+    assert all(P._hypot_nb(x, y) == math.hypot(x, y) for x, y in zip(a, b))
+    for x, y in [(3.0, 4.0), (0.0, 0.0), (0.0, -5.0), (1e-300, 1e-300), (math.inf, 1.0)]:
+        assert P._hypot_nb(x, y) == math.hypot(x, y)
+    assert math.isnan(P._hypot_nb(math.nan, 1.0))

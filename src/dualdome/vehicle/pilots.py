@@ -168,8 +168,6 @@ def attitude_angles(state: VehicleState) -> np.ndarray:
 
 def flight_path_angle(state: VehicleState) -> float:
     """Climb angle of the velocity of ``state`` relative to the Earth, rad (> 0 climbing)."""
-    # Python's math.hypot (the compiled laws get this angle from here: numba's hypot differs
-    # from Python's in the last bit for about 0.2 % of arguments).
     v = state.velocity_ned
     return math.atan2(-v[2], math.hypot(v[0], v[1]))
 
@@ -406,6 +404,52 @@ _SEQ_HEAD = 2            # a Sequence's memory: code, leg index, then the leg's 
 _THREE_DEG = math.radians(3.0)
 _BANK_LIMIT = math.radians(88.0)
 _NAN = math.nan
+
+
+@njit(cache=True)
+def _two_square_nb(x):
+    """``x * x`` and its rounding error, exactly (Veltkamp's split: ``x`` = hi + lo, 26 bits each)."""
+    p = x * x
+    c = 134217729.0 * x
+    hi = c - (c - x)
+    lo = x - hi
+    return p, ((hi * hi - p) + 2.0 * hi * lo) + lo * lo
+
+
+@njit(cache=True)
+def _hypot_nb(a, b):
+    """``sqrt(a**2 + b**2)`` (any unit) as Python's ``math.hypot`` makes it, bit for bit: CPython's
+    correctly rounded ``vector_norm`` (scaled, compensated sum, one differential correction).
+    numba's own hypot (the C library's) differs in the last bit for about 0.2 % of arguments."""
+    a = abs(a)
+    b = abs(b)
+    if math.isinf(a) or math.isinf(b):
+        return math.inf
+    if math.isnan(a) or math.isnan(b):
+        return math.nan
+    mx = a if a > b else b
+    if mx == 0.0:
+        return mx
+    e = math.frexp(mx)[1]
+    if e < -1021:                     # subnormal: no aircraft flies that slowly
+        return math.hypot(a, b)
+    scale = math.ldexp(1.0, -e)
+    csum, frac1, frac2 = 1.0, 0.0, 0.0
+    for x in (a * scale, b * scale):
+        sq, err = _two_square_nb(x)
+        total = csum + sq
+        frac2 += (csum - total) + sq
+        csum = total
+        frac1 += err
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    sq, err = _two_square_nb(h)
+    total = csum - sq
+    frac2 += (csum - total) - sq
+    csum = total
+    frac1 -= err
+    x = csum - 1.0 + (frac1 + frac2)
+    h += x / (2.0 * h)
+    return h / scale
 
 
 @njit(cache=True)
@@ -733,10 +777,11 @@ def _legs_initial_nb(s, par):
 
 
 @njit(cache=True)
-def _legs_nb(s, gamma, par, mem, out):
+def _legs_nb(s, par, mem, out):
     """One frame of a :class:`Sequence` of legs ``par`` (a single maneuver: one leg): the present
-    leg's law, moving to the next leg once it is done. ``gamma``: the own flight-path angle,
-    rad. Returns the phase code (kept in ``mem[0]``)."""
+    leg's law, moving to the next leg once it is done. Returns the phase code (kept in ``mem[0]``)."""
+    # The flight-path angle as flight_path_angle() has it.
+    gamma = math.atan2(-s[_S_VNED + 2], _hypot_nb(s[_S_VNED], s[_S_VNED + 1]))
     n = par.shape[0]
     index = int(mem[1])
     m = mem[_SEQ_HEAD:]
@@ -1004,7 +1049,7 @@ class _Legs(Pilot):
         return _legs_initial_nb(state.words, params)
 
     def _run(self, state, other, params, words, out) -> int:
-        return _legs_nb(state.words, flight_path_angle(state), params, words, out)
+        return _legs_nb(state.words, params, words, out)
 
 
 # ============================================================================ maneuvers
