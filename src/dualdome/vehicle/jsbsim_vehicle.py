@@ -8,9 +8,13 @@ Speed
 -----
 JSBSim steps an F-16 in about 10 us, so the adapter's own cost per step matters. Every
 property is resolved once, at start-up, to a property node (``FGPropertyNode``) whose bound
-``get_double_value`` is kept; a step reads those nodes into one list, and one numba kernel
-(:func:`_si_state_nb`) converts units, builds the attitude quaternion and maps geodetic
-position to scenario NED. No property string is looked up after start-up.
+``get_double_value`` is kept; a frame reads only what changes (36 nodes: the design eye point
+is read once, the gear forces only within ``_CONTACT_REACH_M`` of the ground) into one array,
+and one numba kernel (:func:`_si_state_nb`) converts units, builds the attitude quaternion and
+maps geodetic position to scenario NED, writing the state's words (:data:`VEHICLE` of
+:mod:`dualdome.vehicle.state`) that :meth:`VehicleState.from_words` wraps without copying.
+A pilot's four commands go in through :meth:`JSBSimVehicle.set_control_values` (bound
+setters, one range check, no dict). No property string is looked up after start-up.
 
 Property names are checked against JSBSim's catalogue when a vehicle is made: a misspelled
 property is otherwise silently created (and reads 0 for ever).
@@ -47,8 +51,9 @@ is given (default: the aircraft file's own load, the F-16's 3,000 lb) into the t
 loaded tanks first in proportion to their capacities; the capacities are read from JSBSim at
 construction (it clips a tank's contents to its capacity). ``height_agl`` is JSBSim's
 ``h-agl-ft`` (above its terrain: flat, 0 ft ASL by default); ``on_ground`` is true when any
-contact point of the aircraft file (gear or structure: ``forces/fb[xyz]-gear-lbs`` nonzero)
-touches the terrain, or the CG is at or below it. Near the ground (CG lower than
+contact point of the aircraft file (gear or structure: ``forces/fb[xyz]-gear-lbs`` nonzero,
+read while the CG is within ``_CONTACT_REACH_M`` plus two frames of travel of the ground:
+farther up no contact point can touch) touches the terrain, or the CG is at or below it. Near the ground (CG lower than
 ``_CONTACT_REACH_M`` plus two frames of travel) a frame's JSBSim steps stop at the first contact:
 JSBSim's contact springs at impact speed reach 19 g and NaN within a few steps.
 
