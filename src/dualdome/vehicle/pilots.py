@@ -1248,6 +1248,7 @@ class Sequence(_Legs):
                    labels=["loop", "split S", "spiral"])
 
     def _legs(self) -> list:
+        self._names = {}              # the labels as they are now (packed at a flight's first call)
         return self.maneuvers
 
     def _phase_name(self, code: int) -> str:

@@ -9,7 +9,7 @@ scenario origin, for display and guidance only.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -156,18 +156,15 @@ class VehicleState:
     def from_words(cls, words: np.ndarray, name: str) -> "VehicleState":
         """The state of vehicle ``name`` whose fields are ``words`` (a float64 array of :data:`VEHICLE`'s
         layout, SI units: s, m, rad, m/s, rad/s, g, kg as its fields say): the vector fields are
-        views of it, the scalars Python floats; ``words`` is kept as :attr:`words`. Bypasses
-        ``__init__`` (the fields are complete): about 2 us against 5."""
-        s = words.tolist()
-        self = object.__new__(_WordsState)
-        object.__setattr__(self, "__dict__", {
-            "t": s[0], "position_ned": words[1:4], "latitude": s[4], "longitude": s[5], "altitude": s[6],
-            "velocity_ned": words[7:10], "velocity_body": words[10:13], "quat_body_from_ned": words[13:17],
-            "omega_body": words[17:20], "omega_dot_body": words[20:23], "load_factor_normal": s[23],
-            "load_factor_lateral": s[24], "mach": s[25], "true_airspeed": s[26], "angle_of_attack": s[27],
-            "sideslip": s[28], "rate_of_climb": s[29], "eye_body": words[30:33], "name": name,
-            "position_ecef": words[33:36], "velocity_ecef": words[36:39], "height_agl": s[39], "fuel": s[40],
-            "on_ground": s[41] != 0.0, "_words": words})
+        views of it, the scalars Python floats; ``words`` is kept as :attr:`words` (no copy)."""
+        s, v = words.tolist(), words
+        # The dataclass's own __init__, positional (its fast attribute stores), then the class
+        # that forgets the words when a field is assigned.
+        self = VehicleState(s[0], v[1:4], s[4], s[5], s[6], v[7:10], v[10:13], v[13:17], v[17:20], v[20:23],
+                            s[23], s[24], s[25], s[26], s[27], s[28], s[29], v[30:33], name, v[33:36], v[36:39],
+                            s[39], s[40], s[41] != 0.0)
+        self._words = words
+        self.__class__ = _WordsState
         return self
 
     @property
@@ -208,3 +205,13 @@ class _WordsState(VehicleState):
 
 
 _WordsState.__qualname__ = _WordsState.__name__ = "VehicleState"    # repr and messages as the parent's
+
+
+# from_words passes the fields by position: make sure the dataclass still has them in this order.
+_FIELD_ORDER = ("t", "position_ned", "latitude", "longitude", "altitude", "velocity_ned",
+                "velocity_body", "quat_body_from_ned", "omega_body", "omega_dot_body",
+                "load_factor_normal", "load_factor_lateral", "mach", "true_airspeed",
+                "angle_of_attack", "sideslip", "rate_of_climb", "eye_body", "name",
+                "position_ecef", "velocity_ecef", "height_agl", "fuel", "on_ground")
+if tuple(f.name for f in fields(VehicleState)) != _FIELD_ORDER:
+    raise ImportError("VehicleState's field order changed: update VehicleState.from_words")
