@@ -9,12 +9,49 @@ scenario origin, for display and guidance only.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ..frames import dcm_from_quat
+from ..records import Field, Record
 from .earth import dcm_ned_from_ecef_nb, ecef_from_geodetic_nb
+
+XYZ = ("x", "y", "z")
+NED = ("north", "east", "down")
+
+# A vehicle's state as one flat float64 array (``VehicleState.words``), what the JSBSim
+# adapter's kernel writes and the pilots' kernels read: every field a float64 word, in this
+# order (``VEHICLE.words_of(name)`` gives a field's slice). ``on_ground`` is 1.0 or 0.0;
+# ``valid`` is 1.0 when every value the vehicle model returned was finite.
+VEHICLE = Record("vehicle_state", [
+    Field("t", (), "s", "", "simulation time"),
+    Field("position_ned", (3,), "m", "NED", "CG in the flat scenario mapping (display only)", NED),
+    Field("latitude", (), "rad", "WGS84", "geodetic latitude"),
+    Field("longitude", (), "rad", "WGS84", "geodetic longitude"),
+    Field("altitude", (), "m", "MSL", "height above mean sea level"),
+    Field("velocity_ned", (3,), "m/s", "NED", "CG velocity relative to the Earth, own local NED", NED),
+    Field("velocity_body", (3,), "m/s", "body", "CG velocity, body axes", ("u", "v", "w")),
+    Field("quat_body_from_ned", (4,), "1", "NED->body", "attitude, scalar first", ("w", "x", "y", "z")),
+    Field("omega_body", (3,), "rad/s", "body", "body rates relative to NED", ("p", "q", "r")),
+    Field("omega_dot_body", (3,), "rad/s^2", "body", "body angular accelerations", ("p_dot", "q_dot", "r_dot")),
+    Field("load_factor_normal", (), "g", "body", "normal load factor, +1 in level flight"),
+    Field("load_factor_lateral", (), "g", "body", "lateral load factor, + right"),
+    Field("mach", (), "1", "", "Mach number"),
+    Field("true_airspeed", (), "m/s", "", "true airspeed"),
+    Field("angle_of_attack", (), "rad", "body", "angle of attack"),
+    Field("sideslip", (), "rad", "body", "sideslip angle"),
+    Field("rate_of_climb", (), "m/s", "NED", "vertical speed, + up"),
+    Field("eye_body", (3,), "m", "body", "design eye point relative to the CG", XYZ),
+    Field("position_ecef", (3,), "m", "ECEF", "CG position, WGS-84 ECEF", XYZ),
+    Field("velocity_ecef", (3,), "m/s", "ECEF", "CG velocity relative to the Earth, ECEF axes", XYZ),
+    Field("height_agl", (), "m", "", "CG above the ground below it"),
+    Field("fuel", (), "kg", "", "fuel on board (inf: no fuel model)"),
+    Field("on_ground", (), "1", "", "1.0 when the vehicle touches the ground, else 0.0"),
+    Field("valid", (), "1", "", "1.0 when every value the model returned was finite"),
+])
+# Word indices of VEHICLE's fields, for kernels (a vector field: its first word).
+W = {f.name: VEHICLE.offsets[f.name] // 8 for f in VEHICLE.fields}
 
 
 @dataclass
@@ -115,6 +152,38 @@ class VehicleState:
             c = dcm_ned_from_ecef_nb(float(self.latitude), float(self.longitude))
             self.velocity_ecef = c.T @ np.asarray(self.velocity_ned, dtype=float)
 
+    @classmethod
+    def from_words(cls, words: np.ndarray, name: str) -> "VehicleState":
+        """The state of vehicle ``name`` whose fields are ``words`` (a float64 array of :data:`VEHICLE`'s
+        layout, SI units: s, m, rad, m/s, rad/s, g, kg as its fields say): the vector fields are
+        views of it, the scalars Python floats; ``words`` is kept as :attr:`words` (no copy)."""
+        s, v = words.tolist(), words
+        # The dataclass's own __init__, positional (its fast attribute stores), then the class
+        # that forgets the words when a field is assigned.
+        self = VehicleState(s[0], v[1:4], s[4], s[5], s[6], v[7:10], v[10:13], v[13:17], v[17:20], v[20:23],
+                            s[23], s[24], s[25], s[26], s[27], s[28], s[29], v[30:33], name, v[33:36], v[36:39],
+                            s[39], s[40], s[41] != 0.0)
+        self._words = words
+        self.__class__ = _WordsState
+        return self
+
+    @property
+    def words(self) -> np.ndarray:
+        """The state as one float64 array of :data:`VEHICLE`'s layout (SI units, the fields' frames).
+
+        A state made by :meth:`from_words` returns the array it was made from (do not change it);
+        any other state returns a fresh array built from its present fields."""
+        w = self.__dict__.get("_words")
+        if w is not None:
+            return w
+        return np.concatenate((
+            [self.t], self.position_ned, [self.latitude, self.longitude, self.altitude], self.velocity_ned,
+            self.velocity_body, self.quat_body_from_ned, self.omega_body, self.omega_dot_body,
+            [self.load_factor_normal, self.load_factor_lateral, self.mach, self.true_airspeed,
+             self.angle_of_attack, self.sideslip, self.rate_of_climb], self.eye_body, self.position_ecef,
+            self.velocity_ecef, [self.height_agl, self.fuel, 1.0 if self.on_ground else 0.0, 1.0]),
+            dtype=np.float64, casting="unsafe")
+
     @property
     def dcm_body_from_ned(self) -> np.ndarray:
         """Passive DCM NED -> body from the attitude quaternion."""
@@ -124,3 +193,25 @@ class VehicleState:
     def eye_position_ned(self) -> np.ndarray:
         """Pilot's eye point in the flat scenario mapping (display only), m."""
         return self.position_ned + self.dcm_body_from_ned.T @ self.eye_body
+
+
+class _WordsState(VehicleState):
+    """A :class:`VehicleState` made by :meth:`VehicleState.from_words`: assigning a field
+    forgets the words it was made from (:attr:`VehicleState.words` then rebuilds them)."""
+
+    def __setattr__(self, name, value):
+        object.__setattr__(self, name, value)
+        self.__dict__.pop("_words", None)
+
+
+_WordsState.__qualname__ = _WordsState.__name__ = "VehicleState"    # repr and messages as the parent's
+
+
+# from_words passes the fields by position: make sure the dataclass still has them in this order.
+_FIELD_ORDER = ("t", "position_ned", "latitude", "longitude", "altitude", "velocity_ned",
+                "velocity_body", "quat_body_from_ned", "omega_body", "omega_dot_body",
+                "load_factor_normal", "load_factor_lateral", "mach", "true_airspeed",
+                "angle_of_attack", "sideslip", "rate_of_climb", "eye_body", "name",
+                "position_ecef", "velocity_ecef", "height_agl", "fuel", "on_ground")
+if tuple(f.name for f in fields(VehicleState)) != _FIELD_ORDER:
+    raise ImportError("VehicleState's field order changed: update VehicleState.from_words")
