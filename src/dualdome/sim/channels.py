@@ -128,13 +128,6 @@ _STATE_FIELDS = ("position_ned", "position_ecef", "latitude", "longitude", "alti
                  "angle_of_attack", "sideslip", "rate_of_climb")
 
 
-def vehicle_fields(name: str) -> list[tuple[str, str]]:
-    """``(VehicleState attribute, channel path)`` of every recorded state field of vehicle ``name``
-    (``fuel`` included: only a vehicle with a fuel model has its channel); the phase is apart."""
-    g = f"{name}/vehicle/"
-    return [(f, g + f) for f in _STATE_FIELDS + ("fuel",)]
-
-
 def vehicle_values(name: str, state: VehicleState, phase: str, out: dict) -> None:
     """Put the recorded values of ``state`` into ``out`` under the paths of :func:`vehicle_channels`.
 

@@ -5,7 +5,7 @@ parts: the float64 channels side by side, the int8 channels, the text channels
 (``Recorder.columns(path)`` says where a channel's values go). A :class:`RowPlan` is worked
 out once, before the loop: for each station, which words of its :data:`~dualdome.sim.station.FRAME`
 and :data:`~dualdome.interface.cockpit.COCKPIT` records go to which columns (gathered with one
-numpy take per record and part), and for each vehicle which state field goes where. Each frame
+numpy take per record and part), and for each vehicle which words of its state (``VehicleState.words``) go where. Each frame
 then costs a few array copies, no dict of values and no per-channel Python.
 
 A station without ``step_words``/``log_records`` (any object with the dict ``step`` of the
@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .channels import PHASE, vehicle_fields
+from .channels import PHASE, vehicle_words_map
 
 
 def _columns(recorder, path: str, kind: str, size: int) -> np.ndarray:
@@ -56,20 +56,20 @@ class _RecordGather:
 
 
 class _VehicleGather:
-    """Where a vehicle's recorded state fields go (float columns), and its phase (a text column)."""
+    """Where a vehicle's recorded state words go (float columns), and its phase (a text column)."""
 
     def __init__(self, recorder, name: str, paths: set):
-        self.fields = []
-        for attr, path in vehicle_fields(name):
-            if path in paths:
-                kind, where = recorder.columns(path)
-                self.fields.append((attr, where if where.stop - where.start > 1 else where.start))
+        fuel = f"{name}/vehicle/fuel" in paths
+        src, dst = [], []
+        for path, words in vehicle_words_map(name, fuel=fuel):
+            src.append(np.arange(words.start, words.stop))
+            dst.append(_columns(recorder, path, "f8", words.stop - words.start))
+        self.src, self.dst = np.concatenate(src), np.concatenate(dst)
         kind, where = recorder.columns(f"{name}/{PHASE}")
         self.phase = where.start
 
     def fill(self, state, phase: str, f8_row: np.ndarray, s_row: np.ndarray) -> None:
-        for attr, where in self.fields:
-            f8_row[where] = getattr(state, attr)
+        f8_row[self.dst] = state.words[self.src]
         s_row[self.phase] = phase
 
 
