@@ -6,7 +6,8 @@ prints JSON::
 
     {"cold": {...}, "warm": {...}}
 
-each with ``wall_s`` (the child's whole life, imports included), ``compile_s`` (seconds inside numba's
+each with ``wall_s`` (the child's whole life, imports included), ``cpu_s`` (its CPU seconds, worker
+processes it waited for included: steadier than the wall on a busy machine), ``compile_s`` (seconds inside numba's
 outermost compiles), ``n_signatures`` (compiled signatures), ``n_dispatchers``, ``multi_signature``
 (dispatchers compiled for more than one signature: usually int vs float arguments, a waste),
 ``top`` (the 15 largest exclusive compile times: the dispatcher's own pipeline, its callees' compiles
@@ -79,14 +80,22 @@ def run_child(src: Path, cache: Path, out: Path, args: list[str]) -> dict:
     """One ``dualdome run`` in a child process on source tree ``src`` with cache ``cache``; its figures."""
     env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache))
     dump = out.parent / (out.name + ".json")
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), _children_cpu_s()
     proc = subprocess.run([sys.executable, "-c", CHILD, str(dump), "run", "--out", str(out), "--force",
                            "--no-progress", *args], env=env, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _children_cpu_s() - cpu0
     if proc.returncode != 0:
         raise SystemExit(f"child failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
     data = json.loads(dump.read_text())
-    return summarise(data, wall, proc.stdout), data["compiles"]
+    return dict(summarise(data, wall, proc.stdout), cpu_s=round(cpu, 2)), data["compiles"]
+
+
+def _children_cpu_s() -> float:
+    """User + system CPU seconds of this process's finished children (steadier than wall on a busy box)."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def summarise(data: dict, wall: float, stdout: str) -> dict:

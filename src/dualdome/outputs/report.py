@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 import json
 import math
 from dataclasses import asdict, dataclass
@@ -40,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from ..facility.sphere import Sphere
+from .figures import figure_png
 from ..units import FOOT
 from ..sim.channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, PHASE, RANGE, RANGE_RATE,
                        SES_ACCELS, SES_ANGLES, SES_RATES, SES_TORQUES, TABLE1_RANGE_RATE,
@@ -399,12 +399,8 @@ def fourth_gimbal_motion(log, station: str, n: int) -> list[tuple[float, float]]
 
 
 def _png(fig) -> str:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return base64.b64encode(buf.getvalue()).decode("ascii")
+    """``fig`` as base64 PNG at 90 dpi, then closed."""
+    return base64.b64encode(figure_png(fig, dpi=90)).decode("ascii")
 
 
 def maneuvers_of(phases) -> list[tuple[str, float, float]]:
