@@ -137,6 +137,9 @@ def display_value(value: float, unit: str) -> tuple[float, str]:
 
 # The report reads the log this many frames at a time and draws at most this many points per
 # line, so its memory and time stay flat in the length of the run (an hour is 180,000 frames).
+# The figures are made at the dpi they are saved at: tight_layout's text extents are then the ones
+# the drawing reuses (matplotlib caches them per dpi), not measured twice.
+REPORT_DPI = 90
 BLOCK_ROWS = 16384
 PLOT_POINTS = 4000
 
@@ -399,8 +402,8 @@ def fourth_gimbal_motion(log, station: str, n: int) -> list[tuple[float, float]]
 
 
 def _png(fig) -> str:
-    """``fig`` as base64 PNG at 90 dpi, then closed."""
-    return base64.b64encode(figure_png(fig, dpi=90)).decode("ascii")
+    """``fig`` as base64 PNG at ``REPORT_DPI``, then closed."""
+    return base64.b64encode(figure_png(fig, dpi=REPORT_DPI)).decode("ascii")
 
 
 def maneuvers_of(phases) -> list[tuple[str, float, float]]:
@@ -439,7 +442,8 @@ def _gimbal_figure(log, s: str, n: int, t, phases, motion) -> str:
     rows = [(SES_ANGLES, "angle"), (SES_RATES, "rate"), (SES_ACCELS, "acceleration"),
             (SES_TORQUES, "drive torque")]
     rows = [(name, label) for name, label in rows if station_path(s, name) in log]
-    fig, axes = plt.subplots(len(rows), 1, figsize=(10, 2.6 * len(rows)), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(rows), 1, figsize=(10, 2.6 * len(rows)), sharex=True, squeeze=False,
+                             dpi=REPORT_DPI)
     for ax, (name, label) in zip(axes[:, 0], rows):
         ds = log[station_path(s, name)]
         unit = str(ds.attrs.get("unit", ""))
@@ -481,7 +485,7 @@ def _delta_figure(log, s: str, n: int, t, phases, motion) -> str:
 
     data = envelope(log[station_path(s, DELTA_DIFFERENCES)], n, log["time"])
     rot = envelope(log[station_path(s, DELTA_ROTATION)], n, log["time"])
-    fig, axes = plt.subplots(3, 1, figsize=(10, 6.5), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 6.5), sharex=True, dpi=REPORT_DPI)
     for i, (ax, comp) in enumerate(zip(axes, DELTA_COMPONENTS)):
         ax.plot(rot[i][0], np.degrees(rot[i][1]), lw=0.8, color="tab:blue", alpha=0.6,
                 label="rotation vector V0 -> B, component")
@@ -504,7 +508,7 @@ def _delta_figure(log, s: str, n: int, t, phases, motion) -> str:
 def _trajectory_figure(log, vehicles, n: int, t) -> str:
     import matplotlib.pyplot as plt
 
-    fig, (plan, side, alt) = plt.subplots(1, 3, figsize=(14, 4.5))
+    fig, (plan, side, alt) = plt.subplots(1, 3, figsize=(14, 4.5), dpi=REPORT_DPI)
     # A flight path is smooth: every k-th frame draws it (PLOT_POINTS points in all).
     stride = max(1, -(-n // PLOT_POINTS))
     t = np.asarray(log["time"][0:n:stride])
