@@ -145,5 +145,7 @@ def twin_frame_nb(start, ses, ses_params, ideal_state, params, projectors, eye, 
         position[3 + i] = s.mirror_angles[i]
         rate[3 + i] = s.mirror_rates[i]
     new_ideal = ideal_servo_step_nb(ideal_state, position, rate, par.ideal_ad, par.ideal_b0, par.ideal_b1)
-    ideal_state[:, :] = new_ideal
+    for i in range(5):                 # element by element: a 2-D slice assignment compiles numba's
+        for j in range(2):             # shape-mismatch message machinery, about 2 s of a first run
+            ideal_state[i, j] = new_ideal[i, j]
     optics_frame_nb(ses, ideal_state, params, projectors, eye, frame)

@@ -341,7 +341,24 @@ def buffet_severity_nb(angle_of_attack: float, mach: float, boundary_mach: np.nd
     ``boundary_mach`` (Mach numbers, increasing) and ``boundary_alpha`` (onset angle of attack,
     rad): the onset table, interpolated linearly; ``heavy_delta``: heavy-buffet margin, rad.
     """
-    onset = np.interp(mach, boundary_mach, boundary_alpha)
+    # np.interp's arithmetic for one point (numpy's arr_interp, as numba copies it), written out:
+    # numba's np.interp compiles its array machinery, about 3 s of a first run, for a table lookup.
+    n = boundary_mach.shape[0]
+    if n == 1 or mach < boundary_mach[0]:
+        onset = boundary_alpha[0]
+    elif mach != mach:
+        onset = mach                                   # NaN in, NaN out
+    elif mach >= boundary_mach[n - 1]:
+        onset = boundary_alpha[n - 1]
+    else:
+        j = 0                                          # boundary_mach[j] <= mach < boundary_mach[j + 1]
+        while boundary_mach[j + 1] <= mach:
+            j += 1
+        if boundary_mach[j] == mach:
+            onset = boundary_alpha[j]
+        else:
+            slope = (boundary_alpha[j + 1] - boundary_alpha[j]) / (boundary_mach[j + 1] - boundary_mach[j])
+            onset = slope * (mach - boundary_mach[j]) + boundary_alpha[j]
     s = (abs(angle_of_attack) - onset) / heavy_delta
     return 0.0 if s <= 0.0 else (1.0 if s >= 1.0 else s)
 
