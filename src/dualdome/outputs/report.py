@@ -608,6 +608,77 @@ def _figure(draw, what: str, *args) -> str:
                 f"{html.escape(type(exc).__name__)}: {html.escape(str(exc))}</p>")
 
 
+def draw_figures(jobs) -> list[str]:
+    """The ``<img>`` (or note) of each ``(draw, what, args)`` in ``jobs``, in order (:func:`_figure`).
+
+    Where the platform forks and more than one CPU is free, a forked child draws every other
+    figure while this process draws the rest (a report's figures are independent, and drawing
+    them is most of its time); anything the child does not deliver is drawn here. The child
+    reads the log through the handles it inherits (HDF5 reads at explicit offsets).
+    """
+    if len(jobs) < 2 or not _can_fork():
+        return [_figure(draw, what, *args) for draw, what, args in jobs]
+    import multiprocessing
+
+    import matplotlib.pyplot                       # noqa: F401 -- imported once, before the fork
+
+    ctx = multiprocessing.get_context("fork")
+    receive, send = ctx.Pipe(duplex=False)
+    theirs = list(range(1, len(jobs), 2))
+    child = ctx.Process(target=_draw_in_child, args=([jobs[i] for i in theirs], send), daemon=True)
+    child.start()
+    send.close()
+    try:
+        tags = {i: _figure(draw, what, *args) for i, (draw, what, args) in enumerate(jobs) if i % 2 == 0}
+        try:
+            got = receive.recv() if receive.poll(CHILD_TIMEOUT_S) else None
+        except (EOFError, OSError):                # the child died: its figures are drawn here
+            got = None
+        if got is not None and len(got) == len(theirs):
+            tags.update(zip(theirs, got))
+        for i in theirs:
+            if i not in tags:
+                draw, what, args = jobs[i]
+                tags[i] = _figure(draw, what, *args)
+        return [tags[i] for i in range(len(jobs))]
+    finally:
+        receive.close()
+        if child.is_alive():
+            child.terminate()
+        child.join()
+
+
+CHILD_TIMEOUT_S = 300.0                            # a child that has not answered by then is not waited for
+
+
+def _can_fork() -> bool:
+    """Whether forking a figure-drawing child is safe and useful here: POSIX fork, one thread (a fork
+    copies no other thread, and a lock one of them held would stay held), more than one CPU."""
+    import os
+    import threading
+
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    return hasattr(os, "fork") and threading.active_count() == 1 and cpus > 1
+
+
+def _draw_in_child(jobs, send) -> None:
+    """The child of :func:`draw_figures`: draws ``jobs`` and sends their tags; never raises."""
+    import signal
+
+    # A signal ends the child at once (the parent, which sees it too, decides what the run does).
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+    try:
+        send.send([_figure(draw, what, *args) for draw, what, args in jobs])
+    except BaseException:                          # noqa: BLE001 -- the parent draws what is missing
+        pass
+    finally:
+        send.close()
+
+
 def write_report(log_path, html_path) -> Path:
     """Write the HTML report of the run log ``log_path`` to ``html_path``; return the path.
 
@@ -620,6 +691,7 @@ def write_report(log_path, html_path) -> Path:
     html_path = Path(html_path)
     peaks = peaks_from_log(log_path)
     parts = []
+    figures = {}                                   # index in parts -> (draw, what, args): drawn at the end
     with open_log(log_path) as log:
         n = n_frames(log)
         t = log["time"][:n]
@@ -676,10 +748,15 @@ def write_report(log_path, html_path) -> Path:
             if n == 0:
                 parts.append("<p>no frames logged</p>")
                 continue
-            parts.append(_figure(_delta_figure, f"station {s} errors", log, s, n, t, phases, motion))
-            parts.append(_figure(_gimbal_figure, f"station {s} gimbals", log, s, n, t, phases, motion))
+            figures[len(parts)] = (_delta_figure, f"station {s} errors", (log, s, n, t, phases, motion))
+            parts.append("")
+            figures[len(parts)] = (_gimbal_figure, f"station {s} gimbals", (log, s, n, t, phases, motion))
+            parts.append("")
         if vehicles and n:
-            parts.append("<h2>Trajectories</h2>" + _figure(_trajectory_figure, "trajectories", log, vehicles, n, t))
+            figures[len(parts)] = (_trajectory_figure, "trajectories", (log, vehicles, n, t))
+            parts.append("<h2>Trajectories</h2>")
+        for at, tag in zip(figures, draw_figures(list(figures.values()))):
+            parts[at] += tag
         parts.append("<h2>Scenario</h2><pre>"
                      f"{html.escape(str(log.attrs.get('scenario_toml', '')))}</pre>")
     # "<" written as its JSON escape: no string in the data can close the script element.
