@@ -36,7 +36,7 @@ from ..errors import DualdomeInputError, require_finite, require_positive, requi
 from ..gimbal.kinematics import inner_angles_nb, min_theta_nb, wrap_to_pi
 from ..frames import dot3, mat_mul3, mat_mul_t3, mat_t_vec3
 from ..facility.lenses import TargetImageChain
-from ..facility.projectors import TargetProjectorGeometry, beam_direction_nb
+from ..facility.projectors import PROJECTORS, TargetProjectorGeometry, beam_direction_nb
 from ..facility.sphere import field_of_view_grid_nb, require_direction, unit_nb
 from ..records import Field, Record
 from ..units import DEG
@@ -167,32 +167,36 @@ def local_magnification_nb(axes: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def magnification_samples_nb(directions: np.ndarray, mirror_centre: np.ndarray, dcm_sphere_from_q: np.ndarray,
-                             lens_to_mirror: float, screen_radius: float) -> np.ndarray:
+def magnification_samples_nb(directions: np.ndarray, projectors, lens_to_mirror: float,
+                             screen_radius: float) -> np.ndarray:
     """(N, 2) local magnification (a ratio) and lens-to-screen throw (m) for each line of sight (rows).
 
     Parameters
     ----------
     directions : ndarray
         Lines of sight from the design eye, unit vectors, sphere axes, shape (N, 3).
-    mirror_centre : ndarray
-        The mirror point on both drive axes, m, sphere axes, shape (3,).
-    dcm_sphere_from_q : ndarray
-        The mirror system's axes: columns x_Q, y_Q and the azimuth axis a (beam into the
-        mirror), sphere components; a passive DCM Q -> sphere, shape (3, 3).
+    projectors : ndarray
+        A one-element :data:`dualdome.facility.projectors.PROJECTORS` record array; its
+        ``mirror_centre`` (the mirror point on both drive axes, m, sphere axes) and
+        ``dcm_sphere_from_q`` (the mirror system's axes: columns x_Q, y_Q and the azimuth axis a,
+        beam into the mirror, sphere components; a passive DCM Q -> sphere) are read.
     lens_to_mirror : float
         Projector lens exit pupil to mirror centre along a, m.
     screen_radius : float
         Radius R of the screen, m.
     """
+    # The mirror's data as record fields and "no previous frame" as a run-time bool: the calls below
+    # then have the station frame kernel's argument types and share its compiled code (one compile).
+    p = projectors[0]
     n = directions.shape[0]
     out = np.empty((n, 2))
     zero = np.zeros(3)
     for i in range(n):
         los = directions[i]
-        mc = mirror_command_nb(los, zero, 0.0, False, mirror_centre, dcm_sphere_from_q, screen_radius)
+        no_previous = i < 0
+        mc = mirror_command_nb(los, zero, 0.0, no_previous, p.mirror_centre, p.dcm_sphere_from_q, screen_radius)
         throw = lens_to_mirror + mc[4]
-        axes = screen_image_axes_nb(los, mc[0], mc[1], throw, dcm_sphere_from_q, screen_radius)
+        axes = screen_image_axes_nb(los, mc[0], mc[1], throw, p.dcm_sphere_from_q, screen_radius)
         out[i, 0] = local_magnification_nb(axes)
         out[i, 1] = throw
     return out
@@ -515,8 +519,9 @@ class TargetInterface:
         self.chain = chain or TargetImageChain.from_data()
         g, c = self.geometry, self.chain
         grid = field_of_view_grid_nb(68, 30, 170.0 * DEG, -60.0 * DEG, 0.5 * math.pi)
-        samples = magnification_samples_nb(grid, g.mirror_centre, g.dcm_sphere_from_q, g.lens_to_mirror,
-                                           g.screen_radius)
+        mirror = PROJECTORS.new()
+        mirror["mirror_centre"], mirror["dcm_sphere_from_q"] = g.mirror_centre, g.dcm_sphere_from_q
+        samples = magnification_samples_nb(grid, mirror, g.lens_to_mirror, g.screen_radius)
         self.magnification_range = (float(samples[:, 0].min()), float(samples[:, 0].max()))
         self.throw_range = (float(samples[:, 1].min()), float(samples[:, 1].max()))
         # CRT raster scale (vidicon -> CRT), set once so the largest projector magnification
