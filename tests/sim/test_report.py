@@ -87,3 +87,53 @@ def test_plot_envelope_keeps_every_extreme_in_few_points(tmp_path):
             lo, hi = b * per_bin, min(n, (b + 1) * per_bin)
             assert {y[lo:hi, i].min(), y[lo:hi, i].max()} <= set(ye[2 * b:2 * b + 2])
     assert env[1][1].max() == 1e6
+
+
+def _page_and_pixels(html_path):
+    """The page's text without its images, and every embedded image decoded (RGBA arrays)."""
+    import base64
+    import io
+
+    from PIL import Image
+
+    text = open(html_path, encoding="utf-8").read()
+    images = re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", text)
+    pixels = [np.asarray(Image.open(io.BytesIO(base64.b64decode(m)))) for m in images]
+    return re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]+", "", text), pixels
+
+
+def test_figures_drawn_by_a_child_equal_the_figures_drawn_here(standin_log, tmp_path, monkeypatch):
+    """The second truth is the same report drawn wholly in this process (no fork)."""
+    import dualdome.outputs.report as report
+
+    monkeypatch.setattr(report, "_can_fork", lambda: True)
+    forked = _page_and_pixels(write_report(standin_log, tmp_path / "forked.html"))
+    monkeypatch.setattr(report, "_can_fork", lambda: False)
+    here = _page_and_pixels(write_report(standin_log, tmp_path / "here.html"))
+    assert forked[0] == here[0]
+    assert len(forked[1]) == len(here[1]) >= 3
+    for a, b in zip(forked[1], here[1]):
+        assert a.shape == b.shape and np.array_equal(a, b)
+
+
+def test_figures_a_dead_child_did_not_deliver_are_drawn_here(standin_log, tmp_path, monkeypatch):
+    import os
+
+    import dualdome.outputs.report as report
+
+    parent = os.getpid()
+    real = report._gimbal_figure
+
+    def dies_in_the_child(*args):
+        if os.getpid() != parent:
+            os._exit(3)                          # the child vanishes without an answer
+        return real(*args)
+
+    monkeypatch.setattr(report, "_can_fork", lambda: False)
+    here = _page_and_pixels(write_report(standin_log, tmp_path / "here.html"))
+    monkeypatch.setattr(report, "_can_fork", lambda: True)
+    monkeypatch.setattr(report, "_gimbal_figure", dies_in_the_child)
+    rescued = _page_and_pixels(write_report(standin_log, tmp_path / "rescued.html"))
+    assert rescued[0] == here[0] and "could not be drawn" not in rescued[0]
+    for a, b in zip(rescued[1], here[1]):
+        assert np.array_equal(a, b)
