@@ -4,22 +4,26 @@ Runs ``python -m dualdome run`` in a child process with a fresh, empty NUMBA_CAC
 what the first run after an install pays), then again with the cache it filled (the warm run), and
 prints JSON::
 
-    {"cold": {...}, "warm": {...}}
+    {"tree": {"src": ..., "cold": {...}, "warm": {...}}}      (with --baseline also "baseline", "ratios")
 
-each with ``wall_s`` (the child's whole life, imports included), ``cpu_s`` (its CPU seconds, worker
+the cold and the warm run each with ``wall_s`` (the child's whole life, imports included), ``cpu_s`` (its CPU seconds, worker
 processes it waited for included: steadier than the wall on a busy machine), ``compile_s`` (seconds inside numba's
 outermost compiles), ``n_signatures`` (compiled signatures), ``n_dispatchers``, ``multi_signature``
 (dispatchers compiled for more than one signature: usually int vs float arguments, a waste),
 ``top`` (the 15 largest exclusive compile times: the dispatcher's own pipeline, its callees' compiles
-subtracted), ``phases_s`` (start-up, loop and report as the child timed them) and ``cache_loads``
-(signatures loaded from the cache rather than compiled).
+subtracted), ``outermost`` (the compiles Python started, in order, with their callees' time),
+``loop_s`` and ``report_and_replay_s`` (as the run prints them), ``wall_but_loop_s`` (the wall
+less the frame loop: imports, start-up, compiles or cache loads, report, replay) and
+``cache_loads`` (signatures loaded from the cache rather than compiled).
 
 Usage::
 
-    python benchmarks/bench_cold_start.py [SCENARIO.toml] [--duration S] [--tree SRC] [--keep]
+    python benchmarks/bench_cold_start.py [SCENARIO.toml] [--duration S] [--tree SRC] [--baseline SRC]
+                                          [--raw FILE] [--keep]
 
-``--tree`` runs the code of another source tree (a baseline worktree's ``src``) in the same way, so a
-before/after pair can be measured back to back. The child's run folder and cache live in a temporary
+``--tree`` runs the code of another source tree (a baseline worktree's ``src``) in the same way;
+``--baseline SRC`` runs that tree first, then this one, and adds their ratios (a before/after pair
+measured back to back, as docs/performance.md wants). The child's run folder and cache live in a temporary
 folder, deleted afterwards unless ``--keep``.
 """
 
@@ -28,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -105,6 +110,10 @@ def summarise(data: dict, wall: float, stdout: str) -> dict:
     for name, sig, _inc, _exc, _depth in compiles:
         by_name.setdefault(name, set()).add(sig)
     top = sorted(compiles, key=lambda c: -c[3])[:15]
+    # "simulated 150.0 s in 4.4 s (...); report and replay 2.6 s": the loop's and the outputs' wall.
+    line = stdout.splitlines()[0] if stdout else ""
+    m = re.match(r"simulated \S+ s in (\S+) s .*report and replay (\S+) s", line)
+    loop_s, post_s = (float(m.group(1)), float(m.group(2))) if m else (None, None)
     return {"wall_s": round(wall, 2), "import_s": round(data["import_s"], 2),
             "command_s": round(data["command_s"], 2),
             "compile_s": round(sum(c[2] for c in compiles if c[4] == 0), 2),
@@ -115,7 +124,8 @@ def summarise(data: dict, wall: float, stdout: str) -> dict:
                     for n, s, i, e, _d in top],
             "outermost": [{"dispatcher": n, "signature": s[:160], "inclusive_s": round(i, 3)}
                           for n, s, i, _e, d in compiles if d == 0],
-            "summary_line": stdout.splitlines()[0] if stdout else ""}
+            "summary_line": line, "loop_s": loop_s, "report_and_replay_s": post_s,
+            "wall_but_loop_s": round(wall - loop_s, 2) if loop_s is not None else None}
 
 
 def main() -> None:
@@ -123,21 +133,33 @@ def main() -> None:
     parser.add_argument("scenario", nargs="?")
     parser.add_argument("--duration", type=float)
     parser.add_argument("--tree", type=Path, default=Path(__file__).resolve().parents[1] / "src")
+    parser.add_argument("--baseline", type=Path, help="another source tree run first, the same way, "
+                        "for before/after ratios in the same run")
     parser.add_argument("--keep", action="store_true")
     parser.add_argument("--raw", type=Path, help="also write every compile (name, signature, inclusive s, "
                         "exclusive s, depth) of the cold run to this JSON file")
     a = parser.parse_args()
     args = ([a.scenario] if a.scenario else []) + (["--duration", str(a.duration)] if a.duration else [])
     tmp = Path(tempfile.mkdtemp(prefix="dd-cold-"))
+    out = {}
     try:
-        cold, raw = run_child(a.tree, tmp / "cache", tmp / "cold", args)
-        warm, _ = run_child(a.tree, tmp / "cache", tmp / "warm", args)
-        if a.raw:
-            a.raw.write_text(json.dumps(raw))
+        for name, tree in ((("baseline", a.baseline),) if a.baseline else ()) + (("tree", a.tree),):
+            cold, raw = run_child(tree, tmp / name / "cache", tmp / name / "cold", args)
+            warm, _ = run_child(tree, tmp / name / "cache", tmp / name / "warm", args)
+            out[name] = {"src": str(tree), "cold": cold, "warm": warm}
+            if a.raw and name == "tree":
+                a.raw.write_text(json.dumps(raw))
     finally:
         if not a.keep:
             shutil.rmtree(tmp, ignore_errors=True)
-    print(json.dumps({"tree": str(a.tree), "cold": cold, "warm": warm}, indent=1))
+    if a.baseline:
+        b, t = out["baseline"], out["tree"]
+        out["ratios"] = {f"{run}_{key}": round(t[run][key] / b[run][key], 3)
+                         for run, key in (("cold", "wall_s"), ("cold", "cpu_s"), ("cold", "compile_s"),
+                                          ("cold", "n_signatures"), ("warm", "wall_s"), ("warm", "cpu_s"),
+                                          ("warm", "wall_but_loop_s"), ("warm", "report_and_replay_s"))
+                         if t[run].get(key) and b[run].get(key)}
+    print(json.dumps(out, indent=1))
 
 
 if __name__ == "__main__":
