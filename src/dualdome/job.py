@@ -151,6 +151,9 @@ class _progress_bar:
     def __init__(self, n_steps: int, dt: float):
         from tqdm import tqdm
 
+        # No monitor thread: the bar is updated every frame anyway, and the thread outlives the bar,
+        # which would keep the report from forking its figure-drawing child (outputs.report.draw_figures).
+        tqdm.monitor_interval = 0
         self.dt = dt
         self.done = 0
         self.bar = tqdm(total=round(n_steps * dt, 3), unit="sim s", file=sys.stderr,
