@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 import json
 import math
 from dataclasses import asdict, dataclass
@@ -40,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from ..facility.sphere import Sphere
+from .figures import figure_png
 from ..units import FOOT
 from ..sim.channels import (DELTA_COMPONENTS, DELTA_DIFFERENCES, DELTA_ROTATION, DRIVE_TIEBREAK, GIMBALS, PHASE, RANGE, RANGE_RATE,
                        SES_ACCELS, SES_ANGLES, SES_RATES, SES_TORQUES, TABLE1_RANGE_RATE,
@@ -137,6 +137,9 @@ def display_value(value: float, unit: str) -> tuple[float, str]:
 
 # The report reads the log this many frames at a time and draws at most this many points per
 # line, so its memory and time stay flat in the length of the run (an hour is 180,000 frames).
+# The figures are made at the dpi they are saved at: tight_layout's text extents are then the ones
+# the drawing reuses (matplotlib caches them per dpi), not measured twice.
+REPORT_DPI = 90
 BLOCK_ROWS = 16384
 PLOT_POINTS = 4000
 
@@ -399,12 +402,8 @@ def fourth_gimbal_motion(log, station: str, n: int) -> list[tuple[float, float]]
 
 
 def _png(fig) -> str:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return base64.b64encode(buf.getvalue()).decode("ascii")
+    """``fig`` as base64 PNG at ``REPORT_DPI``, then closed."""
+    return base64.b64encode(figure_png(fig, dpi=REPORT_DPI)).decode("ascii")
 
 
 def maneuvers_of(phases) -> list[tuple[str, float, float]]:
@@ -443,7 +442,8 @@ def _gimbal_figure(log, s: str, n: int, t, phases, motion) -> str:
     rows = [(SES_ANGLES, "angle"), (SES_RATES, "rate"), (SES_ACCELS, "acceleration"),
             (SES_TORQUES, "drive torque")]
     rows = [(name, label) for name, label in rows if station_path(s, name) in log]
-    fig, axes = plt.subplots(len(rows), 1, figsize=(10, 2.6 * len(rows)), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(rows), 1, figsize=(10, 2.6 * len(rows)), sharex=True, squeeze=False,
+                             dpi=REPORT_DPI)
     for ax, (name, label) in zip(axes[:, 0], rows):
         ds = log[station_path(s, name)]
         unit = str(ds.attrs.get("unit", ""))
@@ -485,7 +485,7 @@ def _delta_figure(log, s: str, n: int, t, phases, motion) -> str:
 
     data = envelope(log[station_path(s, DELTA_DIFFERENCES)], n, log["time"])
     rot = envelope(log[station_path(s, DELTA_ROTATION)], n, log["time"])
-    fig, axes = plt.subplots(3, 1, figsize=(10, 6.5), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 6.5), sharex=True, dpi=REPORT_DPI)
     for i, (ax, comp) in enumerate(zip(axes, DELTA_COMPONENTS)):
         ax.plot(rot[i][0], np.degrees(rot[i][1]), lw=0.8, color="tab:blue", alpha=0.6,
                 label="rotation vector V0 -> B, component")
@@ -508,7 +508,7 @@ def _delta_figure(log, s: str, n: int, t, phases, motion) -> str:
 def _trajectory_figure(log, vehicles, n: int, t) -> str:
     import matplotlib.pyplot as plt
 
-    fig, (plan, side, alt) = plt.subplots(1, 3, figsize=(14, 4.5))
+    fig, (plan, side, alt) = plt.subplots(1, 3, figsize=(14, 4.5), dpi=REPORT_DPI)
     # A flight path is smooth: every k-th frame draws it (PLOT_POINTS points in all).
     stride = max(1, -(-n // PLOT_POINTS))
     t = np.asarray(log["time"][0:n:stride])
@@ -608,6 +608,77 @@ def _figure(draw, what: str, *args) -> str:
                 f"{html.escape(type(exc).__name__)}: {html.escape(str(exc))}</p>")
 
 
+def draw_figures(jobs) -> list[str]:
+    """The ``<img>`` (or note) of each ``(draw, what, args)`` in ``jobs``, in order (:func:`_figure`).
+
+    Where the platform forks and more than one CPU is free, a forked child draws every other
+    figure while this process draws the rest (a report's figures are independent, and drawing
+    them is most of its time); anything the child does not deliver is drawn here. The child
+    reads the log through the handles it inherits (HDF5 reads at explicit offsets).
+    """
+    if len(jobs) < 2 or not _can_fork():
+        return [_figure(draw, what, *args) for draw, what, args in jobs]
+    import multiprocessing
+
+    import matplotlib.pyplot                       # noqa: F401 -- imported once, before the fork
+
+    ctx = multiprocessing.get_context("fork")
+    receive, send = ctx.Pipe(duplex=False)
+    theirs = list(range(1, len(jobs), 2))
+    child = ctx.Process(target=_draw_in_child, args=([jobs[i] for i in theirs], send), daemon=True)
+    child.start()
+    send.close()
+    try:
+        tags = {i: _figure(draw, what, *args) for i, (draw, what, args) in enumerate(jobs) if i % 2 == 0}
+        try:
+            got = receive.recv() if receive.poll(CHILD_TIMEOUT_S) else None
+        except (EOFError, OSError):                # the child died: its figures are drawn here
+            got = None
+        if got is not None and len(got) == len(theirs):
+            tags.update(zip(theirs, got))
+        for i in theirs:
+            if i not in tags:
+                draw, what, args = jobs[i]
+                tags[i] = _figure(draw, what, *args)
+        return [tags[i] for i in range(len(jobs))]
+    finally:
+        receive.close()
+        if child.is_alive():
+            child.terminate()
+        child.join()
+
+
+CHILD_TIMEOUT_S = 300.0                            # a child that has not answered by then is not waited for
+
+
+def _can_fork() -> bool:
+    """Whether forking a figure-drawing child is safe and useful here: POSIX fork, one thread (a fork
+    copies no other thread, and a lock one of them held would stay held), more than one CPU."""
+    import os
+    import threading
+
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    return hasattr(os, "fork") and threading.active_count() == 1 and cpus > 1
+
+
+def _draw_in_child(jobs, send) -> None:
+    """The child of :func:`draw_figures`: draws ``jobs`` and sends their tags; never raises."""
+    import signal
+
+    # A signal ends the child at once (the parent, which sees it too, decides what the run does).
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+    try:
+        send.send([_figure(draw, what, *args) for draw, what, args in jobs])
+    except BaseException:                          # noqa: BLE001 -- the parent draws what is missing
+        pass
+    finally:
+        send.close()
+
+
 def write_report(log_path, html_path) -> Path:
     """Write the HTML report of the run log ``log_path`` to ``html_path``; return the path.
 
@@ -620,6 +691,7 @@ def write_report(log_path, html_path) -> Path:
     html_path = Path(html_path)
     peaks = peaks_from_log(log_path)
     parts = []
+    figures = {}                                   # index in parts -> (draw, what, args): drawn at the end
     with open_log(log_path) as log:
         n = n_frames(log)
         t = log["time"][:n]
@@ -676,10 +748,15 @@ def write_report(log_path, html_path) -> Path:
             if n == 0:
                 parts.append("<p>no frames logged</p>")
                 continue
-            parts.append(_figure(_delta_figure, f"station {s} errors", log, s, n, t, phases, motion))
-            parts.append(_figure(_gimbal_figure, f"station {s} gimbals", log, s, n, t, phases, motion))
+            figures[len(parts)] = (_delta_figure, f"station {s} errors", (log, s, n, t, phases, motion))
+            parts.append("")
+            figures[len(parts)] = (_gimbal_figure, f"station {s} gimbals", (log, s, n, t, phases, motion))
+            parts.append("")
         if vehicles and n:
-            parts.append("<h2>Trajectories</h2>" + _figure(_trajectory_figure, "trajectories", log, vehicles, n, t))
+            figures[len(parts)] = (_trajectory_figure, "trajectories", (log, vehicles, n, t))
+            parts.append("<h2>Trajectories</h2>")
+        for at, tag in zip(figures, draw_figures(list(figures.values()))):
+            parts[at] += tag
         parts.append("<h2>Scenario</h2><pre>"
                      f"{html.escape(str(log.attrs.get('scenario_toml', '')))}</pre>")
     # "<" written as its JSON escape: no string in the data can close the script element.
