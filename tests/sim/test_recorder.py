@@ -336,12 +336,13 @@ def test_a_large_record_is_read_from_the_file_with_the_same_values(tmp_path, mon
     path = write_every_kind(tmp_path / "log.h5", 57, fast=False)
     with open_log(path) as log:
         small = {c.path: log[c.path][:] for c in EVERY_KIND}
-    monkeypatch.setattr(recorder_module, "READ_WHOLE_BYTES", 0)     # every record "too large" to hold
+    monkeypatch.setattr(recorder_module, "READ_WHOLE_BYTES", 0)     # every record "too large" to hold:
+    monkeypatch.setattr(recorder_module, "READ_BLOCK_BYTES", 1)     # read one chunk (10 rows) at a time
     with open_log(path) as log:
         for c in EVERY_KIND:
             np.testing.assert_array_equal(log[c.path][:], small[c.path], err_msg=c.path)
             np.testing.assert_array_equal(log[c.path][10:30], small[c.path][10:30], err_msg=c.path)
-            assert log._records[log._places[c.path].kind].whole is None
+            assert log._records[log._places[c.path].kind].block_rows < 57
 
 
 def test_live_reader_counts_only_flushed_frames_though_the_record_is_grown_ahead(tmp_path):

@@ -74,10 +74,10 @@ _RESERVED = ("time", "status", EVENTS_DATASET, RECORD_GROUP)    # root names tha
 _FIXED_KINDS = ("f8", "i1", "S")        # next_row's first three rows, always (empty when unused)
 STATUS_RUNNING, STATUS_COMPLETE, STATUS_FAILED, STATUS_INTERRUPTED = 0, 1, 2, 3
 # A reader holds a kind's whole record in memory when it is at most this large (one read,
-# then numpy slices: reading a channel costs a copy); a larger one is read per request
-# through a chunk cache of READ_CHUNK_CACHE_BYTES, so a reader's memory stays flat.
+# then numpy slices: reading a channel costs a copy); a larger one READ_BLOCK_BYTES of whole
+# rows at a time, so a reader's memory stays flat in the log's length.
 READ_WHOLE_BYTES = 32 * 2**20
-READ_CHUNK_CACHE_BYTES = 4 * 2**20
+READ_BLOCK_BYTES = 8 * 2**20
 
 
 @dataclass(frozen=True)
@@ -687,29 +687,46 @@ class RunLog:
 
 
 class _RecordReader:
-    """Reads columns of one kind's record: from memory when the whole record is small enough
-    (read once), else from the file through a bounded chunk cache."""
+    """Reads columns of one kind's record through one block of whole rows held in memory: the
+    whole record when it is at most READ_WHOLE_BYTES (read once), else READ_BLOCK_BYTES of
+    rows at a time, aligned to whole chunks.
+
+    Whole-row blocks are HDF5's fast path (whole chunks, no selection inside them) and serve
+    every channel of those rows; HDF5's own chunk cache is not used: on h5py 3.16 / HDF5 2.0
+    a 4 MB cache grew to the whole record read through it (140 MB for 1,500 s of the
+    default run), and without it each channel's columns are read from every chunk again.
+    """
 
     def __init__(self, file: h5py.File, kind: str, n_frames: int):
-        dapl = h5py.h5p.create(h5py.h5p.DATASET_ACCESS)
-        dapl.set_chunk_cache(10007, READ_CHUNK_CACHE_BYTES, 1.0)
-        self.ds = h5py.Dataset(h5py.h5d.open(file.id, f"{RECORD_GROUP}/{kind}".encode(), dapl))
+        self.ds = file[f"{RECORD_GROUP}/{kind}"]
         self.n = n_frames
-        small = n_frames * self.ds.shape[1] * self.ds.dtype.itemsize <= READ_WHOLE_BYTES
-        self.whole = self._rows(0, n_frames) if small else None
+        row_bytes = max(1, self.ds.shape[1] * self.ds.dtype.itemsize)
+        chunk_rows = self.ds.chunks[0]
+        if n_frames * row_bytes <= READ_WHOLE_BYTES:
+            self.block_rows = max(1, n_frames)
+        else:
+            self.block_rows = max(1, READ_BLOCK_BYTES // row_bytes // chunk_rows) * chunk_rows
+        self._start = -1                    # first row of the block in memory (-1: none)
+        self._block = np.empty((0, self.ds.shape[1]), dtype=self.ds.dtype)
 
-    def _rows(self, lo: int, hi: int) -> np.ndarray:
-        out = np.empty((hi - lo, self.ds.shape[1]), dtype=self.ds.dtype)
-        if hi > lo:
-            self.ds.read_direct(out, np.s_[lo:hi])
-        return out
+    def _load(self, start: int) -> None:
+        stop = min(self.n, start + self.block_rows)
+        if self._block.shape[0] != stop - start:
+            self._block = np.empty((stop - start, self.ds.shape[1]), dtype=self.ds.dtype)
+        self.ds.read_direct(self._block, np.s_[start:stop])
+        self._start = start
 
     def read(self, lo: int, hi: int, start: int, stop: int) -> np.ndarray:
-        if self.whole is not None:
-            return self.whole[lo:hi, start:stop].copy()
-        if hi <= lo:
-            return np.empty((0, stop - start), dtype=self.ds.dtype)
-        return self.ds[lo:hi, start:stop]
+        out = np.empty((hi - lo, stop - start), dtype=self.ds.dtype)
+        row = lo
+        while row < hi:
+            first = row - row % self.block_rows
+            if first != self._start:
+                self._load(first)
+            take = min(hi, first + self.block_rows) - row
+            out[row - lo:row - lo + take] = self._block[row - first:row - first + take, start:stop]
+            row += take
+        return out
 
 
 class LogChannel:
@@ -864,9 +881,9 @@ def open_log(path):
         raise DualdomeInputError(f"log: no such file {path}")
     if not h5py.is_hdf5(path):
         raise DualdomeInputError(f"log: {path} is not a dualdome run log (not an HDF5 file)")
-    # No chunk cache for the file's datasets: a reader that walks an hour-long log of format 1
-    # block by block (export) otherwise keeps every chunk it has read (380 MB for 3,600 s).
-    # The record's datasets get their own bounded cache (_RecordReader).
+    # No chunk cache: a reader that walks an hour-long log block by block (export) otherwise
+    # keeps every chunk it has read (format 1: 380 MB for 3,600 s); format 2 is read through
+    # blocks of whole rows (_RecordReader).
     nocache = {"rdcc_nbytes": 0, "rdcc_nslots": 1}
     try:
         log = h5py.File(path, "r", **nocache)
