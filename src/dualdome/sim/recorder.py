@@ -687,9 +687,10 @@ class RunLog:
 
 
 class _RecordReader:
-    """Reads columns of one kind's record through one block of whole rows held in memory: the
+    """Reads columns of one kind's record through blocks of whole rows held in memory: the
     whole record when it is at most READ_WHOLE_BYTES (read once), else READ_BLOCK_BYTES of
-    rows at a time, aligned to whole chunks.
+    rows at a time, aligned to whole chunks; the last two blocks are kept (a request across
+    a block boundary, channel after channel, reads each block once).
 
     Whole-row blocks are HDF5's fast path (whole chunks, no selection inside them) and serve
     every channel of those rows; HDF5's own chunk cache is not used: on h5py 3.16 / HDF5 2.0
@@ -706,25 +707,29 @@ class _RecordReader:
             self.block_rows = max(1, n_frames)
         else:
             self.block_rows = max(1, READ_BLOCK_BYTES // row_bytes // chunk_rows) * chunk_rows
-        self._start = -1                    # first row of the block in memory (-1: none)
-        self._block = np.empty((0, self.ds.shape[1]), dtype=self.ds.dtype)
+        self._blocks: dict[int, np.ndarray] = {}     # first row -> its block, the latest last
 
-    def _load(self, start: int) -> None:
-        stop = min(self.n, start + self.block_rows)
-        if self._block.shape[0] != stop - start:
-            self._block = np.empty((stop - start, self.ds.shape[1]), dtype=self.ds.dtype)
-        self.ds.read_direct(self._block, np.s_[start:stop])
-        self._start = start
+    def _block(self, start: int) -> np.ndarray:
+        block = self._blocks.pop(start, None)
+        if block is None:
+            stop = min(self.n, start + self.block_rows)
+            if len(self._blocks) == 2:
+                oldest = self._blocks.pop(next(iter(self._blocks)))
+                block = oldest if oldest.shape[0] == stop - start else None
+            if block is None:
+                block = np.empty((stop - start, self.ds.shape[1]), dtype=self.ds.dtype)
+            self.ds.read_direct(block, np.s_[start:stop])
+        self._blocks[start] = block
+        return block
 
     def read(self, lo: int, hi: int, start: int, stop: int) -> np.ndarray:
         out = np.empty((hi - lo, stop - start), dtype=self.ds.dtype)
         row = lo
         while row < hi:
             first = row - row % self.block_rows
-            if first != self._start:
-                self._load(first)
+            block = self._block(first)
             take = min(hi, first + self.block_rows) - row
-            out[row - lo:row - lo + take] = self._block[row - first:row - first + take, start:stop]
+            out[row - lo:row - lo + take] = block[row - first:row - first + take, start:stop]
             row += take
         return out
 
