@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -76,9 +77,10 @@ I_INERTIAS = 1
 I_SERVOS = 13
 PARAMS_SIZE = I_SERVOS + 4 * SERVO_ROW
 
-# A step is refused when dt * lambda_max exceeds this (RK4's real-axis stability limit is
-# 2.785; 1 keeps the fastest mode resolved to better than 1e-3 per step).
-STEP_MARGIN = 1.0
+# A step is refused beyond this fraction of RK4's stability bound over the linearised modes
+# (:func:`step_bound`): the bound comes from a grid of gimbal angles and from the stiffest
+# slopes of the limits and friction, and a margin covers the angles between the grid points.
+STEP_MARGIN = 0.8
 
 
 # ----------------------------------------------------------------------------
@@ -255,45 +257,99 @@ def check_params_array(params) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
-def fastest_rate(params: np.ndarray) -> tuple[float, int]:
-    """``(lambda_max, gimbal)``: a bound (1/s) on the fastest mode of the servo loops, and that gimbal's index.
+def linearised_system(params: np.ndarray, angles, regime: int) -> np.ndarray:
+    """The (12, 12) Jacobian of the integrated state's derivative, linearised where the model is stiffest.
 
-    ``params``: a checked plain ``params`` array (module docstring: beta in rad, inertias in kg m^2, servo rows SI).
-
-    Per gimbal, with ``J_min`` = the sum over the gimbal and those inboard of it of each
-    one's smallest principal moment (a lower bound on the inertia the drive sees):
-    the torque lag ``1/tau``; the loop stiffness ``sqrt(Kp / J_min)``; and the sum of the
-    damping-like slopes ``(Kv + b + T_c/omega_s + n T_stall/omega_slew) / J_min``.
+    ``params``: a checked plain ``params`` array (module docstring, SI); ``angles``: the gimbal angles
+    (alpha, phi, theta, psi), rad, of the mass matrix ``M``; ``regime``: the drives' torque law, 0 the
+    servo loop closed (``dT_cmd = -Kp dtheta - Kv domega``), 1 clipped at the stall torque
+    (``dT_cmd = 0``), 2 on the slew curve at its steepest (``dT_cmd = -n T_stall / omega_slew domega``).
+    Friction at its steepest, at rest: ``b + T_c / omega_s`` (N m s/rad); the velocity products
+    (quadratic in the rates) vanish at rest. State order: angles, rates, drive torques (module docstring).
     """
     inertias = params[I_INERTIAS:I_SERVOS].reshape(4, 3)
-    best, which = 0.0, 0
+    mass, _ = mass_matrix_bias_nb(np.asarray(angles, float), np.zeros(4), inertias, params[I_BETA])
+    mass_inv = np.linalg.inv(mass)
+    a = np.zeros((N_X, N_X))
+    a[0:4, 4:8] = np.eye(4)
+    a[4:8, 8:12] = mass_inv
     for i in range(4):
         row = params[I_SERVOS + SERVO_ROW * i:I_SERVOS + SERVO_ROW * (i + 1)]
-        j_min = float(np.sum(inertias[i:].min(axis=1)))
-        damping = (row[P_KV] + row[P_VISCOUS] + row[P_COULOMB] / row[P_SMOOTH]
-                   + row[P_EXPONENT] * row[P_STALL] / row[P_SLEW]) / j_min
-        lam = max(1.0 / row[P_LAG], math.sqrt(row[P_KP] / j_min), damping)
-        if lam > best:
-            best, which = lam, i
-    return best, which
+        a[4:8, 4 + i] = -mass_inv[:, i] * (row[P_VISCOUS] + row[P_COULOMB] / row[P_SMOOTH])
+        lag = row[P_LAG]
+        a[8 + i, 8 + i] = -1.0 / lag
+        if regime == 0:
+            a[8 + i, i] = -row[P_KP] / lag
+            a[8 + i, 4 + i] = -row[P_KV] / lag
+        elif regime == 2:
+            a[8 + i, 4 + i] = -row[P_EXPONENT] * row[P_STALL] / (row[P_SLEW] * lag)
+    return a
+
+
+def rk4_stable_step(lam) -> np.ndarray:
+    """Per eigenvalue ``lam`` (1/s, complex, negative real part), the largest step h (s) with
+    ``|R(h lam)| <= 1`` along its ray, ``R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24`` (RK4's stability
+    function; on the negative real axis the bound is ``2.785 / |lam|``). Bisection, to 1e-12 relative."""
+    lam = np.asarray(lam, complex).reshape(-1)
+    lo = np.zeros(lam.size)
+    hi = 3.0 / np.abs(lam)          # |R| > 1 there for every direction in the left half-plane
+    for _ in range(45):
+        mid = 0.5 * (lo + hi)
+        z = mid * lam
+        stable = np.abs(1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))) <= 1.0
+        lo = np.where(stable, mid, lo)
+        hi = np.where(stable, hi, mid)
+    return lo
+
+
+# The mass matrix depends on phi, theta, psi (not alpha); its grid for the step bound, rad.
+_BOUND_GRID = np.linspace(-math.pi, math.pi, 7)[:-1] + 0.25
+REGIME_NAMES = ("servo loop closed", "stall-clipped", "on the slew curve")
+
+
+def step_bound(params: np.ndarray) -> tuple[float, complex, int]:
+    """``(h_max, lam, regime)``: the largest RK4 step (s) stable for every linearised mode of
+    :func:`linearised_system` over a grid of gimbal angles, the eigenvalue (1/s) that sets it and its
+    regime (an index of ``REGIME_NAMES``).
+
+    ``params``: a checked plain ``params`` array (SI). With the default servos the bound is set by the
+    stall-clipped psi torque lag (250 1/s) with the friction's slope at rest: about -350 1/s, 8.0 ms.
+    """
+    return _step_bound_cached(np.ascontiguousarray(params, float).tobytes())
+
+
+@lru_cache(maxsize=64)
+def _step_bound_cached(key: bytes) -> tuple[float, complex, int]:
+    params = np.frombuffer(key)
+    grid = [(0.0, phi, theta, psi) for phi in _BOUND_GRID for theta in _BOUND_GRID for psi in _BOUND_GRID]
+    systems = np.array([linearised_system(params, q, regime) for q in grid for regime in range(3)])
+    lam = np.linalg.eigvals(systems)                      # (points x regimes, 12)
+    regime = np.broadcast_to(np.arange(systems.shape[0])[:, None] % 3, lam.shape)
+    stiff = lam.real < -1e-9 * np.abs(lam).max()
+    lam, regime = lam[stiff], regime[stiff]
+    h = rk4_stable_step(lam)
+    k = int(np.argmin(h))
+    return float(h[k]), complex(lam[k]), int(regime[k])
 
 
 def max_step(params) -> float:
-    """The largest accepted step, s: ``STEP_MARGIN / lambda_max`` for ``params``, a plain ``params`` array (SI)."""
-    lam, _ = fastest_rate(check_params_array(params))
-    return STEP_MARGIN / lam
+    """The largest accepted step, s: ``STEP_MARGIN`` times RK4's stability bound (:func:`step_bound`)
+    for ``params``, a plain ``params`` array (SI)."""
+    h, _, _ = step_bound(check_params_array(params))
+    return STEP_MARGIN * h
 
 
 def check_step(dt, params) -> float:
     """Return ``dt`` (s) or raise if it is non-positive, non-finite or too large for the servos of
     ``params``, a checked plain ``params`` array (SI)."""
     dt = require_positive("dt", dt)
-    lam, which = fastest_rate(params)
-    bound = STEP_MARGIN / lam
+    h, lam, regime = step_bound(params)
+    bound = STEP_MARGIN * h
     if dt > bound:
         raise DualdomeInputError(
             f"dt: {dt:g} s is too large for the servo bandwidth; must be <= {bound:.4g} s "
-            f"(fastest servo mode {lam:.4g} 1/s, {GIMBAL_NAMES[which]} gimbal)")
+            f"({STEP_MARGIN:g} x RK4's stability bound {h:.4g} s, set by the linearised mode "
+            f"{lam.real:.4g}{lam.imag:+.4g}j 1/s, drives {REGIME_NAMES[regime]})")
     return dt
 
 
@@ -302,11 +358,32 @@ def check_step(dt, params) -> float:
 # ----------------------------------------------------------------------------
 
 
+# One step's scratch, a flat float64 array (:func:`new_work`): offsets of its pieces.
+_W_MASS, _W_LOW, _W_R, _W_U, _W_IT = 0, 16, 32, 68, 80
+_W_BIAS, _W_ACC, _W_POS, _W_FLAGS, _W_XS = 89, 93, 97, 101, 105
+_W_K = 117                                # k1..k4, N_X each
+_W_CMD, _W_FRAME_FLAGS = _W_K + 4 * N_X, _W_K + 4 * N_X + 8
+WORK_SIZE = _W_FRAME_FLAGS + 4
+
+
 @njit(cache=True)
-def _derivative_into(x, pos_cmd, rate_cmd, params, flags, dx, mass, bias, r, u, it, low, acc):
-    """``dx/dt`` of the 12-element integrated state into ``dx``; ORs limit flags into ``flags``."""
+def new_work() -> np.ndarray:
+    """Scratch for :func:`ses_step_into_nb` and :func:`ses_frame_into_nb`: ``WORK_SIZE`` float64 words
+    (no units; overwritten by every step). One per caller, reused for every step."""
+    return np.empty(WORK_SIZE)
+
+
+@njit(cache=True)
+def _derivative_into(x, pos_cmd, rate_cmd, params, flags, dx, work):
+    """``dx/dt`` of the 12-element integrated state into ``dx``; ORs limit flags into ``flags``.
+
+    ``work``: the step's scratch (:func:`new_work`); its mass-matrix pieces are overwritten."""
     beta = params[I_BETA]
     inertias = params[I_INERTIAS:I_SERVOS].reshape(4, 3)
+    mass = work[_W_MASS:_W_MASS + 16].reshape(4, 4)
+    low = work[_W_LOW:_W_LOW + 16].reshape(4, 4)
+    bias = work[_W_BIAS:_W_BIAS + 4]
+    acc = work[_W_ACC:_W_ACC + 4]
     for i in range(4):
         row = params[I_SERVOS + SERVO_ROW * i:I_SERVOS + SERVO_ROW * (i + 1)]
         t_cmd, flag = servo_torque_command_nb(pos_cmd[i], rate_cmd[i], x[i], x[4 + i], row)
@@ -314,7 +391,9 @@ def _derivative_into(x, pos_cmd, rate_cmd, params, flags, dx, mass, bias, r, u, 
         acc[i] = x[8 + i] - friction_torque_nb(x[4 + i], row)      # net joint torque, for now
         dx[8 + i] = (t_cmd - x[8 + i]) / row[P_LAG]
         dx[i] = x[4 + i]
-    mass_matrix_bias_into_nb(x[0:4], x[4:8], inertias, beta, mass, bias, r, u, it)
+    mass_matrix_bias_into_nb(x[0:4], x[4:8], inertias, beta, mass, bias,
+                             work[_W_R:_W_R + 36].reshape(4, 3, 3), work[_W_U:_W_U + 12].reshape(4, 3),
+                             work[_W_IT:_W_IT + 9].reshape(3, 3))
     for i in range(4):
         bias[i] = acc[i] - bias[i]
     solve_spd4_into_nb(mass, bias, low, acc)
@@ -341,9 +420,53 @@ def ses_derivative_nb(x: np.ndarray, pos_cmd: np.ndarray, rate_cmd: np.ndarray,
         shape (``PARAMS_SIZE``,).
     """
     dx = np.empty(N_X)
-    _derivative_into(x, pos_cmd, rate_cmd, params, np.zeros(4), dx, np.empty((4, 4)), np.empty(4),
-                     np.empty((4, 3, 3)), np.empty((4, 3)), np.empty((3, 3)), np.zeros((4, 4)), np.empty(4))
+    _derivative_into(x, pos_cmd, rate_cmd, params, np.zeros(4), dx, new_work())
     return dx
+
+
+@njit(cache=True)
+def ses_step_into_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt: float,
+                     work: np.ndarray, out: np.ndarray) -> None:
+    """One RK4 step of ``dt`` s from ``state`` into ``out`` (both ``STATE_SIZE``; ``out`` may be ``state``),
+    allocating nothing: the one RK4 step (:func:`ses_step_nb` and the frame kernels call it).
+
+    ``commands`` (8,): position (rad) and rate (rad/s) commands at the step's start, the position
+    ramping at the rate within the step; ``params``: the plain ``params`` array (SI); ``work``: scratch
+    (:func:`new_work`). The accelerations written are the step's mean, (rate change)/dt (RK4's weighted
+    average of its stages: no extra evaluation); flags are OR-ed over the stages.
+    """
+    pos = work[_W_POS:_W_POS + 4]
+    flags = work[_W_FLAGS:_W_FLAGS + 4]
+    xs = work[_W_XS:_W_XS + N_X]
+    k1 = work[_W_K:_W_K + N_X]
+    k2 = work[_W_K + N_X:_W_K + 2 * N_X]
+    k3 = work[_W_K + 2 * N_X:_W_K + 3 * N_X]
+    k4 = work[_W_K + 3 * N_X:_W_K + 4 * N_X]
+    rate = commands[4:8]
+    half = 0.5 * dt
+    for i in range(4):
+        pos[i] = commands[i]
+        flags[i] = 0.0
+    _derivative_into(state, pos, rate, params, flags, k1, work)
+    for i in range(4):
+        pos[i] = commands[i] + half * rate[i]
+    for i in range(N_X):
+        xs[i] = state[i] + half * k1[i]
+    _derivative_into(xs, pos, rate, params, flags, k2, work)
+    for i in range(N_X):
+        xs[i] = state[i] + half * k2[i]
+    _derivative_into(xs, pos, rate, params, flags, k3, work)
+    for i in range(4):
+        pos[i] = commands[i] + dt * rate[i]
+    for i in range(N_X):
+        xs[i] = state[i] + dt * k3[i]
+    _derivative_into(xs, pos, rate, params, flags, k4, work)
+    for i in range(N_X):
+        out[i] = state[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    for i in range(4):
+        out[I_ACCELS + i] = (k1[4 + i] + 2.0 * k2[4 + i] + 2.0 * k3[4 + i] + k4[4 + i]) / 6.0
+        out[I_FLAGS + i] = flags[i]
+        out[I_ERRORS + i] = pos[i] - out[i]
 
 
 @njit(cache=True)
@@ -355,57 +478,55 @@ def ses_step_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt:
     command ramps at the rate command within the step. The accelerations returned are
     the step's mean, (rate change)/dt -- RK4's weighted average of its four stages -- so
     they cost no extra evaluation. No input checks here (see :class:`SesGimbals`); ``dt``
-    must respect :func:`max_step`.
+    must respect :func:`max_step`. :func:`ses_step_into_nb` into a new array.
     """
-    # scratch, allocated once per step
-    mass = np.empty((4, 4))
-    bias = np.empty(4)
-    r = np.empty((4, 3, 3))
-    u = np.empty((4, 3))
-    it = np.empty((3, 3))
-    low = np.zeros((4, 4))
-    acc = np.empty(4)
-    k1 = np.empty(N_X)
-    k2 = np.empty(N_X)
-    k3 = np.empty(N_X)
-    k4 = np.empty(N_X)
-    xs = np.empty(N_X)
-    pos = np.empty(4)
-    rate = commands[4:8]
-    flags = np.zeros(4)
-    for i in range(4):
-        pos[i] = commands[i]
-    _derivative_into(state, pos, rate, params, flags, k1, mass, bias, r, u, it, low, acc)
-    for i in range(4):
-        pos[i] = commands[i] + 0.5 * dt * rate[i]
-    for i in range(N_X):
-        xs[i] = state[i] + 0.5 * dt * k1[i]
-    _derivative_into(xs, pos, rate, params, flags, k2, mass, bias, r, u, it, low, acc)
-    for i in range(N_X):
-        xs[i] = state[i] + 0.5 * dt * k2[i]
-    _derivative_into(xs, pos, rate, params, flags, k3, mass, bias, r, u, it, low, acc)
-    for i in range(4):
-        pos[i] = commands[i] + dt * rate[i]
-    for i in range(N_X):
-        xs[i] = state[i] + dt * k3[i]
-    _derivative_into(xs, pos, rate, params, flags, k4, mass, bias, r, u, it, low, acc)
     out = np.empty(STATE_SIZE)
-    for i in range(N_X):
-        out[i] = state[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    for i in range(4):
-        out[I_ACCELS + i] = (k1[4 + i] + 2.0 * k2[4 + i] + 2.0 * k3[4 + i] + k4[4 + i]) / 6.0
-        out[I_FLAGS + i] = flags[i]
-        out[I_ERRORS + i] = pos[i] - out[i]
+    ses_step_into_nb(state, commands, params, dt, new_work(), out)
     return out
+
+
+@njit(cache=True)
+def ses_frame_into_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt: float,
+                      substeps: int, work: np.ndarray, out: np.ndarray) -> None:
+    """One simulator frame, ``substeps`` RK4 steps of ``dt`` s, from ``state`` into ``out`` (``STATE_SIZE``
+    each; ``out`` may be ``state``), allocating nothing.
+
+    ``commands`` (8,): the frame's position (rad) and rate (rad/s) commands at its start, the position
+    ramping at the rate across the frame; ``params``: the plain ``params`` array (SI); ``work``: scratch
+    (:func:`new_work`). Flags are OR-ed over the substeps. The accelerations are those at the frame's
+    end, the model's derivative there under the command at the frame's end (one more evaluation per
+    frame): a step's mean acceleration changes its peaks by percent with the step (at 50 Hz frames,
+    3 % from 8 to 16 substeps), the acceleration at an instant does not.
+    """
+    cmd = work[_W_CMD:_W_CMD + 8]
+    frame_flags = work[_W_FRAME_FLAGS:_W_FRAME_FLAGS + 4]
+    for i in range(STATE_SIZE):
+        out[i] = state[i]
+    for k in range(4):
+        frame_flags[k] = 0.0
+        cmd[4 + k] = commands[4 + k]
+    for j in range(substeps):
+        for k in range(4):
+            cmd[k] = commands[k] + j * dt * commands[4 + k]
+        ses_step_into_nb(out, cmd, params, dt, work, out)
+        for k in range(4):
+            frame_flags[k] = _or_flags(frame_flags[k], out[I_FLAGS + k])
+    for k in range(4):
+        out[I_FLAGS + k] = frame_flags[k]
+        cmd[k] = commands[k] + substeps * dt * commands[4 + k]
+    dx = work[_W_K:_W_K + N_X]
+    _derivative_into(out, cmd[0:4], cmd[4:8], params, work[_W_FLAGS:_W_FLAGS + 4], dx, work)
+    for k in range(4):
+        out[I_ACCELS + k] = dx[4 + k]
 
 
 @njit(cache=True)
 def ses_run_nb(state0: np.ndarray, commands: np.ndarray, params: np.ndarray, dt: float,
                substeps: int) -> np.ndarray:
-    """Run over (N, 8) frame commands, ``substeps`` RK4 steps of ``dt`` per frame.
+    """Run over (N, 8) frame commands, ``substeps`` RK4 steps of ``dt`` per frame (:func:`ses_frame_into_nb`).
 
     Returns (N + 1, STATE_SIZE): the state at each frame boundary (row 0 = ``state0``).
-    Flags are OR-ed over a frame's substeps.
+    Flags are OR-ed over a frame's substeps; accelerations are those at the frame's end.
 
     Parameters
     ----------
@@ -424,20 +545,9 @@ def ses_run_nb(state0: np.ndarray, commands: np.ndarray, params: np.ndarray, dt:
     n = commands.shape[0]
     out = np.empty((n + 1, STATE_SIZE))
     out[0] = state0
-    s = state0.copy()
-    cmd = np.empty(8)
+    work = new_work()
     for i in range(n):
-        frame_flags = np.zeros(4)
-        for j in range(substeps):
-            for k in range(4):
-                cmd[k] = commands[i, k] + j * dt * commands[i, 4 + k]
-                cmd[4 + k] = commands[i, 4 + k]
-            s = ses_step_nb(s, cmd, params, dt)
-            for k in range(4):
-                frame_flags[k] = _or_flags(frame_flags[k], s[I_FLAGS + k])
-        for k in range(4):
-            s[I_FLAGS + k] = frame_flags[k]
-        out[i + 1] = s
+        ses_frame_into_nb(out[i], commands[i], params, dt, substeps, work, out[i + 1])
     return out
 
 
@@ -447,7 +557,8 @@ def ses_frame_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt
     """One simulator frame: ``substeps`` RK4 steps of ``dt`` under the frame's commands (8,).
 
     The position command ramps at the rate command across the whole frame; flags are
-    OR-ed over the substeps. Returns the new ``STATE_SIZE`` state.
+    OR-ed over the substeps; accelerations are those at the frame's end. Returns the new
+    ``STATE_SIZE`` state (:func:`ses_frame_into_nb` into a new array).
 
     Parameters
     ----------
@@ -462,19 +573,9 @@ def ses_frame_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt
     substeps : int
         Number of steps in the frame (a count).
     """
-    s = state
-    cmd = np.empty(8)
-    flags = np.zeros(4)
-    for j in range(substeps):
-        for k in range(4):
-            cmd[k] = commands[k] + j * dt * commands[4 + k]
-            cmd[4 + k] = commands[4 + k]
-        s = ses_step_nb(s, cmd, params, dt)
-        for k in range(4):
-            flags[k] = _or_flags(flags[k], s[I_FLAGS + k])
-    for k in range(4):
-        s[I_FLAGS + k] = flags[k]
-    return s
+    out = np.empty(STATE_SIZE)
+    ses_frame_into_nb(state, commands, params, dt, substeps, new_work(), out)
+    return out
 
 
 @njit(cache=True)
