@@ -1,21 +1,30 @@
 """Time per step of the coupled sky-Earth gimbal hardware model against MuJoCo's RK4 ``mj_step``.
 
-Run on demand (not in CI): ``python3 benchmarks/bench_ses_dynamics.py``. Needs ``mujoco``
-(benchmark-only extra: ``pip install mujoco``).
+Run on demand (not in CI): ``python3 benchmarks/bench_ses_dynamics.py [--baseline-src DIR]``. Needs
+``mujoco`` (benchmark-only extra: ``pip install ".[bench]"``). Prints JSON.
 
 dualdome: one ``ses_step_nb`` = classical RK4 (4 evaluations) of the four torque-lagged
 servos with limits and friction on the torque-coupled four-gimbal dynamics (12 states).
 MuJoCo: the equivalent four-hinge chain (the same diagonal inertias, hinge axes x, x
 offset 30 deg, y, z about a common centre), four PD position actuators standing for the
-servos, no gravity, no contacts, ``integrator="RK4"``. Both timed in the same run, two
-ways each: one call per step from a Python loop (how a Python simulator calls them), and
-N steps inside compiled code (``ses_run_nb`` / ``mj_step(..., nstep=N)``).
+servos, no gravity, ``integrator="RK4"``, its contact and constraint stages disabled (nothing
+there to collide or constrain). Both timed two ways: one call per step from a Python loop (how a
+Python simulator calls them), and N steps inside compiled code (one ``ses_frame_nb`` of N
+substeps / ``mj_step(..., nstep=N)``).
+
+The baseline: the same measurement of another dualdome tree (``--baseline-src``, default the
+``DUALDOME_BASELINE_SRC`` environment variable; none: no baseline) in a subprocess, interleaved with
+this tree's repeats; every ratio is against MuJoCo timed in the same process, best of the repeats.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -38,7 +47,8 @@ def mujoco_model(params: ses.SesGimbalParams, dt: float):
         close += "</body>"
     act = "".join(f'<position joint="{n}" kp="{g.kp:.6g}" kv="{g.kv:.6g}"/>' for n, g in zip(names, params.gains))
     # balanceinertia: the thin rings sit on the triangle inequality, which MuJoCo checks strictly
-    xml = (f'<mujoco><compiler balanceinertia="true"/><option timestep="{dt}" integrator="RK4" gravity="0 0 0"/>'
+    xml = (f'<mujoco><compiler balanceinertia="true"/><option timestep="{dt}" integrator="RK4" gravity="0 0 0">'
+           f'<flag contact="disable" constraint="disable"/></option>'
            f'<worldbody>{body_xml}{close}</worldbody><actuator>{act}</actuator></mujoco>')
     model = mujoco.MjModel.from_xml_string(xml)
     return model, mujoco.MjData(model)
@@ -55,10 +65,11 @@ def time_dualdome(hw: ses.SesGimbals, n: int):
     for _ in range(n):
         s = ses.ses_step_nb(s, cmd, p, dt)
     per_call = (time.perf_counter() - t0) / n
-    cmds = np.tile(cmd, (n, 1))
-    ses.ses_run_nb(state, cmds[:10], p, dt, 1)
+    hold = cmd.copy()
+    hold[4:] = 0.0                                           # a held command over the N substeps
+    ses.ses_frame_nb(state, hold, p, dt, 10)
     t0 = time.perf_counter()
-    ses.ses_run_nb(state, cmds, p, dt, 1)
+    ses.ses_frame_nb(state, hold, p, dt, n)
     in_loop = (time.perf_counter() - t0) / n
     return per_call, in_loop
 
@@ -79,23 +90,45 @@ def time_mujoco(params: ses.SesGimbalParams, dt: float, n: int):
     return per_call, in_loop
 
 
+def measure_once(steps: int, dt: float) -> list[float]:
+    """[dualdome per call, dualdome compiled, MuJoCo per call, MuJoCo compiled], s per step."""
+    params = ses.SesGimbalParams.design()
+    hw = ses.SesGimbals(params, dt=dt)
+    return list(time_dualdome(hw, steps) + time_mujoco(params, dt, steps))
+
+
+def _figures(rows) -> dict:
+    best = np.min(np.array(rows), axis=0)
+    return {"dualdome_per_call_us": best[0] * 1e6, "mujoco_per_call_us": best[2] * 1e6,
+            "ratio_per_call": best[0] / best[2], "dualdome_compiled_us": best[1] * 1e6,
+            "mujoco_compiled_us": best[3] * 1e6, "ratio_compiled": best[1] / best[3]}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=50000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--dt", type=float, default=0.001)
+    ap.add_argument("--baseline-src", default=os.environ.get("DUALDOME_BASELINE_SRC"))
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    params = ses.SesGimbalParams.design()
-    hw = ses.SesGimbals(params, dt=args.dt)
-    rows = []
+    if args.child:
+        print(json.dumps(measure_once(args.steps, args.dt)))
+        return
+    rows, base_rows = [], []
     for _ in range(args.repeats):       # interleaved, best of N: the machine is shared
-        rows.append(time_dualdome(hw, args.steps) + time_mujoco(params, args.dt, args.steps))
-    best = np.min(np.array(rows), axis=0) * 1e6
-    print(f"steps per timing: {args.steps}, best of {args.repeats}, dt = {args.dt} s")
-    print(f"dualdome ses_step_nb, Python loop : {best[0]:7.2f} us/step")
-    print(f"MuJoCo mj_step RK4,  Python loop : {best[2]:7.2f} us/step   ratio {best[0] / best[2]:.2f}")
-    print(f"dualdome ses_run_nb, compiled     : {best[1]:7.2f} us/step")
-    print(f"MuJoCo mj_step nstep, compiled    : {best[3]:7.2f} us/step   ratio {best[1] / best[3]:.2f}")
+        if args.baseline_src:
+            env = dict(os.environ, PYTHONPATH=args.baseline_src,
+                       NUMBA_CACHE_DIR=os.environ.get("BASELINE_NUMBA_CACHE_DIR", "/tmp/nbcache-bench-baseline"))
+            proc = subprocess.run([sys.executable, __file__, "--child", "--steps", str(args.steps), "--dt",
+                                   str(args.dt)], env=env, capture_output=True, text=True, check=True)
+            base_rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+        rows.append(measure_once(args.steps, args.dt))
+    out = {"steps": args.steps, "repeats": args.repeats, "dt_s": args.dt, "best_of_repeats": True,
+           "mujoco": "RK4, contact and constraint stages disabled", "this_tree": _figures(rows)}
+    if base_rows:
+        out["baseline"] = dict(_figures(base_rows), src=args.baseline_src)
+    print(json.dumps(out, indent=2))
 
 
 if __name__ == "__main__":

@@ -34,44 +34,74 @@ from numba import njit
 
 
 @njit(cache=True)
-def dcm_x(angle: float) -> np.ndarray:
-    """Passive rotation by ``angle`` (rad) about x: ``[[1,0,0],[0,c,s],[0,-s,c]]``."""
+def dcm_x_into(angle: float, out: np.ndarray) -> None:
+    """:func:`dcm_x` of ``angle`` (rad) written into ``out`` (3, 3): no allocation."""
     c = math.cos(angle)
     s = math.sin(angle)
-    out = np.zeros((3, 3))
     out[0, 0] = 1.0
+    out[0, 1] = 0.0
+    out[0, 2] = 0.0
+    out[1, 0] = 0.0
     out[1, 1] = c
     out[1, 2] = s
+    out[2, 0] = 0.0
     out[2, 1] = -s
     out[2, 2] = c
+
+
+@njit(cache=True)
+def dcm_x(angle: float) -> np.ndarray:
+    """Passive rotation by ``angle`` (rad) about x: ``[[1,0,0],[0,c,s],[0,-s,c]]``."""
+    out = np.empty((3, 3))
+    dcm_x_into(angle, out)
     return out
+
+
+@njit(cache=True)
+def dcm_y_into(angle: float, out: np.ndarray) -> None:
+    """:func:`dcm_y` of ``angle`` (rad) written into ``out`` (3, 3): no allocation."""
+    c = math.cos(angle)
+    s = math.sin(angle)
+    out[0, 0] = c
+    out[0, 1] = 0.0
+    out[0, 2] = -s
+    out[1, 0] = 0.0
+    out[1, 1] = 1.0
+    out[1, 2] = 0.0
+    out[2, 0] = s
+    out[2, 1] = 0.0
+    out[2, 2] = c
 
 
 @njit(cache=True)
 def dcm_y(angle: float) -> np.ndarray:
     """Passive rotation by ``angle`` (rad) about y: ``[[c,0,-s],[0,1,0],[s,0,c]]``."""
+    out = np.empty((3, 3))
+    dcm_y_into(angle, out)
+    return out
+
+
+@njit(cache=True)
+def dcm_z_into(angle: float, out: np.ndarray) -> None:
+    """:func:`dcm_z` of ``angle`` (rad) written into ``out`` (3, 3): no allocation."""
     c = math.cos(angle)
     s = math.sin(angle)
-    out = np.zeros((3, 3))
     out[0, 0] = c
-    out[0, 2] = -s
-    out[1, 1] = 1.0
-    out[2, 0] = s
-    out[2, 2] = c
-    return out
+    out[0, 1] = s
+    out[0, 2] = 0.0
+    out[1, 0] = -s
+    out[1, 1] = c
+    out[1, 2] = 0.0
+    out[2, 0] = 0.0
+    out[2, 1] = 0.0
+    out[2, 2] = 1.0
 
 
 @njit(cache=True)
 def dcm_z(angle: float) -> np.ndarray:
     """Passive rotation by ``angle`` (rad) about z: ``[[c,s,0],[-s,c,0],[0,0,1]]``."""
-    c = math.cos(angle)
-    s = math.sin(angle)
-    out = np.zeros((3, 3))
-    out[0, 0] = c
-    out[0, 1] = s
-    out[1, 0] = -s
-    out[1, 1] = c
-    out[2, 2] = 1.0
+    out = np.empty((3, 3))
+    dcm_z_into(angle, out)
     return out
 
 
@@ -109,40 +139,64 @@ def dot3(a: np.ndarray, b: np.ndarray) -> float:
 
 
 @njit(cache=True)
+def mat_vec3_into(c: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+    """:func:`mat_vec3` into ``out`` (3,), which must not be ``v``: no allocation."""
+    for i in range(3):
+        out[i] = c[i, 0] * v[0] + c[i, 1] * v[1] + c[i, 2] * v[2]
+
+
+@njit(cache=True)
 def mat_vec3(c: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``c`` @ ``v`` for a 3x3 matrix and a 3-vector (any units; a DCM ``c`` keeps the unit of ``v``)."""
     out = np.empty(3)
-    for i in range(3):
-        out[i] = c[i, 0] * v[0] + c[i, 1] * v[1] + c[i, 2] * v[2]
+    mat_vec3_into(c, v, out)
     return out
+
+
+@njit(cache=True)
+def mat_t_vec3_into(c: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+    """:func:`mat_t_vec3` into ``out`` (3,), which must not be ``v``: no allocation."""
+    for i in range(3):
+        out[i] = c[0, i] * v[0] + c[1, i] * v[1] + c[2, i] * v[2]
 
 
 @njit(cache=True)
 def mat_t_vec3(c: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``c``.T @ ``v`` for a 3x3 matrix and a 3-vector (any units; a DCM ``c`` keeps the unit of ``v``)."""
     out = np.empty(3)
-    for i in range(3):
-        out[i] = c[0, i] * v[0] + c[1, i] * v[1] + c[2, i] * v[2]
+    mat_t_vec3_into(c, v, out)
     return out
+
+
+@njit(cache=True)
+def mat_mul3_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """:func:`mat_mul3` into ``out`` (3, 3), which must be neither ``a`` nor ``b``: no allocation."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
 
 
 @njit(cache=True)
 def mat_mul3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a`` @ ``b`` for 3x3 matrices (any units; DCMs in, a DCM out)."""
     out = np.empty((3, 3))
+    mat_mul3_into(a, b, out)
+    return out
+
+
+@njit(cache=True)
+def mat_mul_t3_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """:func:`mat_mul_t3` into ``out`` (3, 3), which must be neither ``a`` nor ``b``: no allocation."""
     for i in range(3):
         for j in range(3):
-            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
-    return out
+            out[i, j] = a[i, 0] * b[j, 0] + a[i, 1] * b[j, 1] + a[i, 2] * b[j, 2]
 
 
 @njit(cache=True)
 def mat_mul_t3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a`` @ ``b``.T for 3x3 matrices (any units; DCMs in, a DCM out)."""
     out = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[i, 0] * b[j, 0] + a[i, 1] * b[j, 1] + a[i, 2] * b[j, 2]
+    mat_mul_t3_into(a, b, out)
     return out
 
 
@@ -185,18 +239,27 @@ def quat_conjugate(q: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def quat_normalize(q: np.ndarray) -> np.ndarray:
-    """Unit quaternion along ``q`` (a nonzero quaternion, scalar first) with a non-negative scalar part."""
+def quat_normalize_into(q: np.ndarray, out: np.ndarray) -> None:
+    """:func:`quat_normalize` of ``q`` into ``out`` (4,; may be ``q``): no allocation."""
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     sign = -1.0 if q[0] < 0.0 else 1.0
-    return q * (sign / n)
+    k = sign / n
+    for i in range(4):
+        out[i] = q[i] * k
 
 
 @njit(cache=True)
-def dcm_from_quat(q: np.ndarray) -> np.ndarray:
-    """Passive DCM of the unit quaternion ``q``: ``dcm_b_from_a`` from ``q_b_from_a``."""
+def quat_normalize(q: np.ndarray) -> np.ndarray:
+    """Unit quaternion along ``q`` (a nonzero quaternion, scalar first) with a non-negative scalar part."""
+    out = np.empty(4)
+    quat_normalize_into(q, out)
+    return out
+
+
+@njit(cache=True)
+def dcm_from_quat_into(q: np.ndarray, out: np.ndarray) -> None:
+    """:func:`dcm_from_quat` of ``q`` into ``out`` (3, 3): no allocation."""
     w, x, y, z = q[0], q[1], q[2], q[3]
-    out = np.empty((3, 3))
     out[0, 0] = w * w + x * x - y * y - z * z
     out[0, 1] = 2.0 * (x * y + w * z)
     out[0, 2] = 2.0 * (x * z - w * y)
@@ -206,6 +269,13 @@ def dcm_from_quat(q: np.ndarray) -> np.ndarray:
     out[2, 0] = 2.0 * (x * z + w * y)
     out[2, 1] = 2.0 * (y * z - w * x)
     out[2, 2] = w * w - x * x - y * y + z * z
+
+
+@njit(cache=True)
+def dcm_from_quat(q: np.ndarray) -> np.ndarray:
+    """Passive DCM of the unit quaternion ``q``: ``dcm_b_from_a`` from ``q_b_from_a``."""
+    out = np.empty((3, 3))
+    dcm_from_quat_into(q, out)
     return out
 
 
@@ -249,15 +319,23 @@ def quat_from_dcm(c: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def quat_derivative_into(q: np.ndarray, omega: np.ndarray, out: np.ndarray) -> None:
+    """:func:`quat_derivative` into ``out`` (4,, 1/s; must not be ``q``): no allocation."""
+    # 0.5 q (x) (0, omega), the Hamilton product written out with b[0] = 0
+    w0, w1, w2 = omega[0], omega[1], omega[2]
+    out[0] = 0.5 * (q[0] * 0.0 - q[1] * w0 - q[2] * w1 - q[3] * w2)
+    out[1] = 0.5 * (q[0] * w0 + q[1] * 0.0 + q[2] * w2 - q[3] * w1)
+    out[2] = 0.5 * (q[0] * w1 - q[1] * w2 + q[2] * 0.0 + q[3] * w0)
+    out[3] = 0.5 * (q[0] * w2 + q[1] * w1 - q[2] * w0 + q[3] * 0.0)
+
+
+@njit(cache=True)
 def quat_derivative(q: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """``q_dot`` (1/s) of the unit quaternion ``q`` = ``q_b_from_a`` when frame b turns at ``omega``
     (rad/s, b components) relative to a."""
-    w = np.empty(4)
-    w[0] = 0.0
-    w[1] = omega[0]
-    w[2] = omega[1]
-    w[3] = omega[2]
-    return 0.5 * quat_multiply(q, w)
+    out = np.empty(4)
+    quat_derivative_into(q, omega, out)
+    return out
 
 
 @njit(cache=True)

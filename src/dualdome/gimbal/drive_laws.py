@@ -45,7 +45,7 @@ from numba import njit
 from ..data_files import station_defaults_file
 from ..errors import DualdomeInputError, require_in_range, require_positive
 from ..paper_tables import DRIVE_CONE
-from .kinematics import min_theta_nb
+from .kinematics import min_theta_pair_nb
 from .laws import GAIN, LawSpec, discover
 
 # |sin phi| at or below this is taken as sin phi = 0 by the direction (the tie-break): phi
@@ -211,7 +211,7 @@ def alpha_rate_for_attitude_nb(law: int, gain: float, cone: float, c, beta: floa
     theta, phi : float
         Pitch- and roll-gimbal angles of Eq. (1), rad.
     """
-    theta_min = min_theta_nb(c, beta)[0] if _needs_reachable_min_nb(law) else 0.0
+    theta_min = min_theta_pair_nb(c, beta)[0] if _needs_reachable_min_nb(law) else 0.0
     return alpha_rate_nb(law, gain, cone, theta, phi, theta_min)
 
 

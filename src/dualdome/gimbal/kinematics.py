@@ -28,7 +28,8 @@ import numpy as np
 from numba import njit
 
 from ..errors import DualdomeInputError, require_finite, require_in_range, require_rotation
-from ..frames import dcm_x, dcm_y, dcm_z, mat_mul3, mat_mul_t3, mat_t_vec3
+from ..frames import (dcm_x, dcm_x_into, dcm_y, dcm_y_into, dcm_z, dcm_z_into, mat_mul3, mat_mul3_into,
+                      mat_mul_t3, mat_mul_t3_into, mat_t_vec3, mat_t_vec3_into)
 from ..paper_tables import OFFSET_BETA
 
 # cos(theta) below this is treated as gimbal lock: phi and psi are then not separately
@@ -70,7 +71,19 @@ def dcm_transparency_from_mount_nb(dcm_body_from_ned: np.ndarray, dcm_body_from_
     ndarray
         C, the DCM transparency from mount, shape (3, 3).
     """
-    return mat_mul3(mat_mul_t3(dcm_t_from_ned, dcm_body_from_ned), dcm_body_from_mount)
+    out = np.empty((3, 3))
+    dcm_transparency_from_mount_into_nb(dcm_body_from_ned, dcm_body_from_mount, dcm_t_from_ned,
+                                        np.empty((3, 3)), out)
+    return out
+
+
+@njit(cache=True)
+def dcm_transparency_from_mount_into_nb(dcm_body_from_ned: np.ndarray, dcm_body_from_mount: np.ndarray,
+                                        dcm_t_from_ned: np.ndarray, tmp: np.ndarray, out: np.ndarray) -> None:
+    """:func:`dcm_transparency_from_mount_nb` into ``out`` (3, 3) with ``tmp`` (3, 3) as scratch: no
+    allocation (the tracker's hot loop)."""
+    mat_mul_t3_into(dcm_t_from_ned, dcm_body_from_ned, tmp)
+    mat_mul3_into(tmp, dcm_body_from_mount, out)
 
 
 @njit(cache=True)
@@ -105,7 +118,18 @@ def inner_dcm_nb(c: np.ndarray, alpha: float, beta: float) -> np.ndarray:
     beta : float
         Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
     """
-    return mat_mul_t3(mat_mul_t3(c, dcm_x(alpha)), dcm_y(beta))
+    out = np.empty((3, 3))
+    inner_dcm_into_nb(c, alpha, beta, np.empty((2, 3, 3)), out)
+    return out
+
+
+@njit(cache=True)
+def inner_dcm_into_nb(c: np.ndarray, alpha: float, beta: float, work: np.ndarray, out: np.ndarray) -> None:
+    """:func:`inner_dcm_nb` into ``out`` (3, 3) with ``work`` (2, 3, 3) as scratch: no allocation."""
+    dcm_x_into(alpha, work[0])
+    mat_mul_t3_into(c, work[0], work[1])
+    dcm_y_into(beta, work[0])
+    mat_mul_t3_into(work[1], work[0], out)
 
 
 @njit(cache=True)
@@ -138,7 +162,17 @@ def inner_angles_nb(c: np.ndarray, alpha: float, beta: float,
     ndarray
         ``(phi, theta, psi)``, rad, shape (3,).
     """
-    m = inner_dcm_nb(c, alpha, beta)
+    out = np.empty(3)
+    inner_angles_into_nb(c, alpha, beta, phi_prev, psi_prev, has_prev, np.empty((4, 3, 3)), out)
+    return out
+
+
+@njit(cache=True)
+def inner_phi_theta_into_nb(c: np.ndarray, alpha: float, beta: float, phi_prev: float, has_prev: bool,
+                            work: np.ndarray, m: np.ndarray):
+    """``(phi, theta)`` (rad) of :func:`inner_angles_nb` without psi (what a drive law needs), the inner
+    DCM left in ``m`` (3, 3), ``work`` (2, 3, 3) scratch: no allocation."""
+    inner_dcm_into_nb(c, alpha, beta, work, m)
     cos_theta = math.hypot(m[2, 1], m[2, 2])
     theta = math.atan2(m[2, 0], cos_theta)
     if cos_theta > LOCK_COS_THETA:
@@ -149,15 +183,27 @@ def inner_angles_nb(c: np.ndarray, alpha: float, beta: float,
         phi = phi_prev if has_prev else 0.0
     else:
         phi = math.nan               # a non-finite C: no angle is finite (not the held phi)
-    z = mat_mul_t3(mat_mul_t3(m, dcm_x(phi)), dcm_y(theta))
+    return phi, theta
+
+
+@njit(cache=True)
+def inner_angles_into_nb(c: np.ndarray, alpha: float, beta: float, phi_prev: float, psi_prev: float,
+                         has_prev: bool, work: np.ndarray, out: np.ndarray) -> None:
+    """:func:`inner_angles_nb` into ``out`` (3,: phi, theta, psi, rad) with ``work`` (4, 3, 3) as scratch:
+    no allocation (the tracker's hot loop)."""
+    m = work[2]
+    phi, theta = inner_phi_theta_into_nb(c, alpha, beta, phi_prev, has_prev, work[0:2], m)
+    z = work[3]
+    dcm_x_into(phi, work[0])
+    mat_mul_t3_into(m, work[0], work[1])
+    dcm_y_into(theta, work[0])
+    mat_mul_t3_into(work[1], work[0], z)
     psi = math.atan2(z[0, 1], z[0, 0])
     if has_prev:
         psi = psi_prev + wrap_to_pi(psi - psi_prev)
-    out = np.empty(3)
     out[0] = phi
     out[1] = theta
     out[2] = psi
-    return out
 
 
 @njit(cache=True)
@@ -178,11 +224,21 @@ def joint_axes_nb(angles: np.ndarray, beta: float) -> np.ndarray:
     ndarray
         The four unit vectors, one a row, shape (4, 3).
     """
-    phi, theta, psi = angles[1], angles[2], angles[3]
-    zp = dcm_z(psi)
-    zy = mat_mul3(zp, dcm_y(theta))
-    zyx = mat_mul3(zy, dcm_x(phi))
     axes = np.empty((4, 3))
+    joint_axes_into_nb(angles, beta, np.empty((4, 3, 3)), axes)
+    return axes
+
+
+@njit(cache=True)
+def joint_axes_into_nb(angles: np.ndarray, beta: float, work: np.ndarray, axes: np.ndarray) -> None:
+    """:func:`joint_axes_nb` into ``axes`` (4, 3) with ``work`` (4, 3, 3) as scratch: no allocation."""
+    phi, theta, psi = angles[1], angles[2], angles[3]
+    zp, zy, zyx = work[0], work[1], work[3]
+    dcm_z_into(psi, zp)
+    dcm_y_into(theta, work[2])
+    mat_mul3_into(zp, work[2], zy)
+    dcm_x_into(phi, work[2])
+    mat_mul3_into(zy, work[2], zyx)
     sb, cb = math.sin(beta), math.cos(beta)
     # alpha axis: mount x, which is (cos b, 0, sin b) in the roll gimbal's base frame.
     for i in range(3):
@@ -192,7 +248,6 @@ def joint_axes_nb(angles: np.ndarray, beta: float) -> np.ndarray:
     axes[3, 0] = 0.0
     axes[3, 1] = 0.0
     axes[3, 2] = 1.0
-    return axes
 
 
 @njit(cache=True)
@@ -232,12 +287,21 @@ def _solve_inner(angles: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     one at ``|c_theta| = eps``, 0 at lock, and bounded everywhere by ``|x0| <= |w0| / eps``
     (so ``|x2| <= |w2| + |w0| / eps``). Outside the margin the solution is exact.
     """
+    out = np.empty(4)
+    _solve_inner_into(angles, rhs, np.empty((3, 3)), np.empty(3), out)
+    return out
+
+
+@njit(cache=True)
+def _solve_inner_into(angles: np.ndarray, rhs: np.ndarray, work: np.ndarray, w: np.ndarray,
+                      out: np.ndarray) -> None:
+    """:func:`_solve_inner` into ``out`` (4,) with ``work`` (3, 3) and ``w`` (3,) as scratch."""
     theta, psi = angles[2], angles[3]
-    w = mat_t_vec3(dcm_z(psi), rhs)
+    dcm_z_into(psi, work)
+    mat_t_vec3_into(work, rhs, w)
     c_theta = math.cos(theta)
     s_theta = math.sin(theta)
     eps = LOCK_MARGIN_COS
-    out = np.empty(4)
     if abs(c_theta) >= eps:
         out[0] = w[0] / c_theta
     else:
@@ -246,7 +310,6 @@ def _solve_inner(angles: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     out[1] = w[1]
     out[2] = w[2] - s_theta * out[0]
     out[3] = c_theta
-    return out
 
 
 @njit(cache=True)
@@ -266,16 +329,23 @@ def gimbal_rates_nb(angles: np.ndarray, omega: np.ndarray, alpha_dot: float, bet
     beta : float
         Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
     """
-    axes = joint_axes_nb(angles, beta)
-    rhs = omega - alpha_dot * axes[0]
-    x = _solve_inner(angles, rhs)
     out = np.empty(5)
-    out[0] = alpha_dot
-    out[1] = x[0]
-    out[2] = x[1]
-    out[3] = x[2]
-    out[4] = x[3]
+    gimbal_rates_into_nb(angles, omega, alpha_dot, beta, np.empty((4, 3, 3)), np.empty((4, 3)),
+                         np.empty((3, 3)), out)
     return out
+
+
+@njit(cache=True)
+def gimbal_rates_into_nb(angles: np.ndarray, omega: np.ndarray, alpha_dot: float, beta: float,
+                         work: np.ndarray, axes: np.ndarray, vectors: np.ndarray, out: np.ndarray) -> None:
+    """:func:`gimbal_rates_nb` into ``out`` (5,: rates rad/s, cos(theta)), with scratch ``work`` (4, 3, 3),
+    ``axes`` (4, 3; left holding the joint axes) and ``vectors`` (3, 3): no allocation."""
+    joint_axes_into_nb(angles, beta, work, axes)
+    rhs = vectors[0]
+    for i in range(3):
+        rhs[i] = omega[i] - alpha_dot * axes[0, i]
+    out[0] = alpha_dot
+    _solve_inner_into(angles, rhs, work[0], vectors[1], out[1:5])
 
 
 @njit(cache=True)
@@ -300,16 +370,25 @@ def velocity_product_nb(angles: np.ndarray, rates: np.ndarray, beta: float) -> n
     ndarray
         Transparency axes, rad/s^2, shape (3,).
     """
-    axes = joint_axes_nb(angles, beta)
-    out = np.zeros(3)
-    outboard = np.zeros(3)  # angular velocity of the transparency relative to gimbal k
+    out = np.empty(3)
+    _velocity_product_into(joint_axes_nb(angles, beta), rates, np.empty(3), out)
+    return out
+
+
+@njit(cache=True)
+def _velocity_product_into(axes: np.ndarray, rates: np.ndarray, outboard: np.ndarray, out: np.ndarray) -> None:
+    """:func:`velocity_product_nb` from the joint ``axes`` (4, 3) into ``out`` (3,, rad/s^2), ``outboard``
+    (3,) scratch."""
+    for i in range(3):
+        out[i] = 0.0
+        outboard[i] = 0.0  # angular velocity of the transparency relative to gimbal k
     for k in range(3, -1, -1):
         u = axes[k]
         out[0] += rates[k] * (u[1] * outboard[2] - u[2] * outboard[1])
         out[1] += rates[k] * (u[2] * outboard[0] - u[0] * outboard[2])
         out[2] += rates[k] * (u[0] * outboard[1] - u[1] * outboard[0])
-        outboard += rates[k] * u
-    return out
+        for i in range(3):
+            outboard[i] += rates[k] * u[i]
 
 
 @njit(cache=True)
@@ -352,16 +431,34 @@ def gimbal_accelerations_nb(angles: np.ndarray, rates: np.ndarray, omega_dot: np
     beta : float
         Offset of the roll axis from the fourth axis (Eq. 1), rad; paper: 30 deg.
     """
-    axes = joint_axes_nb(angles, beta)
-    rhs = omega_dot - velocity_product_nb(angles, rates, beta) - alpha_ddot * axes[0]
-    x = _solve_inner(angles, rhs)
     out = np.empty(5)
-    out[0] = alpha_ddot
-    out[1] = x[0]
-    out[2] = x[1]
-    out[3] = x[2]
-    out[4] = x[3]
+    gimbal_accelerations_into_nb(angles, rates, omega_dot, alpha_ddot, beta, np.empty((4, 3, 3)),
+                                 np.empty((4, 3)), np.empty((3, 3)), out)
     return out
+
+
+@njit(cache=True)
+def gimbal_accelerations_into_nb(angles: np.ndarray, rates: np.ndarray, omega_dot: np.ndarray,
+                                 alpha_ddot: float, beta: float, work: np.ndarray, axes: np.ndarray,
+                                 vectors: np.ndarray, out: np.ndarray) -> None:
+    """:func:`gimbal_accelerations_nb` into ``out`` (5,: rad/s^2, cos(theta)), with scratch ``work``
+    (4, 3, 3), ``axes`` (4, 3) and ``vectors`` (3, 3): no allocation."""
+    joint_axes_into_nb(angles, beta, work, axes)
+    gimbal_accelerations_from_axes_into_nb(angles, rates, omega_dot, alpha_ddot, axes, work[0], vectors, out)
+
+
+@njit(cache=True)
+def gimbal_accelerations_from_axes_into_nb(angles: np.ndarray, rates: np.ndarray, omega_dot: np.ndarray,
+                                           alpha_ddot: float, axes: np.ndarray, work: np.ndarray,
+                                           vectors: np.ndarray, out: np.ndarray) -> None:
+    """:func:`gimbal_accelerations_into_nb` from the joint ``axes`` (4, 3) of ``angles`` already at hand
+    (:func:`gimbal_rates_into_nb` leaves them), ``work`` (3, 3) scratch."""
+    vp, rhs = vectors[0], vectors[1]
+    _velocity_product_into(axes, rates, vectors[2], vp)
+    for i in range(3):
+        rhs[i] = omega_dot[i] - vp[i] - alpha_ddot * axes[0, i]
+    out[0] = alpha_ddot
+    _solve_inner_into(angles, rhs, work, vectors[2], out[1:5])
 
 
 @njit(cache=True)
@@ -383,12 +480,19 @@ def sin_theta_terms_nb(c: np.ndarray, beta: float) -> np.ndarray:
     ndarray
         ``(a, b, delta)``: a and b dimensionless, delta rad, shape (3,).
     """
-    gx, gy, gz = c[2, 0], c[2, 1], c[2, 2]
+    a, b, delta = _sin_theta_terms(c, beta)
     out = np.empty(3)
-    out[0] = gx * math.cos(beta)
-    out[1] = math.sin(beta) * math.hypot(gy, gz)
-    out[2] = math.atan2(gz, gy)
+    out[0] = a
+    out[1] = b
+    out[2] = delta
     return out
+
+
+@njit(cache=True)
+def _sin_theta_terms(c: np.ndarray, beta: float):
+    """:func:`sin_theta_terms_nb` as a tuple ``(a, b, delta)`` (no allocation)."""
+    gx, gy, gz = c[2, 0], c[2, 1], c[2, 2]
+    return gx * math.cos(beta), math.sin(beta) * math.hypot(gy, gz), math.atan2(gz, gy)
 
 
 @njit(cache=True)
@@ -410,21 +514,24 @@ def min_theta_nb(c: np.ndarray, beta: float) -> np.ndarray:
     ndarray
         ``(theta_min, alpha)``, rad, shape (2,); NaN for a non-finite C.
     """
-    t = sin_theta_terms_nb(c, beta)
-    a, b, delta = t[0], t[1], t[2]
+    theta_min, alpha = min_theta_pair_nb(c, beta)
     out = np.empty(2)
-    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(delta)):
-        out[0] = math.nan            # a non-finite attitude has no minimum (min() would hide the NaN)
-        out[1] = math.nan
-    elif abs(a) <= b and b > 0.0:
-        out[0] = 0.0
-        out[1] = wrap_to_pi(delta + math.asin(-a / b))
-    else:
-        # |sin theta| is least where sin(alpha - delta) = -sign(a).
-        s = 1.0 if a > 0.0 else -1.0
-        out[0] = math.asin(min(1.0, abs(a) - b))
-        out[1] = wrap_to_pi(delta - s * 0.5 * math.pi)
+    out[0] = theta_min
+    out[1] = alpha
     return out
+
+
+@njit(cache=True)
+def min_theta_pair_nb(c: np.ndarray, beta: float):
+    """:func:`min_theta_nb` as a tuple ``(theta_min, alpha)`` (rad; no allocation): the one implementation."""
+    a, b, delta = _sin_theta_terms(c, beta)
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(delta)):
+        return math.nan, math.nan    # a non-finite attitude has no minimum (min() would hide the NaN)
+    if abs(a) <= b and b > 0.0:
+        return 0.0, wrap_to_pi(delta + math.asin(-a / b))
+    # |sin theta| is least where sin(alpha - delta) = -sign(a).
+    s = 1.0 if a > 0.0 else -1.0
+    return math.asin(min(1.0, abs(a) - b)), wrap_to_pi(delta - s * 0.5 * math.pi)
 
 
 # ----------------------------------------------------------------------------

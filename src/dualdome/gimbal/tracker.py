@@ -28,17 +28,20 @@ import numpy as np
 from numba import njit
 
 from ..errors import DualdomeInputError, require_finite, require_positive, require_rotation
-from ..frames import (dcm_from_quat, mat_mul_t3, mat_vec3, quat_derivative, quat_from_euler321,
-                      quat_normalize)
+from ..frames import (dcm_from_quat, dcm_from_quat_into, mat_mul_t3_into, mat_vec3_into, quat_derivative_into,
+                      quat_from_euler321, quat_normalize_into)
 from ..paper_tables import OFFSET_BETA, TABLE2_RATES
 from .drive_laws import DriveLaw, alpha_rate_for_attitude_nb
 from .kinematics import (
+    dcm_transparency_from_mount_into_nb,
     dcm_transparency_from_mount_nb,
     four_gimbal_dcm_nb,
-    gimbal_accelerations_nb,
-    gimbal_rates_nb,
-    inner_angles_nb,
+    gimbal_accelerations_from_axes_into_nb,
+    gimbal_rates_into_nb,
+    inner_angles_into_nb,
+    inner_phi_theta_into_nb,
     min_theta_nb,
+    min_theta_pair_nb,
 )
 
 # Table 2 of the paper: body rates (p, q, r) of the constant-rate test cases, rad/s, by name.
@@ -61,9 +64,17 @@ def body_rate_nb(omega_final: np.ndarray, lag: float, t: float) -> np.ndarray:
     t : float
         Time since the onset's start, s.
     """
-    if lag <= 0.0:
-        return omega_final.copy()
-    return omega_final * (1.0 - math.exp(-t / lag))
+    out = np.empty(3)
+    body_rate_into_nb(omega_final, lag, t, out)
+    return out
+
+
+@njit(cache=True)
+def body_rate_into_nb(omega_final: np.ndarray, lag: float, t: float, out: np.ndarray) -> None:
+    """:func:`body_rate_nb` into ``out`` (3,, rad/s): no allocation."""
+    k = 1.0 if lag <= 0.0 else 1.0 - math.exp(-t / lag)
+    for i in range(3):
+        out[i] = omega_final[i] if lag <= 0.0 else omega_final[i] * k
 
 
 @njit(cache=True)
@@ -79,16 +90,27 @@ def body_rate_dot_nb(omega_final: np.ndarray, lag: float, t: float) -> np.ndarra
     t : float
         Time since the onset's start, s.
     """
-    if lag <= 0.0:
-        return np.zeros(3)
-    return omega_final * (math.exp(-t / lag) / lag)
+    out = np.empty(3)
+    body_rate_dot_into_nb(omega_final, lag, t, out)
+    return out
 
 
 @njit(cache=True)
-def _alpha_rate_at(q, alpha, beta, law, gain, cone, dcm_bm, dcm_tn, phi_prev, psi_prev):
-    c = dcm_transparency_from_mount_nb(dcm_from_quat(q), dcm_bm, dcm_tn)
-    inner = inner_angles_nb(c, alpha, beta, phi_prev, psi_prev, True)
-    return alpha_rate_for_attitude_nb(law, gain, cone, c, beta, inner[1], inner[0])
+def body_rate_dot_into_nb(omega_final: np.ndarray, lag: float, t: float, out: np.ndarray) -> None:
+    """:func:`body_rate_dot_nb` into ``out`` (3,, rad/s^2): no allocation."""
+    k = 0.0 if lag <= 0.0 else math.exp(-t / lag) / lag
+    for i in range(3):
+        out[i] = 0.0 if lag <= 0.0 else omega_final[i] * k
+
+
+@njit(cache=True)
+def _alpha_rate_at(q, alpha, beta, law, gain, cone, dcm_bm, dcm_tn, phi_prev, work):
+    """The law's alpha_dot (rad/s) at attitude ``q`` and fourth-axis angle ``alpha`` (rad), roll unwrapped
+    near ``phi_prev`` (rad); ``work`` (6, 3, 3) scratch."""
+    dcm_from_quat_into(q, work[4])
+    dcm_transparency_from_mount_into_nb(work[4], dcm_bm, dcm_tn, work[0], work[5])
+    phi, theta = inner_phi_theta_into_nb(work[5], alpha, beta, phi_prev, True, work[0:2], work[2])
+    return alpha_rate_for_attitude_nb(law, gain, cone, work[5], beta, theta, phi)
 
 
 @njit(cache=True)
@@ -135,10 +157,22 @@ def track_nb(omega_final, lag, q0, alpha0, beta, law, gain, cone, dt, n_steps, d
     wd_body = np.empty((n, 3))
     theta_min = np.empty(n)
     cos_theta = np.empty(n)
+    # scratch, allocated once: every step below writes into these
+    work = np.empty((6, 3, 3))
+    kq = np.empty((4, 4))          # the quaternion's RK4 stages
+    qs = np.empty(4)               # a stage's quaternion
+    w = np.empty((3, 3))           # body rates at the step's start, middle and end
+    inner = np.empty(3)
+    axes = np.empty((4, 3))
+    vectors = np.empty((3, 3))
+    omega_t = np.empty(3)
+    omega_dot_t = np.empty(3)
+    r5 = np.empty(5)
+    a5 = np.empty(5)
     q = q0.copy()
     alpha = alpha0
     c0 = dcm_transparency_from_mount_nb(dcm_from_quat(q), dcm_bm, dcm_tn)
-    inner = inner_angles_nb(c0, alpha, beta, 0.0, 0.0, False)
+    inner_angles_into_nb(c0, alpha, beta, 0.0, 0.0, False, work[0:4], inner)
     phi_prev, psi_prev = inner[0], inner[2]
     alpha_dot_prev = 0.0
     for k in range(n):
@@ -147,52 +181,63 @@ def track_nb(omega_final, lag, q0, alpha0, beta, law, gain, cone, dt, n_steps, d
             # Classical RK4 on (q, alpha); the law sees the inner angles of each stage.
             h = dt
             t0 = tk - h
-            w1 = body_rate_nb(omega_final, lag, t0)
-            w2 = body_rate_nb(omega_final, lag, t0 + 0.5 * h)
-            w4 = body_rate_nb(omega_final, lag, tk)
-            kq1 = quat_derivative(q, w1)
-            ka1 = _alpha_rate_at(q, alpha, beta, law, gain, cone, dcm_bm, dcm_tn, phi_prev, psi_prev)
-            q2 = q + 0.5 * h * kq1
-            kq2 = quat_derivative(q2, w2)
-            ka2 = _alpha_rate_at(q2, alpha + 0.5 * h * ka1, beta, law, gain, cone, dcm_bm, dcm_tn,
-                                 phi_prev, psi_prev)
-            q3 = q + 0.5 * h * kq2
-            kq3 = quat_derivative(q3, w2)
-            ka3 = _alpha_rate_at(q3, alpha + 0.5 * h * ka2, beta, law, gain, cone, dcm_bm, dcm_tn,
-                                 phi_prev, psi_prev)
-            q4 = q + h * kq3
-            kq4 = quat_derivative(q4, w4)
-            ka4 = _alpha_rate_at(q4, alpha + h * ka3, beta, law, gain, cone, dcm_bm, dcm_tn,
-                                 phi_prev, psi_prev)
-            q = quat_normalize(q + (h / 6.0) * (kq1 + 2.0 * kq2 + 2.0 * kq3 + kq4))
+            body_rate_into_nb(omega_final, lag, t0, w[0])
+            body_rate_into_nb(omega_final, lag, t0 + 0.5 * h, w[1])
+            body_rate_into_nb(omega_final, lag, tk, w[2])
+            quat_derivative_into(q, w[0], kq[0])
+            ka1 = _alpha_rate_at(q, alpha, beta, law, gain, cone, dcm_bm, dcm_tn, phi_prev, work)
+            for i in range(4):
+                qs[i] = q[i] + 0.5 * h * kq[0, i]
+            quat_derivative_into(qs, w[1], kq[1])
+            ka2 = _alpha_rate_at(qs, alpha + 0.5 * h * ka1, beta, law, gain, cone, dcm_bm, dcm_tn,
+                                 phi_prev, work)
+            for i in range(4):
+                qs[i] = q[i] + 0.5 * h * kq[1, i]
+            quat_derivative_into(qs, w[1], kq[2])
+            ka3 = _alpha_rate_at(qs, alpha + 0.5 * h * ka2, beta, law, gain, cone, dcm_bm, dcm_tn,
+                                 phi_prev, work)
+            for i in range(4):
+                qs[i] = q[i] + h * kq[2, i]
+            quat_derivative_into(qs, w[2], kq[3])
+            ka4 = _alpha_rate_at(qs, alpha + h * ka3, beta, law, gain, cone, dcm_bm, dcm_tn,
+                                 phi_prev, work)
+            for i in range(4):
+                q[i] = q[i] + (h / 6.0) * (kq[0, i] + 2.0 * kq[1, i] + 2.0 * kq[2, i] + kq[3, i])
+            quat_normalize_into(q, q)
             alpha = alpha + (h / 6.0) * (ka1 + 2.0 * ka2 + 2.0 * ka3 + ka4)
-        c = dcm_transparency_from_mount_nb(dcm_from_quat(q), dcm_bm, dcm_tn)
-        inner = inner_angles_nb(c, alpha, beta, phi_prev, psi_prev, True)
+        dcm_bn = work[4]
+        c = work[5]
+        dcm_from_quat_into(q, dcm_bn)
+        dcm_transparency_from_mount_into_nb(dcm_bn, dcm_bm, dcm_tn, work[0], c)
+        inner_angles_into_nb(c, alpha, beta, phi_prev, psi_prev, True, work[0:4], inner)
         phi_prev, psi_prev = inner[0], inner[2]
-        tmin = min_theta_nb(c, beta)[0]
+        tmin = min_theta_pair_nb(c, beta)[0]
         alpha_dot = alpha_rate_for_attitude_nb(law, gain, cone, c, beta, inner[1], inner[0])
         alpha_ddot = (alpha_dot - alpha_dot_prev) / dt if k > 0 else 0.0
         alpha_dot_prev = alpha_dot
-        wb = body_rate_nb(omega_final, lag, tk)
-        wdb = body_rate_dot_nb(omega_final, lag, tk)
-        c_tb = mat_mul_t3(dcm_tn, dcm_from_quat(q))
+        body_rate_into_nb(omega_final, lag, tk, w_body[k])
+        body_rate_dot_into_nb(omega_final, lag, tk, wd_body[k])
+        c_tb = work[0]
+        mat_mul_t3_into(dcm_tn, dcm_bn, c_tb)
         # The transparency is inertial: relative to the mount it turns at -omega_body.
-        omega_t = -mat_vec3(c_tb, wb)
-        omega_dot_t = -mat_vec3(c_tb, wdb)
-        ang = np.empty(4)
+        mat_vec3_into(c_tb, w_body[k], omega_t)
+        mat_vec3_into(c_tb, wd_body[k], omega_dot_t)
+        for i in range(3):
+            omega_t[i] = -omega_t[i]
+            omega_dot_t[i] = -omega_dot_t[i]
+        ang = angles[k]
         ang[0] = alpha
-        ang[1:] = inner
-        r = gimbal_rates_nb(ang, omega_t, alpha_dot, beta)
-        a = gimbal_accelerations_nb(ang, r[:4], omega_dot_t, alpha_ddot, beta)
+        for i in range(3):
+            ang[1 + i] = inner[i]
+        gimbal_rates_into_nb(ang, omega_t, alpha_dot, beta, work[0:4], axes, vectors, r5)
+        gimbal_accelerations_from_axes_into_nb(ang, r5[:4], omega_dot_t, alpha_ddot, axes, work[0], vectors, a5)
         t[k] = tk
-        quat[k] = q
-        angles[k] = ang
-        rates[k] = r[:4]
-        accels[k] = a[:4]
-        w_body[k] = wb
-        wd_body[k] = wdb
+        for i in range(4):
+            quat[k, i] = q[i]
+            rates[k, i] = r5[i]
+            accels[k, i] = a5[i]
         theta_min[k] = tmin
-        cos_theta[k] = r[4]
+        cos_theta[k] = r5[4]
     return t, quat, angles, rates, accels, w_body, wd_body, theta_min, cos_theta
 
 
