@@ -374,16 +374,12 @@ def new_work() -> np.ndarray:
 
 
 @njit(cache=True)
-def _derivative_into(x, pos_cmd, rate_cmd, params, flags, dx, work):
+def _derivative_into(x, pos_cmd, rate_cmd, params, inertias, flags, dx, mass, bias, r, u, it, low, acc):
     """``dx/dt`` of the 12-element integrated state into ``dx``; ORs limit flags into ``flags``.
 
-    ``work``: the step's scratch (:func:`new_work`); its mass-matrix pieces are overwritten."""
+    ``inertias``: the (4, 3) view of ``params``' moments; the rest is the step's scratch (views of
+    :func:`new_work`, made once a step by :func:`_scratch`)."""
     beta = params[I_BETA]
-    inertias = params[I_INERTIAS:I_SERVOS].reshape(4, 3)
-    mass = work[_W_MASS:_W_MASS + 16].reshape(4, 4)
-    low = work[_W_LOW:_W_LOW + 16].reshape(4, 4)
-    bias = work[_W_BIAS:_W_BIAS + 4]
-    acc = work[_W_ACC:_W_ACC + 4]
     for i in range(4):
         row = params[I_SERVOS + SERVO_ROW * i:I_SERVOS + SERVO_ROW * (i + 1)]
         t_cmd, flag = servo_torque_command_nb(pos_cmd[i], rate_cmd[i], x[i], x[4 + i], row)
@@ -391,14 +387,21 @@ def _derivative_into(x, pos_cmd, rate_cmd, params, flags, dx, work):
         acc[i] = x[8 + i] - friction_torque_nb(x[4 + i], row)      # net joint torque, for now
         dx[8 + i] = (t_cmd - x[8 + i]) / row[P_LAG]
         dx[i] = x[4 + i]
-    mass_matrix_bias_into_nb(x[0:4], x[4:8], inertias, beta, mass, bias,
-                             work[_W_R:_W_R + 36].reshape(4, 3, 3), work[_W_U:_W_U + 12].reshape(4, 3),
-                             work[_W_IT:_W_IT + 9].reshape(3, 3))
+    mass_matrix_bias_into_nb(x[0:4], x[4:8], inertias, beta, mass, bias, r, u, it)
     for i in range(4):
         bias[i] = acc[i] - bias[i]
     solve_spd4_into_nb(mass, bias, low, acc)
     for i in range(4):
         dx[4 + i] = acc[i]
+
+
+@njit(cache=True)
+def _scratch(work):
+    """The mass-matrix pieces of ``work`` (:func:`new_work`) as arrays: mass, bias, r, u, it, low, acc."""
+    return (work[_W_MASS:_W_MASS + 16].reshape(4, 4), work[_W_BIAS:_W_BIAS + 4],
+            work[_W_R:_W_R + 36].reshape(4, 3, 3), work[_W_U:_W_U + 12].reshape(4, 3),
+            work[_W_IT:_W_IT + 9].reshape(3, 3), work[_W_LOW:_W_LOW + 16].reshape(4, 4),
+            work[_W_ACC:_W_ACC + 4])
 
 
 @njit(cache=True)
@@ -420,7 +423,9 @@ def ses_derivative_nb(x: np.ndarray, pos_cmd: np.ndarray, rate_cmd: np.ndarray,
         shape (``PARAMS_SIZE``,).
     """
     dx = np.empty(N_X)
-    _derivative_into(x, pos_cmd, rate_cmd, params, np.zeros(4), dx, new_work())
+    mass, bias, r, u, it, low, acc = _scratch(new_work())
+    _derivative_into(x, pos_cmd, rate_cmd, params, params[I_INERTIAS:I_SERVOS].reshape(4, 3), np.zeros(4), dx,
+                     mass, bias, r, u, it, low, acc)
     return dx
 
 
@@ -444,23 +449,25 @@ def ses_step_into_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray
     k4 = work[_W_K + 3 * N_X:_W_K + 4 * N_X]
     rate = commands[4:8]
     half = 0.5 * dt
+    inertias = params[I_INERTIAS:I_SERVOS].reshape(4, 3)
+    mass, bias, r, u, it, low, acc = _scratch(work)
     for i in range(4):
         pos[i] = commands[i]
         flags[i] = 0.0
-    _derivative_into(state, pos, rate, params, flags, k1, work)
+    _derivative_into(state, pos, rate, params, inertias, flags, k1, mass, bias, r, u, it, low, acc)
     for i in range(4):
         pos[i] = commands[i] + half * rate[i]
     for i in range(N_X):
         xs[i] = state[i] + half * k1[i]
-    _derivative_into(xs, pos, rate, params, flags, k2, work)
+    _derivative_into(xs, pos, rate, params, inertias, flags, k2, mass, bias, r, u, it, low, acc)
     for i in range(N_X):
         xs[i] = state[i] + half * k2[i]
-    _derivative_into(xs, pos, rate, params, flags, k3, work)
+    _derivative_into(xs, pos, rate, params, inertias, flags, k3, mass, bias, r, u, it, low, acc)
     for i in range(4):
         pos[i] = commands[i] + dt * rate[i]
     for i in range(N_X):
         xs[i] = state[i] + dt * k3[i]
-    _derivative_into(xs, pos, rate, params, flags, k4, work)
+    _derivative_into(xs, pos, rate, params, inertias, flags, k4, mass, bias, r, u, it, low, acc)
     for i in range(N_X):
         out[i] = state[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     for i in range(4):
@@ -515,7 +522,9 @@ def ses_frame_into_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarra
         out[I_FLAGS + k] = frame_flags[k]
         cmd[k] = commands[k] + substeps * dt * commands[4 + k]
     dx = work[_W_K:_W_K + N_X]
-    _derivative_into(out, cmd[0:4], cmd[4:8], params, work[_W_FLAGS:_W_FLAGS + 4], dx, work)
+    mass, bias, r, u, it, low, acc = _scratch(work)
+    _derivative_into(out, cmd[0:4], cmd[4:8], params, params[I_INERTIAS:I_SERVOS].reshape(4, 3),
+                     work[_W_FLAGS:_W_FLAGS + 4], dx, mass, bias, r, u, it, low, acc)
     for k in range(4):
         out[I_ACCELS + k] = dx[4 + k]
 
