@@ -1,13 +1,13 @@
-"""The sky-Earth hardware twin's RK4 at 200 Hz (4 steps a 50 Hz frame) against today's 400 Hz (8 steps).
+"""The sky-Earth hardware twin's RK4 at 200 Hz (4 steps a 50 Hz frame) against 400 Hz (8 steps).
 
-Source of the reference: the same model (dualdome.hardware.ses_gimbals) integrated at half the step,
-today's default; RK4's error falls as h^4, so the 400 Hz run is 16 times closer to the exact solution
-than the 200 Hz one and stands for it here. The stated accuracy (docs/dynamics.md, "Integrator"):
-the peaks of the paper's Delta X, Y, Z and of the gimbal rates, accelerations and drive torques
-within 1 %, asserted on reduced maneuver cases of the paper's study (part (b): the 4 g loop and split
-S, Eq. (3) and Eq. (4), the study's gains, to about 1 s past the first fourth-gimbal motion). Measured
-over the study's nine profiles at full length: Delta peaks within 1e-3, rates 4e-4, torques 1.2e-3,
-accelerations 1e-2 (docs/performance.md).
+Source of the reference: the same model (dualdome.hardware.ses_gimbals) integrated at half the
+step, the default before the integrator study (docs/dynamics.md, 5a); RK4's error falls as h^4,
+so the 400 Hz run is 16 times closer to the exact solution than the 200 Hz one and stands for it.
+The stated accuracy (docs/dynamics.md, 5a): the peaks of the paper's Delta X, Y, Z and of the
+gimbal rates, accelerations and drive torques within 1 %, asserted on reduced maneuver cases of
+the paper's study (part (b): the 4 g loop and split S, Eq. (3) and Eq. (4), the study's gains,
+10 s). Measured over the study's nine profiles at full length: Delta peaks within 2.0e-3, rates
+3.8e-4, accelerations 1.6e-3, torques 2.6e-3.
 
 The step bound: RK4 at the accepted step is stable for every mode of the model's own Jacobian
 (numerical, at random states), a second derivation of the linearised system the bound comes from.
@@ -21,7 +21,7 @@ from dualdome.studies.maneuver_errors import error_statistics, fly, scenario_for
 
 RUNS = {"loop_4g": 10.0, "split_s_4g": 10.0}      # case -> run length, s
 GAINS = {"eq3": 10.0, "eq4": 40.0}                # rad/s, the study's (part (a) optimum)
-REFERENCE_SUBSTEPS = 8                            # 400 Hz at 50 Hz frames: today's step
+REFERENCE_SUBSTEPS = 8                            # 400 Hz at 50 Hz frames: the step before
 SUBSTEPS = 4                                      # 200 Hz: the default's
 ACCURACY = 0.01                                   # relative, on every peak
 PEAKS = ("peak_all_deg", "peak_rate", "peak_accel", "peak_torque")
