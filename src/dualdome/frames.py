@@ -140,7 +140,9 @@ def dot3(a: np.ndarray, b: np.ndarray) -> float:
 
 @njit(cache=True)
 def mat_vec3_into(c: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
-    """:func:`mat_vec3` into ``out`` (3,), which must not be ``v``: no allocation."""
+    """:func:`mat_vec3`: ``c`` @ ``v`` into ``out``, for a 3x3 matrix ``c`` (any units) and 3-vectors ``v``, ``out``
+    (any units; ``out`` not ``v``).
+    """
     for i in range(3):
         out[i] = c[i, 0] * v[0] + c[i, 1] * v[1] + c[i, 2] * v[2]
 
@@ -155,7 +157,9 @@ def mat_vec3(c: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def mat_t_vec3_into(c: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
-    """:func:`mat_t_vec3` into ``out`` (3,), which must not be ``v``: no allocation."""
+    """:func:`mat_t_vec3`: ``c``.T @ ``v`` into ``out``, for a 3x3 matrix ``c`` (any units) and 3-vectors ``v``,
+    ``out`` (any units; ``out`` not ``v``).
+    """
     for i in range(3):
         out[i] = c[0, i] * v[0] + c[1, i] * v[1] + c[2, i] * v[2]
 
@@ -170,7 +174,7 @@ def mat_t_vec3(c: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def mat_mul3_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """:func:`mat_mul3` into ``out`` (3, 3), which must be neither ``a`` nor ``b``: no allocation."""
+    """:func:`mat_mul3`: ``a`` @ ``b`` into ``out``, 3x3 matrices ``a``, ``b``, ``out`` (any units; ``out`` neither ``a`` nor ``b``)."""
     for i in range(3):
         for j in range(3):
             out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
@@ -186,7 +190,7 @@ def mat_mul3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def mat_mul_t3_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """:func:`mat_mul_t3` into ``out`` (3, 3), which must be neither ``a`` nor ``b``: no allocation."""
+    """:func:`mat_mul_t3`: ``a`` @ ``b``.T into ``out``, 3x3 matrices ``a``, ``b``, ``out`` (any units; ``out`` neither ``a`` nor ``b``)."""
     for i in range(3):
         for j in range(3):
             out[i, j] = a[i, 0] * b[j, 0] + a[i, 1] * b[j, 1] + a[i, 2] * b[j, 2]
@@ -240,7 +244,7 @@ def quat_conjugate(q: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_normalize_into(q: np.ndarray, out: np.ndarray) -> None:
-    """:func:`quat_normalize` of ``q`` into ``out`` (4,; may be ``q``): no allocation."""
+    """:func:`quat_normalize` of the quaternion ``q`` into ``out`` (4 each, dimensionless; ``out`` may be ``q``)."""
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     sign = -1.0 if q[0] < 0.0 else 1.0
     k = sign / n
@@ -258,7 +262,7 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def dcm_from_quat_into(q: np.ndarray, out: np.ndarray) -> None:
-    """:func:`dcm_from_quat` of ``q`` into ``out`` (3, 3): no allocation."""
+    """:func:`dcm_from_quat` of the unit quaternion ``q`` into the DCM ``out`` (3, 3) (both dimensionless)."""
     w, x, y, z = q[0], q[1], q[2], q[3]
     out[0, 0] = w * w + x * x - y * y - z * z
     out[0, 1] = 2.0 * (x * y + w * z)
@@ -320,7 +324,7 @@ def quat_from_dcm(c: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def quat_derivative_into(q: np.ndarray, omega: np.ndarray, out: np.ndarray) -> None:
-    """:func:`quat_derivative` into ``out`` (4,, 1/s; must not be ``q``): no allocation."""
+    """:func:`quat_derivative` of the unit quaternion ``q`` (dimensionless) at body rate ``omega`` (rad/s) into ``out`` (4,, 1/s; not ``q``)."""
     # 0.5 q (x) (0, omega), the Hamilton product written out with b[0] = 0
     w0, w1, w2 = omega[0], omega[1], omega[2]
     out[0] = 0.5 * (q[0] * 0.0 - q[1] * w0 - q[2] * w1 - q[3] * w2)

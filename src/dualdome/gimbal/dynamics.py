@@ -171,11 +171,20 @@ def mass_matrix_bias_into_nb(angles: np.ndarray, rates: np.ndarray, inertias: np
     it : ndarray
         Scratch: one gimbal's inertia in transparency axes, kg m^2, shape (3, 3).
     """
+    mass_matrix_bias_cs_into_nb(angles, rates, inertias, math.cos(beta), math.sin(beta), mass, bias, r, u, it)
+
+
+@njit(cache=True)
+def mass_matrix_bias_cs_into_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarray, cos_beta: float,
+                                sin_beta: float, mass: np.ndarray, bias: np.ndarray, r: np.ndarray, u: np.ndarray,
+                                it: np.ndarray) -> None:
+    """:func:`mass_matrix_bias_into_nb` with beta's cosine and sine given (dimensionless), so that a hot
+    loop takes them once, not once an evaluation; the other arguments as there (SI)."""
     phi, theta, psi = angles[1], angles[2], angles[3]
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     cp, sp = math.cos(psi), math.sin(psi)
-    cb, sb = math.cos(beta), math.sin(beta)
+    cb, sb = cos_beta, sin_beta
     # r[k] = dcm_transparency_from_gimbal_k
     for i in range(3):
         for j in range(3):

@@ -80,8 +80,17 @@ def dcm_transparency_from_mount_nb(dcm_body_from_ned: np.ndarray, dcm_body_from_
 @njit(cache=True)
 def dcm_transparency_from_mount_into_nb(dcm_body_from_ned: np.ndarray, dcm_body_from_mount: np.ndarray,
                                         dcm_t_from_ned: np.ndarray, tmp: np.ndarray, out: np.ndarray) -> None:
-    """:func:`dcm_transparency_from_mount_nb` into ``out`` (3, 3) with ``tmp`` (3, 3) as scratch: no
-    allocation (the tracker's hot loop)."""
+    """:func:`dcm_transparency_from_mount_nb` into ``out``: no allocation (the tracker's hot loop).
+
+    Parameters
+    ----------
+    dcm_body_from_ned, dcm_body_from_mount, dcm_t_from_ned : ndarray
+        As :func:`dcm_transparency_from_mount_nb`: DCMs (dimensionless), shape (3, 3).
+    tmp : ndarray
+        Scratch, overwritten (any units), shape (3, 3).
+    out : ndarray
+        Output: C, the DCM transparency from mount (dimensionless), shape (3, 3).
+    """
     mat_mul_t3_into(dcm_t_from_ned, dcm_body_from_ned, tmp)
     mat_mul3_into(tmp, dcm_body_from_mount, out)
 
@@ -125,7 +134,21 @@ def inner_dcm_nb(c: np.ndarray, alpha: float, beta: float) -> np.ndarray:
 
 @njit(cache=True)
 def inner_dcm_into_nb(c: np.ndarray, alpha: float, beta: float, work: np.ndarray, out: np.ndarray) -> None:
-    """:func:`inner_dcm_nb` into ``out`` (3, 3) with ``work`` (2, 3, 3) as scratch: no allocation."""
+    """:func:`inner_dcm_nb` into ``out``: no allocation.
+
+    Parameters
+    ----------
+    c : ndarray
+        Attitude C of Eq. (1): the DCM transparency from mount (dimensionless), shape (3, 3).
+    alpha : float
+        Fourth-axis gimbal angle, rad.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    work : ndarray
+        Scratch, overwritten (any units), shape (2, 3, 3).
+    out : ndarray
+        Output: ``[psi]_z [theta]_y [phi]_x`` (dimensionless), shape (3, 3).
+    """
     dcm_x_into(alpha, work[0])
     mat_mul_t3_into(c, work[0], work[1])
     dcm_y_into(beta, work[0])
@@ -170,8 +193,25 @@ def inner_angles_nb(c: np.ndarray, alpha: float, beta: float,
 @njit(cache=True)
 def inner_phi_theta_into_nb(c: np.ndarray, alpha: float, beta: float, phi_prev: float, has_prev: bool,
                             work: np.ndarray, m: np.ndarray):
-    """``(phi, theta)`` (rad) of :func:`inner_angles_nb` without psi (what a drive law needs), the inner
-    DCM left in ``m`` (3, 3), ``work`` (2, 3, 3) scratch: no allocation."""
+    """``(phi, theta)`` (rad) of :func:`inner_angles_nb` without psi (what a drive law needs): no allocation.
+
+    Parameters
+    ----------
+    c : ndarray
+        Attitude C of Eq. (1): the DCM transparency from mount (dimensionless), shape (3, 3).
+    alpha : float
+        Fourth-axis gimbal angle, rad.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    phi_prev : float
+        Roll angle of the previous solution, rad (phi is unwrapped near it, held at it at lock).
+    has_prev : bool
+        Flag: whether ``phi_prev`` holds a previous solution.
+    work : ndarray
+        Scratch, overwritten (any units), shape (2, 3, 3).
+    m : ndarray
+        Output: the inner DCM of :func:`inner_dcm_nb` (dimensionless), shape (3, 3).
+    """
     inner_dcm_into_nb(c, alpha, beta, work, m)
     cos_theta = math.hypot(m[2, 1], m[2, 2])
     theta = math.atan2(m[2, 0], cos_theta)
@@ -189,8 +229,25 @@ def inner_phi_theta_into_nb(c: np.ndarray, alpha: float, beta: float, phi_prev: 
 @njit(cache=True)
 def inner_angles_into_nb(c: np.ndarray, alpha: float, beta: float, phi_prev: float, psi_prev: float,
                          has_prev: bool, work: np.ndarray, out: np.ndarray) -> None:
-    """:func:`inner_angles_nb` into ``out`` (3,: phi, theta, psi, rad) with ``work`` (4, 3, 3) as scratch:
-    no allocation (the tracker's hot loop)."""
+    """:func:`inner_angles_nb` into ``out``: no allocation (the tracker's hot loop).
+
+    Parameters
+    ----------
+    c : ndarray
+        Attitude C of Eq. (1): the DCM transparency from mount (dimensionless), shape (3, 3).
+    alpha : float
+        Fourth-axis gimbal angle, rad.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    phi_prev, psi_prev : float
+        Roll and yaw angles of the previous solution, rad.
+    has_prev : bool
+        Flag: whether ``phi_prev`` and ``psi_prev`` hold a previous solution.
+    work : ndarray
+        Scratch, overwritten (any units), shape (4, 3, 3).
+    out : ndarray
+        Output: ``(phi, theta, psi)``, rad, shape (3,).
+    """
     m = work[2]
     phi, theta = inner_phi_theta_into_nb(c, alpha, beta, phi_prev, has_prev, work[0:2], m)
     z = work[3]
@@ -231,7 +288,19 @@ def joint_axes_nb(angles: np.ndarray, beta: float) -> np.ndarray:
 
 @njit(cache=True)
 def joint_axes_into_nb(angles: np.ndarray, beta: float, work: np.ndarray, axes: np.ndarray) -> None:
-    """:func:`joint_axes_nb` into ``axes`` (4, 3) with ``work`` (4, 3, 3) as scratch: no allocation."""
+    """:func:`joint_axes_nb` into ``axes``: no allocation.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, rad, shape (4,).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    work : ndarray
+        Scratch, overwritten (any units), shape (4, 3, 3).
+    axes : ndarray
+        Output: the four unit joint axes, one a row, transparency components (dimensionless), shape (4, 3).
+    """
     phi, theta, psi = angles[1], angles[2], angles[3]
     zp, zy, zyx = work[0], work[1], work[3]
     dcm_z_into(psi, zp)
@@ -338,8 +407,27 @@ def gimbal_rates_nb(angles: np.ndarray, omega: np.ndarray, alpha_dot: float, bet
 @njit(cache=True)
 def gimbal_rates_into_nb(angles: np.ndarray, omega: np.ndarray, alpha_dot: float, beta: float,
                          work: np.ndarray, axes: np.ndarray, vectors: np.ndarray, out: np.ndarray) -> None:
-    """:func:`gimbal_rates_nb` into ``out`` (5,: rates rad/s, cos(theta)), with scratch ``work`` (4, 3, 3),
-    ``axes`` (4, 3; left holding the joint axes) and ``vectors`` (3, 3): no allocation."""
+    """:func:`gimbal_rates_nb` into ``out``: no allocation.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, rad, shape (4,).
+    omega : ndarray
+        Transparency angular velocity relative to the mount, transparency axes, rad/s, shape (3,).
+    alpha_dot : float
+        The commanded fourth-axis rate, rad/s.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    work : ndarray
+        Scratch, overwritten (any units), shape (4, 3, 3).
+    axes : ndarray
+        Output too: the joint axes of ``angles`` (dimensionless), shape (4, 3).
+    vectors : ndarray
+        Scratch, overwritten (any units), shape (3, 3).
+    out : ndarray
+        Output: the four rates, rad/s, and cos(theta) (dimensionless), shape (5,).
+    """
     joint_axes_into_nb(angles, beta, work, axes)
     rhs = vectors[0]
     for i in range(3):
@@ -441,8 +529,29 @@ def gimbal_accelerations_nb(angles: np.ndarray, rates: np.ndarray, omega_dot: np
 def gimbal_accelerations_into_nb(angles: np.ndarray, rates: np.ndarray, omega_dot: np.ndarray,
                                  alpha_ddot: float, beta: float, work: np.ndarray, axes: np.ndarray,
                                  vectors: np.ndarray, out: np.ndarray) -> None:
-    """:func:`gimbal_accelerations_nb` into ``out`` (5,: rad/s^2, cos(theta)), with scratch ``work``
-    (4, 3, 3), ``axes`` (4, 3) and ``vectors`` (3, 3): no allocation."""
+    """:func:`gimbal_accelerations_nb` into ``out``: no allocation.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, rad/s, shape (4,).
+    omega_dot : ndarray
+        Transparency angular acceleration relative to the mount, transparency axes, rad/s^2, shape (3,).
+    alpha_ddot : float
+        The fourth-axis acceleration, rad/s^2.
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    work : ndarray
+        Scratch, overwritten (any units), shape (4, 3, 3).
+    axes : ndarray
+        Output too: the joint axes of ``angles`` (dimensionless), shape (4, 3).
+    vectors : ndarray
+        Scratch, overwritten (any units), shape (3, 3).
+    out : ndarray
+        Output: the four accelerations, rad/s^2, and cos(theta) (dimensionless), shape (5,).
+    """
     joint_axes_into_nb(angles, beta, work, axes)
     gimbal_accelerations_from_axes_into_nb(angles, rates, omega_dot, alpha_ddot, axes, work[0], vectors, out)
 
@@ -451,8 +560,27 @@ def gimbal_accelerations_into_nb(angles: np.ndarray, rates: np.ndarray, omega_do
 def gimbal_accelerations_from_axes_into_nb(angles: np.ndarray, rates: np.ndarray, omega_dot: np.ndarray,
                                            alpha_ddot: float, axes: np.ndarray, work: np.ndarray,
                                            vectors: np.ndarray, out: np.ndarray) -> None:
-    """:func:`gimbal_accelerations_into_nb` from the joint ``axes`` (4, 3) of ``angles`` already at hand
-    (:func:`gimbal_rates_into_nb` leaves them), ``work`` (3, 3) scratch."""
+    """:func:`gimbal_accelerations_into_nb` from joint axes already at hand (:func:`gimbal_rates_into_nb` leaves them).
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, rad/s, shape (4,).
+    omega_dot : ndarray
+        Transparency angular acceleration relative to the mount, transparency axes, rad/s^2, shape (3,).
+    alpha_ddot : float
+        The fourth-axis acceleration, rad/s^2.
+    axes : ndarray
+        The joint axes of ``angles`` (dimensionless), shape (4, 3).
+    work : ndarray
+        Scratch, overwritten (any units), shape (3, 3).
+    vectors : ndarray
+        Scratch, overwritten (any units), shape (3, 3).
+    out : ndarray
+        Output: the four accelerations, rad/s^2, and cos(theta) (dimensionless), shape (5,).
+    """
     vp, rhs = vectors[0], vectors[1]
     _velocity_product_into(axes, rates, vectors[2], vp)
     for i in range(3):
@@ -523,7 +651,15 @@ def min_theta_nb(c: np.ndarray, beta: float) -> np.ndarray:
 
 @njit(cache=True)
 def min_theta_pair_nb(c: np.ndarray, beta: float):
-    """:func:`min_theta_nb` as a tuple ``(theta_min, alpha)`` (rad; no allocation): the one implementation."""
+    """:func:`min_theta_nb` as a tuple ``(theta_min, alpha)``, rad (no allocation): the one implementation.
+
+    Parameters
+    ----------
+    c : ndarray
+        Attitude C of Eq. (1): the DCM transparency from mount (dimensionless), shape (3, 3).
+    beta : float
+        Offset of the roll axis from the fourth axis (Eq. 1), rad.
+    """
     a, b, delta = _sin_theta_terms(c, beta)
     if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(delta)):
         return math.nan, math.nan    # a non-finite attitude has no minimum (min() would hide the NaN)

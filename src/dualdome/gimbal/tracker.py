@@ -71,7 +71,19 @@ def body_rate_nb(omega_final: np.ndarray, lag: float, t: float) -> np.ndarray:
 
 @njit(cache=True)
 def body_rate_into_nb(omega_final: np.ndarray, lag: float, t: float, out: np.ndarray) -> None:
-    """:func:`body_rate_nb` into ``out`` (3,, rad/s): no allocation."""
+    """:func:`body_rate_nb` into ``out``: no allocation.
+
+    Parameters
+    ----------
+    omega_final : ndarray
+        Body rates (p, q, r) after the onset, body axes, rad/s, shape (3,).
+    lag : float
+        The first-order onset lag, s (0 or less: a step onset).
+    t : float
+        Time since the onset's start, s.
+    out : ndarray
+        Output: the body rates at ``t``, rad/s, shape (3,).
+    """
     k = 1.0 if lag <= 0.0 else 1.0 - math.exp(-t / lag)
     for i in range(3):
         out[i] = omega_final[i] if lag <= 0.0 else omega_final[i] * k
@@ -97,7 +109,19 @@ def body_rate_dot_nb(omega_final: np.ndarray, lag: float, t: float) -> np.ndarra
 
 @njit(cache=True)
 def body_rate_dot_into_nb(omega_final: np.ndarray, lag: float, t: float, out: np.ndarray) -> None:
-    """:func:`body_rate_dot_nb` into ``out`` (3,, rad/s^2): no allocation."""
+    """:func:`body_rate_dot_nb` into ``out``: no allocation.
+
+    Parameters
+    ----------
+    omega_final : ndarray
+        Body rates (p, q, r) after the onset, body axes, rad/s, shape (3,).
+    lag : float
+        The first-order onset lag, s (0 or less: a step onset).
+    t : float
+        Time since the onset's start, s.
+    out : ndarray
+        Output: the body angular accelerations at ``t``, rad/s^2, shape (3,).
+    """
     k = 0.0 if lag <= 0.0 else math.exp(-t / lag) / lag
     for i in range(3):
         out[i] = 0.0 if lag <= 0.0 else omega_final[i] * k

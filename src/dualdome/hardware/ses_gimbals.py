@@ -4,7 +4,9 @@ Per-gimbal position and rate commands go in; actual angles, rates, accelerations
 torques, tracking errors and limit flags come out. Each gimbal's drive (see
 :mod:`dualdome.hardware.servo`) turns its torque command into torque through a first-order
 lag; the torques, less friction, drive the torque-coupled four-gimbal chain of
-:mod:`dualdome.gimbal.dynamics`. The whole is stepped with classical RK4 at a fixed step.
+:mod:`dualdome.gimbal.dynamics`. The whole is stepped with classical RK4 at a fixed step, at most
+``STEP_MARGIN`` times RK4's stability bound over the linearised modes (:func:`step_bound`; 6.5 ms
+with the default servos: a 50 Hz frame takes 4 steps; docs/dynamics.md, 5a).
 
 Within one step the commands are those at the step's start, the position command ramping
 at the commanded rate (``theta_c(t0 + s) = theta_c0 + theta_dot_c0 s``), so a frame can be
@@ -16,9 +18,10 @@ Plain-array layout (numba hot loop :func:`ses_step_nb`):
   (servo row layout: ``servo.P_*``), built by :meth:`SesGimbalParams.to_array`.
 * ``state`` (``STATE_SIZE``): ``[angles 4 (rad), rates 4 (rad/s), drive torques 4 (N m),``
   ``accelerations 4 (rad/s^2), limit flags 4, tracking errors 4 (rad)]``; the first 12 are
-  the integrated state, the rest outputs of the last step (accelerations: the step's mean,
-  (rate change)/dt; flags OR-ed over the step's RK4 stages: 1 stall torque, 2 slew curve;
-  errors = command at the step's end minus angle).
+  the integrated state, the rest outputs of the last step (accelerations: a step's mean,
+  (rate change)/dt, from :func:`ses_step_nb`, the derivative at the frame's end from the frame
+  kernels; flags OR-ed over the RK4 stages: 1 stall torque, 2 slew curve; errors = command at
+  the step's end minus angle).
 * ``commands`` (8): ``[position commands 4 (rad), rate commands 4 (rad/s)]``.
 
 A simulator frame of ``frame_dt = substeps * dt`` is one :func:`ses_frame_nb` call.
@@ -39,7 +42,7 @@ from ..errors import DualdomeInputError, require_finite, require_in_range, requi
 from ..gimbal.dynamics import (
     GIMBAL_NAMES,
     check_inertias,
-    mass_matrix_bias_into_nb,
+    mass_matrix_bias_cs_into_nb,
     mass_matrix_bias_nb,
     solve_spd4_into_nb,
 )
@@ -258,14 +261,22 @@ def check_params_array(params) -> np.ndarray:
 
 
 def linearised_system(params: np.ndarray, angles, regime: int) -> np.ndarray:
-    """The (12, 12) Jacobian of the integrated state's derivative, linearised where the model is stiffest.
+    """The (12, 12) Jacobian (1/s and its products) of the integrated state's derivative, linearised where the model is stiffest.
 
-    ``params``: a checked plain ``params`` array (module docstring, SI); ``angles``: the gimbal angles
-    (alpha, phi, theta, psi), rad, of the mass matrix ``M``; ``regime``: the drives' torque law, 0 the
-    servo loop closed (``dT_cmd = -Kp dtheta - Kv domega``), 1 clipped at the stall torque
-    (``dT_cmd = 0``), 2 on the slew curve at its steepest (``dT_cmd = -n T_stall / omega_slew domega``).
     Friction at its steepest, at rest: ``b + T_c / omega_s`` (N m s/rad); the velocity products
     (quadratic in the rates) vanish at rest. State order: angles, rates, drive torques (module docstring).
+
+    Parameters
+    ----------
+    params : ndarray
+        The plain ``params`` array (module docstring: beta in rad, inertias in kg m^2, servo rows SI), shape
+        (``PARAMS_SIZE``,).
+    angles : array_like
+        The gimbal angles (alpha, phi, theta, psi) of the mass matrix ``M``, rad, shape (4,).
+    regime : int
+        The drives' torque law, an index of ``REGIME_NAMES``: 0 the servo loop closed
+        (``dT_cmd = -Kp dtheta - Kv domega``), 1 clipped at the stall torque (``dT_cmd = 0``), 2 on the
+        slew curve at its steepest (``dT_cmd = -n T_stall / omega_slew domega``).
     """
     inertias = params[I_INERTIAS:I_SERVOS].reshape(4, 3)
     mass, _ = mass_matrix_bias_nb(np.asarray(angles, float), np.zeros(4), inertias, params[I_BETA])
@@ -312,8 +323,13 @@ def step_bound(params: np.ndarray) -> tuple[float, complex, int]:
     :func:`linearised_system` over a grid of gimbal angles, the eigenvalue (1/s) that sets it and its
     regime (an index of ``REGIME_NAMES``).
 
-    ``params``: a checked plain ``params`` array (SI). With the default servos the bound is set by the
-    stall-clipped psi torque lag (250 1/s) with the friction's slope at rest: about -350 1/s, 8.0 ms.
+    With the default servos the bound is set by the stall-clipped psi torque lag (250 1/s) with the
+    friction's slope at rest: about -343 1/s, 8.1 ms. Cached per parameter set (90 ms to compute).
+
+    Parameters
+    ----------
+    params : ndarray
+        A checked plain ``params`` array (module docstring: beta in rad, inertias in kg m^2, servo rows SI).
     """
     return _step_bound_cached(np.ascontiguousarray(params, float).tobytes())
 
@@ -374,12 +390,11 @@ def new_work() -> np.ndarray:
 
 
 @njit(cache=True)
-def _derivative_into(x, pos_cmd, rate_cmd, params, inertias, flags, dx, mass, bias, r, u, it, low, acc):
+def _derivative_into(x, pos_cmd, rate_cmd, params, inertias, cb, sb, flags, dx, mass, bias, r, u, it, low, acc):
     """``dx/dt`` of the 12-element integrated state into ``dx``; ORs limit flags into ``flags``.
 
-    ``inertias``: the (4, 3) view of ``params``' moments; the rest is the step's scratch (views of
-    :func:`new_work`, made once a step by :func:`_scratch`)."""
-    beta = params[I_BETA]
+    ``inertias``: the (4, 3) view of ``params``' moments; ``cb``, ``sb``: cos and sin of its beta; the
+    rest is the step's scratch (views of :func:`new_work`, made once a step by :func:`_scratch`)."""
     for i in range(4):
         row = params[I_SERVOS + SERVO_ROW * i:I_SERVOS + SERVO_ROW * (i + 1)]
         t_cmd, flag = servo_torque_command_nb(pos_cmd[i], rate_cmd[i], x[i], x[4 + i], row)
@@ -387,7 +402,7 @@ def _derivative_into(x, pos_cmd, rate_cmd, params, inertias, flags, dx, mass, bi
         acc[i] = x[8 + i] - friction_torque_nb(x[4 + i], row)      # net joint torque, for now
         dx[8 + i] = (t_cmd - x[8 + i]) / row[P_LAG]
         dx[i] = x[4 + i]
-    mass_matrix_bias_into_nb(x[0:4], x[4:8], inertias, beta, mass, bias, r, u, it)
+    mass_matrix_bias_cs_into_nb(x[0:4], x[4:8], inertias, cb, sb, mass, bias, r, u, it)
     for i in range(4):
         bias[i] = acc[i] - bias[i]
     solve_spd4_into_nb(mass, bias, low, acc)
@@ -424,21 +439,37 @@ def ses_derivative_nb(x: np.ndarray, pos_cmd: np.ndarray, rate_cmd: np.ndarray,
     """
     dx = np.empty(N_X)
     mass, bias, r, u, it, low, acc = _scratch(new_work())
-    _derivative_into(x, pos_cmd, rate_cmd, params, params[I_INERTIAS:I_SERVOS].reshape(4, 3), np.zeros(4), dx,
-                     mass, bias, r, u, it, low, acc)
+    _derivative_into(x, pos_cmd, rate_cmd, params, params[I_INERTIAS:I_SERVOS].reshape(4, 3),
+                     math.cos(params[I_BETA]), math.sin(params[I_BETA]), np.zeros(4), dx, mass, bias, r, u, it,
+                     low, acc)
     return dx
 
 
 @njit(cache=True)
 def ses_step_into_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt: float,
                      work: np.ndarray, out: np.ndarray) -> None:
-    """One RK4 step of ``dt`` s from ``state`` into ``out`` (both ``STATE_SIZE``; ``out`` may be ``state``),
-    allocating nothing: the one RK4 step (:func:`ses_step_nb` and the frame kernels call it).
+    """One RK4 step of ``dt`` s from ``state`` into ``out``, allocating nothing: the one RK4 step
+    (:func:`ses_step_nb` and the frame kernels call it).
 
-    ``commands`` (8,): position (rad) and rate (rad/s) commands at the step's start, the position
-    ramping at the rate within the step; ``params``: the plain ``params`` array (SI); ``work``: scratch
-    (:func:`new_work`). The accelerations written are the step's mean, (rate change)/dt (RK4's weighted
-    average of its stages: no extra evaluation); flags are OR-ed over the stages.
+    The accelerations written are the step's mean, (rate change)/dt (RK4's weighted average of its
+    stages: no extra evaluation); flags are OR-ed over the stages.
+
+    Parameters
+    ----------
+    state : ndarray
+        The ``STATE_SIZE`` state (module docstring; SI, rad).
+    commands : ndarray
+        Position (rad) and rate (rad/s) commands at the step's start, the position ramping at the
+        rate within the step, shape (8,).
+    params : ndarray
+        The plain ``params`` array (module docstring: beta in rad, inertias in kg m^2, servo rows SI), shape
+        (``PARAMS_SIZE``,).
+    dt : float
+        The step, s; must respect :func:`max_step`.
+    work : ndarray
+        Scratch (any units, overwritten): :func:`new_work`.
+    out : ndarray
+        Output: the new ``STATE_SIZE`` state (SI, rad); may be ``state``.
     """
     pos = work[_W_POS:_W_POS + 4]
     flags = work[_W_FLAGS:_W_FLAGS + 4]
@@ -450,24 +481,25 @@ def ses_step_into_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray
     rate = commands[4:8]
     half = 0.5 * dt
     inertias = params[I_INERTIAS:I_SERVOS].reshape(4, 3)
+    cb, sb = math.cos(params[I_BETA]), math.sin(params[I_BETA])
     mass, bias, r, u, it, low, acc = _scratch(work)
     for i in range(4):
         pos[i] = commands[i]
         flags[i] = 0.0
-    _derivative_into(state, pos, rate, params, inertias, flags, k1, mass, bias, r, u, it, low, acc)
+    _derivative_into(state, pos, rate, params, inertias, cb, sb, flags, k1, mass, bias, r, u, it, low, acc)
     for i in range(4):
         pos[i] = commands[i] + half * rate[i]
     for i in range(N_X):
         xs[i] = state[i] + half * k1[i]
-    _derivative_into(xs, pos, rate, params, inertias, flags, k2, mass, bias, r, u, it, low, acc)
+    _derivative_into(xs, pos, rate, params, inertias, cb, sb, flags, k2, mass, bias, r, u, it, low, acc)
     for i in range(N_X):
         xs[i] = state[i] + half * k2[i]
-    _derivative_into(xs, pos, rate, params, inertias, flags, k3, mass, bias, r, u, it, low, acc)
+    _derivative_into(xs, pos, rate, params, inertias, cb, sb, flags, k3, mass, bias, r, u, it, low, acc)
     for i in range(4):
         pos[i] = commands[i] + dt * rate[i]
     for i in range(N_X):
         xs[i] = state[i] + dt * k3[i]
-    _derivative_into(xs, pos, rate, params, inertias, flags, k4, mass, bias, r, u, it, low, acc)
+    _derivative_into(xs, pos, rate, params, inertias, cb, sb, flags, k4, mass, bias, r, u, it, low, acc)
     for i in range(N_X):
         out[i] = state[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     for i in range(4):
@@ -495,15 +527,31 @@ def ses_step_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt:
 @njit(cache=True)
 def ses_frame_into_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarray, dt: float,
                       substeps: int, work: np.ndarray, out: np.ndarray) -> None:
-    """One simulator frame, ``substeps`` RK4 steps of ``dt`` s, from ``state`` into ``out`` (``STATE_SIZE``
-    each; ``out`` may be ``state``), allocating nothing.
+    """One simulator frame, ``substeps`` RK4 steps of ``dt`` s, from ``state`` into ``out``, allocating nothing.
 
-    ``commands`` (8,): the frame's position (rad) and rate (rad/s) commands at its start, the position
-    ramping at the rate across the frame; ``params``: the plain ``params`` array (SI); ``work``: scratch
-    (:func:`new_work`). Flags are OR-ed over the substeps. The accelerations are those at the frame's
-    end, the model's derivative there under the command at the frame's end (one more evaluation per
-    frame): a step's mean acceleration changes its peaks by percent with the step (at 50 Hz frames,
-    3 % from 8 to 16 substeps), the acceleration at an instant does not.
+    Flags are OR-ed over the substeps. The accelerations are those at the frame's end, the model's
+    derivative there under the command at the frame's end (one more evaluation per frame): a step's
+    mean acceleration changes its peaks by percent with the step (at 50 Hz frames, 3 % from 8 to 16
+    substeps), the acceleration at an instant does not.
+
+    Parameters
+    ----------
+    state : ndarray
+        The ``STATE_SIZE`` state at the frame's start (module docstring; SI, rad).
+    commands : ndarray
+        The frame's position (rad) and rate (rad/s) commands at its start, the position ramping at
+        the rate across the frame, shape (8,).
+    params : ndarray
+        The plain ``params`` array (module docstring: beta in rad, inertias in kg m^2, servo rows SI), shape
+        (``PARAMS_SIZE``,).
+    dt : float
+        The RK4 step, s; must respect :func:`max_step`.
+    substeps : int
+        Number of steps in the frame (a count).
+    work : ndarray
+        Scratch (any units, overwritten): :func:`new_work`.
+    out : ndarray
+        Output: the ``STATE_SIZE`` state at the frame's end (SI, rad); may be ``state``.
     """
     cmd = work[_W_CMD:_W_CMD + 8]
     frame_flags = work[_W_FRAME_FLAGS:_W_FRAME_FLAGS + 4]
@@ -524,7 +572,8 @@ def ses_frame_into_nb(state: np.ndarray, commands: np.ndarray, params: np.ndarra
     dx = work[_W_K:_W_K + N_X]
     mass, bias, r, u, it, low, acc = _scratch(work)
     _derivative_into(out, cmd[0:4], cmd[4:8], params, params[I_INERTIAS:I_SERVOS].reshape(4, 3),
-                     work[_W_FLAGS:_W_FLAGS + 4], dx, mass, bias, r, u, it, low, acc)
+                     math.cos(params[I_BETA]), math.sin(params[I_BETA]), work[_W_FLAGS:_W_FLAGS + 4], dx, mass,
+                     bias, r, u, it, low, acc)
     for k in range(4):
         out[I_ACCELS + k] = dx[4 + k]
 
@@ -629,7 +678,7 @@ class SesRun:
     rates : ndarray
         Gimbal rates, rad/s, shape (N+1, 4).
     accels : ndarray
-        Gimbal accelerations (the last step's mean), rad/s^2, shape (N+1, 4).
+        Gimbal accelerations at each frame's end (the model's derivative there), rad/s^2, shape (N+1, 4).
     torques : ndarray
         Drive torques (before friction), N m, shape (N+1, 4).
     errors : ndarray
