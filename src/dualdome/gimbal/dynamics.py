@@ -178,8 +178,30 @@ def mass_matrix_bias_into_nb(angles: np.ndarray, rates: np.ndarray, inertias: np
 def mass_matrix_bias_cs_into_nb(angles: np.ndarray, rates: np.ndarray, inertias: np.ndarray, cos_beta: float,
                                 sin_beta: float, mass: np.ndarray, bias: np.ndarray, r: np.ndarray, u: np.ndarray,
                                 it: np.ndarray) -> None:
-    """:func:`mass_matrix_bias_into_nb` with beta's cosine and sine given (dimensionless), so that a hot
-    loop takes them once, not once an evaluation; the other arguments as there (SI)."""
+    """:func:`mass_matrix_bias_into_nb` with beta's cosine and sine given, so that a hot loop takes them
+    once, not once an evaluation.
+
+    Parameters
+    ----------
+    angles : ndarray
+        Gimbal angles ``(alpha, phi, theta, psi)``, outer to inner, rad, shape (4,).
+    rates : ndarray
+        Gimbal rates, same order, rad/s, shape (4,).
+    inertias : ndarray
+        Principal moments of the four gimbals about their own (x, y, z) axes, kg m^2, shape (4, 3).
+    cos_beta, sin_beta : float
+        Cosine and sine of the roll axis' offset beta from the fourth axis (dimensionless).
+    mass : ndarray
+        Output: the mass matrix M, kg m^2, shape (4, 4).
+    bias : ndarray
+        Output: the bias torques h (velocity products), N m, shape (4,).
+    r : ndarray
+        Scratch: the DCMs transparency from gimbal k, shape (4, 3, 3).
+    u : ndarray
+        Scratch: the unit vectors of the joint axes, transparency axes, shape (4, 3).
+    it : ndarray
+        Scratch: one gimbal's inertia in transparency axes, kg m^2, shape (3, 3).
+    """
     phi, theta, psi = angles[1], angles[2], angles[3]
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
