@@ -9,10 +9,10 @@ ratio to ``bare``:
 * ``vehicles``         -- the default scenario's two piloted aircraft through the simulator
   loop, no stations, no recording.
 * ``facility_serial``  -- vehicles, both stations (interface computing, hardware twin, optics,
-  cockpit) and the HDF5 recorder, all in one thread: what ``dualdome run --serial`` does
+  cockpit) and the HDF5 recorder, all in one process: what ``dualdome run --serial`` does
   before the report.
-* ``facility``         -- the same with the stations and the recorder a frame behind the
-  vehicles in a worker thread (``pipeline="thread"``, the default on two or more cores).
+* ``facility``         -- the same with the stations in a second process behind the vehicles
+  (``pipeline="process"``, what ``dualdome run`` does on two or more CPUs).
 
 ``--growth`` instead measures how the per-frame cost grows with the run's length: the
 facility's wall time over ``--long`` simulated seconds against ``--long / 10`` (each in its own
@@ -92,7 +92,7 @@ def speeds(seconds: float, repeats: int) -> dict:
         "bare": lambda: time_bare(seconds, dt),
         "vehicles": lambda: time_simulator(seconds, stations=False, record=False),
         "facility_serial": lambda: time_simulator(seconds, stations=True, record=True, pipeline="serial"),
-        "facility": lambda: time_simulator(seconds, stations=True, record=True, pipeline="thread"),
+        "facility": lambda: time_simulator(seconds, stations=True, record=True, pipeline="process"),
     }
     results = {k: [] for k in variants}
     for _ in range(repeats):
@@ -107,7 +107,7 @@ def speeds(seconds: float, repeats: int) -> dict:
 
 def _one_run(seconds: float) -> dict:
     """The facility over ``seconds`` in this process: wall per frame, peak RSS."""
-    rtf = time_simulator(seconds, stations=True, record=True, pipeline="thread")
+    rtf = time_simulator(seconds, stations=True, record=True, pipeline="process")
     frames = seconds / jsbsim_dt()[0]
     return {"seconds": seconds, "us_per_frame": seconds / rtf / frames * 1e6,
             "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}

@@ -1,4 +1,4 @@
-"""The stations a frame behind the vehicles in a worker thread (``Simulator(pipeline="thread")``):
+"""The stations a frame behind the vehicles in a worker process (``Simulator(pipeline="process")``):
 the same log as the serial loop, bit for bit, and the same ending when something fails.
 
 The truth is the serial loop (``pipeline="serial"``), which runs every station and records each
@@ -11,7 +11,7 @@ must end both runs with the same error at the same frame and the same frames in 
 from __future__ import annotations
 
 import math
-import sys
+import os
 
 import numpy as np
 import pytest
@@ -35,9 +35,9 @@ def _assert_same_logs(a_path, b_path):
 
 
 def _both(tmp_path, make, fly):
-    """``fly(make(pipeline), path)`` for the serial and the threaded loop: their outcomes and logs."""
+    """``fly(make(pipeline), path)`` for the serial and the processed loop: their outcomes and logs."""
     out = {}
-    for pipeline in ("serial", "thread"):
+    for pipeline in ("serial", "process"):
         sim = make()
         sim.pipeline = pipeline
         path = tmp_path / f"{pipeline}.h5"
@@ -48,20 +48,20 @@ def _both(tmp_path, make, fly):
     return out
 
 
-def test_threaded_log_equals_the_serial_log_bit_for_bit(tmp_path):
+def test_processed_log_equals_the_serial_log_bit_for_bit(tmp_path):
     out = _both(tmp_path, lambda: standin_simulator(duration=3.0), record)
-    (s_kind, s_stats, s_path), (t_kind, t_stats, t_path) = out["serial"], out["thread"]
+    (s_kind, s_stats, s_path), (t_kind, t_stats, t_path) = out["serial"], out["process"]
     assert s_kind == t_kind == "ok"
     assert s_stats.frames == t_stats.frames == 151
     _assert_same_logs(s_path, t_path)
 
 
-def test_the_switch_interval_is_restored_after_a_threaded_run(tmp_path):
-    before = sys.getswitchinterval()
+def test_the_stations_process_is_reaped_after_a_run(tmp_path):
     sim = standin_simulator(duration=0.5)
-    sim.pipeline = "thread"
-    record(sim, tmp_path / "log.h5")
-    assert sys.getswitchinterval() == before
+    sim.pipeline = "process"
+    record(sim, tmp_path / "ok.h5")
+    with pytest.raises(ChildProcessError):      # no child left to wait for: every one was reaped
+        os.waitpid(-1, os.WNOHANG)
 
 
 class _StationNanAt:
@@ -94,7 +94,7 @@ class _NanVehicle(ConstantRateVehicle):
 
 
 def _fails_alike(out):
-    (s_kind, s_msg, s_path), (t_kind, t_msg, t_path) = out["serial"], out["thread"]
+    (s_kind, s_msg, s_path), (t_kind, t_msg, t_path) = out["serial"], out["process"]
     assert s_kind == t_kind != "ok"
     assert s_msg == t_msg
     _assert_same_logs(s_path, t_path)
@@ -145,4 +145,4 @@ def test_a_station_error_in_an_earlier_frame_wins_over_a_later_vehicle_nan(tmp_p
 def test_a_bad_pipeline_is_refused():
     with pytest.raises(DualdomeInputError, match="pipeline"):
         type(standin_simulator())(standin_simulator().vehicles, [], frame_rate_hz=50.0, duration_s=1.0,
-                                  pipeline="processes")
+                                  pipeline="threads")

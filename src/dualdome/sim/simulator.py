@@ -9,12 +9,12 @@ vehicle, whose name it bears) and shows one other vehicle, its *target*. One fra
                                substeps happen inside the station, at its finer step)
     recorder        the frame's row: vehicle values + station values
 
-The stations and the recorder run either in the loop's thread (``pipeline="serial"``) or in a
-worker thread up to two frames behind the vehicles (``"thread"``, the default on two or more
-cores): the vehicles never read a station's output, the station kernels release the GIL, and
-each station does the same computations on the same states in the same order, so the log is
-bit-identical; an error in the worker is raised by the loop in frame order (frames before it
-recorded), as the serial loop would.
+The stations run either in the loop's thread (``pipeline="serial"``) or in a forked child
+process up to ``_LAG_FRAMES`` frames behind the vehicles (``"process"``, the default on two or
+more CPUs; :class:`_ProcessStage`): the vehicles never read a station's output, and each
+station does the same computations on the same states (their exact float64 words) in the same
+order, so the log is bit-identical; an error in the child is raised by the loop in frame order
+(frames before it recorded), as the serial loop would. The recorder stays in the loop's process.
 
 A vehicle's *reference* is the vehicle its pilot flies against (a pursuit's target, a
 formation's leader: ``vehicle.reference``, a name, or None for a vehicle that needs nobody,
@@ -64,11 +64,12 @@ The interfaces are small on purpose: anything with these methods can be flown.
 
 from __future__ import annotations
 
+import collections
 import math
+import mmap
 import os
-import queue
-import sys
-import threading
+import pickle
+import signal
 import time
 from dataclasses import dataclass, field, replace
 from typing import Callable, Protocol, Sequence
@@ -124,7 +125,7 @@ class Station(Protocol):
 
 
 ProgressCallback = Callable[[int, int], None]   # (frames done, frames in all)
-PIPELINES = ("auto", "thread", "serial")        # Simulator(pipeline=...): where the stations run
+PIPELINES = ("auto", "process", "serial")        # Simulator(pipeline=...): where the stations run
 
 # The VehicleState fields _first_nonfinite_nb checks, in its argument order.
 _CHECKED_FIELDS = ("position_ned", "velocity_ned", "velocity_body", "quat_body_from_ned", "omega_body",
@@ -231,11 +232,12 @@ class Simulator:
     targets : dict of str to str, optional
         The target vehicle of each station, by station name; a station left out shows the
         other vehicle of a two-vehicle run (with more vehicles every station needs one).
-    pipeline : {"auto", "thread", "serial"}
-        Where the stations and the recorder run: ``"thread"`` in a worker thread a frame
-        behind the vehicles (a second core; the log is bit-identical), ``"serial"`` in the
-        loop's thread, ``"auto"`` (default) the worker where there are stations and two or
-        more cores.
+    pipeline : {"auto", "process", "serial"}
+        Where the stations run: ``"process"`` in a forked child process up to
+        ``_LAG_FRAMES`` frames behind the vehicles (a second core; the log is bit-identical;
+        POSIX), ``"serial"`` in the loop's thread, ``"auto"`` (default) the child where the
+        run allows it (:class:`~dualdome.sim.station.DomeStation` stations, a
+        :class:`Recorder` or none) and two or more CPUs are there.
     """
 
     def __init__(self, vehicles: Sequence[Vehicle], stations: Sequence[Station], *,
@@ -407,14 +409,21 @@ class Simulator:
     def _station_stage(self, recorder, names):
         """The stations and the recorder: in the loop's thread, or a frame behind it in a worker."""
         serial = _StationStage(self._pairs, self.dt, recorder, names)
-        if not self._pipelined():
+        if not self._pipelined(serial):
             return serial
-        return _PipelinedStage(serial)
+        return _ProcessStage(serial, names)
 
-    def _pipelined(self) -> bool:
+    def _pipelined(self, serial: _StationStage) -> bool:
+        """Whether the stations go to a second process (``pipeline``, and what the run allows)."""
+        possible = (hasattr(os, "fork") and bool(self.stations) and serial.stepper_is_words
+                    and (serial.recorder is None or serial.plan is not None))
+        if self.pipeline == "process" and not possible:
+            raise DualdomeInputError("pipeline: \"process\" needs POSIX fork and stations with step_words "
+                                     "(DomeStation) recorded by a Recorder")
         if self.pipeline == "auto":
-            return bool(self.stations) and (os.cpu_count() or 1) >= 2
-        return self.pipeline == "thread"
+            cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+            return possible and (cpus or 1) >= 2
+        return self.pipeline == "process"
 
     def _events_of(self, state: VehicleState) -> list[Event]:
         """The new events of one vehicle's state (each kind once per vehicle)."""
@@ -465,6 +474,7 @@ class _StationStage:
         self.pairs, self.dt, self.recorder, self.names = pairs, dt, recorder, names
         fast = recorder is not None and hasattr(recorder, "next_row")
         self.stepper = [s.step_words if (fast and hasattr(s, "step_words")) else s.step for s, _, _ in pairs]
+        self.stepper_is_words = all(hasattr(s, "step_words") and hasattr(s, "log_records") for s, _, _ in pairs)
         self.plan = RowPlan(recorder, names, [s for s, _, _ in pairs]) if fast else None
         self.values: dict = {}
 
@@ -497,72 +507,180 @@ class _StationStage:
         """Nothing to stop."""
 
 
-# GIL switch interval while the worker runs, s: the worker's Python parts (a few microseconds a
-# frame) wait for the loop thread to let go of the GIL, which CPython asks of it only every
-# switch interval (5 ms by default: a frame's whole budget would be lost waiting).
-_SWITCH_INTERVAL_S = 20e-6
-_LAG_FRAMES = 2          # frames the stations may fall behind the vehicles (memory: a few states)
+_LAG_FRAMES = 256     # frames the stations may fall behind the vehicles (5 s at 50 Hz; about 1.5 MB of slots)
+_FRAME_DONE, _STOP, _FAILED = b"\x01", b"\x00", b"\x02"
 
 
-class _PipelinedStage:
-    """:class:`_StationStage` in a worker thread, up to ``_LAG_FRAMES`` frames behind the vehicles.
+class _ProcessStage:
+    """:class:`_StationStage`'s stations in a forked child process, up to ``_LAG_FRAMES`` frames
+    behind the vehicles; the recorder stays in the loop's process.
 
     The vehicles never read the stations' outputs, so the stations of frame k can run while the
-    vehicles fly frame k + 1. The station kernels release the GIL (numba ``nogil``), so the two
-    threads use two cores; every computation is the serial one, on the same values, in the same
-    order per station: the log is bit-identical to the serial loop's. A worker's error stops it;
-    the loop raises it at its next ``submit`` or ``finish`` (the frames before it recorded), so
-    errors surface in frame order as in the serial loop.
+    vehicles fly the next frames. (A thread cannot do it: JSBSim holds the GIL through each step,
+    and every hand-over of the GIL to a worker costs the two threads an OS wake-up: measured, a
+    worker thread ran no faster than the serial loop.) The loop writes each frame's vehicle
+    states (their float64 words) into a ring of shared-memory slots and one byte into a pipe;
+    the child, forked after :meth:`Simulator.start` (the stations initialised, the kernels
+    loaded), steps the stations on those states and writes their frame and cockpit words back
+    into the slot, and one byte into a second pipe; the loop records the finished frames in
+    order. Every computation is the serial one on the same values (the states' words are their
+    exact values): the log is bit-identical. A station's error ends the child after it has
+    reported it; the loop raises it when it reaches that frame, the frames before it recorded,
+    so errors surface in frame order as in the serial loop. The child ignores SIGINT and SIGTERM
+    (the loop ends it), leaves with ``os._exit`` (it must not close the log it inherited), and
+    ends when the loop's process does (its pipe closes).
     """
 
-    def __init__(self, serial: _StationStage):
-        self.serial = serial
-        self.queue: queue.SimpleQueue = queue.SimpleQueue()
-        self.slots = threading.Semaphore(_LAG_FRAMES)
-        self.error: BaseException | None = None
-        self.switch = sys.getswitchinterval()
-        sys.setswitchinterval(_SWITCH_INTERVAL_S)
-        self.thread = threading.Thread(target=self._work, name="dualdome-stations", daemon=True)
-        self.thread.start()
+    def __init__(self, serial: _StationStage, vehicle_names):
+        from ..interface.cockpit import COCKPIT
+        from ..vehicle.state import VEHICLE
+        from .station import FRAME
 
-    def _work(self) -> None:
-        get, release, submit = self.queue.get, self.slots.release, self.serial.submit
-        while True:
-            item = get()
-            if item is None:
-                return
-            try:
-                submit(*item)
-            except BaseException as exc:            # handed to the loop thread, raised there
-                self.error = exc
-                release()
-                return
-            release()
+        self.serial = serial
+        self.names = list(vehicle_names)
+        n_v, n_s = len(self.names), len(serial.pairs)
+        self.v_words, self.f_words, self.c_words = VEHICLE.words, FRAME.words, COCKPIT.words
+        slot = n_v * self.v_words + n_s * (self.f_words + self.c_words)
+        self.shared = mmap.mmap(-1, 8 * slot * _LAG_FRAMES)
+        ring = np.frombuffer(self.shared, dtype=np.float64).reshape(_LAG_FRAMES, slot)
+        self.states_in = ring[:, :n_v * self.v_words].reshape(_LAG_FRAMES, n_v, self.v_words)
+        out = ring[:, n_v * self.v_words:].reshape(_LAG_FRAMES, n_s, self.f_words + self.c_words)
+        self.frames_out, self.cockpits_out = out[:, :, :self.f_words], out[:, :, self.f_words:]
+        self.pending: collections.deque = collections.deque()   # (k, states, phases, events) sent
+        to_child_r, self.to_child = os.pipe()
+        self.from_child, done_w = os.pipe()
+        errors_r, errors_w = os.pipe()
+        self.errors = errors_r
+        self.pid = os.fork()
+        if self.pid == 0:                                  # the child: never returns
+            os.close(self.to_child)
+            os.close(self.from_child)
+            os.close(errors_r)
+            self._child(to_child_r, done_w, errors_w)
+        os.close(to_child_r)
+        os.close(done_w)
+        os.close(errors_w)
+        self.alive = True
+
+    # ------------------------------------------------------------------ the child
+
+    def _child(self, commands: int, done: int, errors: int) -> None:
+        status = 0
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            k = 0
+            while True:
+                got = os.read(commands, 4096)
+                for byte in got:
+                    if byte == _STOP[0]:
+                        return
+                    k += 1
+                    if not self._child_frame(k, errors):
+                        os.write(done, _FAILED)
+                        return
+                    os.write(done, _FRAME_DONE)
+                if not got:                                 # the loop's process has gone
+                    return
+        except BaseException:                               # noqa: BLE001 -- nothing may escape a fork
+            status = 1
+        finally:
+            os._exit(status)
+
+    def _child_frame(self, k: int, errors: int) -> bool:
+        """Step every station on frame ``k``'s states from the ring; False after reporting an error."""
+        from ..vehicle.state import VehicleState
+
+        slot = k % _LAG_FRAMES
+        states = [VehicleState.from_words(self.states_in[slot, i].copy(), name) for i, name in enumerate(self.names)]
+        dt = self.serial.dt
+        try:
+            for j, (station, own, target) in enumerate(self.serial.pairs):
+                frame, cockpit = station.step_words(states[own], states[target], dt)
+                self.frames_out[slot, j] = frame
+                self.cockpits_out[slot, j] = cockpit
+        except BaseException as exc:                        # noqa: BLE001 -- reported to the loop
+            _write_all(errors, pickle.dumps(_portable(exc)))
+            return False
+        return True
+
+    # ------------------------------------------------------------------ the loop's side
 
     def submit(self, k: int, states, phases, events) -> None:
-        self._raise_error()
-        self.slots.acquire()
-        self._raise_error()
-        self.queue.put((k, states, phases, events))
+        self._collect(block=len(self.pending) >= _LAG_FRAMES - 1)
+        slot = k % _LAG_FRAMES
+        for i, state in enumerate(states):
+            self.states_in[slot, i] = state.words
+        self.pending.append((k, states, phases, events))
+        os.write(self.to_child, _FRAME_DONE)
+
+    def _collect(self, block: bool) -> None:
+        """Record the frames the child has finished (waiting for at least one if ``block``)."""
+        os.set_blocking(self.from_child, block)
+        try:
+            got = os.read(self.from_child, 4096)
+        except BlockingIOError:
+            return
+        if not got and self.pending:
+            self.alive = False
+            raise RuntimeError("the stations' process ended unexpectedly")
+        for byte in got:
+            k, states, phases, events = self.pending.popleft()
+            if byte == _FAILED[0]:
+                self._raise_child_error(k)
+            self._record(k, states, phases, events)
+
+    def _record(self, k, states, phases, events) -> None:
+        serial = self.serial
+        if serial.recorder is None:
+            return
+        for event in events:
+            serial.recorder.add_event(event)
+        slot = k % _LAG_FRAMES
+        outputs = [(self.frames_out[slot, j], self.cockpits_out[slot, j]) for j in range(len(serial.pairs))]
+        serial.plan.write(k * serial.dt, states, phases, outputs)
+
+    def _raise_child_error(self, k: int) -> None:
+        with os.fdopen(self.errors, "rb", closefd=False) as f:
+            kind, payload = pickle.loads(f.read())       # the child wrote it, then closed it by exiting
+        self.close()
+        if kind == "nonfinite":
+            raise _StationFailed(k, NonFiniteError(*payload))
+        raise payload
 
     def finish(self) -> None:
-        """Wait until the worker has done every submitted frame; raise its error, if any."""
-        if self.thread.is_alive():
-            self.queue.put(None)
-            self.thread.join()
-        self._raise_error()
+        """Wait until the child has done every frame sent, record them; raise its error, if any."""
+        while self.pending:
+            self._collect(block=True)
 
     def close(self) -> None:
-        """Stop the worker (after the frames already submitted) and restore the switch interval."""
-        if self.thread.is_alive():
-            self.queue.put(None)
-            self.thread.join()
-        sys.setswitchinterval(self.switch)
+        """Stop the child (after the frames already sent) and reap it."""
+        if self.pid and self.alive:
+            self.alive = False
+            try:
+                os.write(self.to_child, _STOP)
+            except OSError:
+                pass
+            os.waitpid(self.pid, 0)
+            for fd in (self.to_child, self.from_child, self.errors):
+                os.close(fd)
 
-    def _raise_error(self) -> None:
-        if self.error is not None:
-            error, self.error = self.error, None
-            raise error
+
+def _portable(exc: BaseException):
+    """``exc`` as something pickle carries across processes: NonFiniteError by its fields (its
+    constructor is not its args), others as themselves or, failing that, a RuntimeError."""
+    if isinstance(exc, NonFiniteError):
+        return "nonfinite", (exc.channel, exc.t)
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return "error", exc
+    except Exception:                                       # noqa: BLE001
+        return "error", RuntimeError(f"{type(exc).__name__}: {exc}")
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    while data:
+        data = data[os.write(fd, data):]
 
 
 class _Wreck:

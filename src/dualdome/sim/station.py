@@ -114,8 +114,7 @@ def station_optics_nb(ses, ideal_state, params, projectors, eye, words) -> None:
                     words.view(FRAME_DTYPE))
 
 
-# nogil: the simulator may run the stations in a worker thread beside the vehicles' JSBSim.
-@njit(cache=True, nogil=True)
+@njit(cache=True)
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                      other_q, dt, memory, interface_params, projectors, chain, ses, ses_params, ideal_state,
                      twin_params, start, eye, words) -> int:
