@@ -56,6 +56,18 @@ def test_threaded_log_equals_the_serial_log_bit_for_bit(tmp_path):
     _assert_same_logs(s_path, t_path)
 
 
+def test_threaded_default_scenario_equals_the_serial_one_bit_for_bit(tmp_path):
+    # JSBSim F-16s with their pilots: the vehicles' states must not change after the loop hands
+    # them to the worker (a state object or array reused from frame to frame would differ here).
+    from dualdome.sim.build import build_simulator
+    from dualdome.sim.scenario import load_scenario
+
+    scenario = load_scenario().model_copy(update={"duration_s": 3.0})
+    out = _both(tmp_path, lambda: build_simulator(scenario), record)
+    assert out["serial"][0] == out["thread"][0] == "ok"
+    _assert_same_logs(out["serial"][2], out["thread"][2])
+
+
 def test_the_switch_interval_is_restored_after_a_threaded_run(tmp_path):
     before = sys.getswitchinterval()
     sim = standin_simulator(duration=0.5)
