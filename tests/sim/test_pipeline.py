@@ -56,6 +56,18 @@ def test_processed_log_equals_the_serial_log_bit_for_bit(tmp_path):
     _assert_same_logs(s_path, t_path)
 
 
+def test_processed_default_scenario_equals_the_serial_one_bit_for_bit(tmp_path):
+    # JSBSim F-16s with their pilots: the states travel to the stations' process as their float64
+    # words; a field that the words do not carry, or carry rounded, would differ here.
+    from dualdome.sim.build import build_simulator
+    from dualdome.sim.scenario import load_scenario
+
+    scenario = load_scenario().model_copy(update={"duration_s": 3.0})
+    out = _both(tmp_path, lambda: build_simulator(scenario), record)
+    assert out["serial"][0] == out["process"][0] == "ok"
+    _assert_same_logs(out["serial"][2], out["process"][2])
+
+
 def test_the_stations_process_is_reaped_after_a_run(tmp_path):
     sim = standin_simulator(duration=0.5)
     sim.pipeline = "process"
