@@ -225,6 +225,9 @@ def _add_run_export(subparsers) -> None:
                      help="override the scenario's duration, s; the range of duration_s: (0, 36000], "
                           "at least one frame")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--serial", action="store_true",
+                     help="run the stations in this process (default on two or more CPUs: in a second "
+                          "process behind the aircraft; the log is the same bit for bit)")
     run.set_defaults(func=_run_scenario_command)
 
     export = subparsers.add_parser("export", help="convert a run log to other formats",
@@ -245,7 +248,7 @@ def _run_scenario_command(args) -> int:
             # Through the scenario's own validation: the same range as duration_s in a file.
             scenario = with_overrides(scenario, {"duration_s": ("--duration", args.duration)})
         summary = run_scenario(scenario, args.out, force=args.force, servos=args.servos,
-                               progress=not args.no_progress)
+                               progress=not args.no_progress, pipeline="serial" if args.serial else "auto")
         interrupt.checkpoint("after the run")
     except NonFiniteError as exc:
         print(f"dualdome run: error: {exc}", file=sys.stderr)

@@ -34,12 +34,13 @@ DEFAULT_OUT = Path("dualdome-run")
 
 
 def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None = None,
-                 progress: bool = False) -> dict:
+                 progress: bool = False, pipeline: str = "auto") -> dict:
     """Fly ``scenario`` and write its run folder ``out``; return the summary dict.
 
     ``force`` lets the run replace the outputs of an earlier run in ``out``; ``servos``
     ("model" or "perfect", None: each station's own setting) overrides every station's servos;
-    ``progress`` shows a progress bar on stderr.
+    ``progress`` shows a progress bar on stderr; ``pipeline`` ("auto", "process", "serial")
+    says where the stations run (:class:`~dualdome.sim.simulator.Simulator`).
 
     Everything that can fail on the user's input (scenario, aircraft, trims, the folder)
     is checked before the first file is written. A run stopped by a non-finite value
@@ -58,7 +59,7 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
     try:
         folder = RunFolder(out, RUN_OUTPUTS, force=force)
         folder.check()                           # raises before any work is done
-        sim = build_simulator(scenario, servos=servos)
+        sim = build_simulator(scenario, servos=servos, pipeline=pipeline)
         interrupt.checkpoint()
         sim.start()
         interrupt.checkpoint()

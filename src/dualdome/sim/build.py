@@ -89,8 +89,9 @@ def _named(scenario: Scenario, name: str | None):
     return None if not name else resolve_path(scenario, name)
 
 
-def build_simulator(scenario: Scenario, *, servos: str | None = None) -> Simulator:
-    """The simulator of ``scenario``; ``servos`` ("perfect"/"model") overrides every station's."""
+def build_simulator(scenario: Scenario, *, servos: str | None = None, pipeline: str = "auto") -> Simulator:
+    """The simulator of ``scenario``; ``servos`` ("perfect"/"model") overrides every station's;
+    ``pipeline`` as :class:`~dualdome.sim.simulator.Simulator`'s (where the stations run)."""
     vehicles = [build_vehicle(scenario, n) for n in scenario.vehicle_names]
     stations = []
     for n in scenario.station_names:
@@ -100,4 +101,4 @@ def build_simulator(scenario: Scenario, *, servos: str | None = None) -> Simulat
         stations.append(make_station(n, cfg, scenario))
     return Simulator(vehicles, stations, frame_rate_hz=scenario.frame_rate_hz,
                      duration_s=scenario.duration_s, on_ground_impact=scenario.on_ground_impact,
-                     targets={n: scenario.station_target(n) for n in scenario.station_names})
+                     targets={n: scenario.station_target(n) for n in scenario.station_names}, pipeline=pipeline)
