@@ -34,18 +34,45 @@ def _run(script: str, *args: str) -> dict:
     return _json_of(out.stdout)
 
 
-# (row, goal, benchmark script, its arguments (full, quick), how to read the figure from its JSON)
+def _longest(result: dict, prefix: str, suffix: str):
+    """The entry ``<prefix><seconds><suffix>`` of the longest run in a bench_recorder result."""
+    keys = [k for k in result if k.startswith(prefix) and k.endswith(suffix)
+            and k[len(prefix):-len(suffix)].replace(".", "").isdigit()]
+    return result[max(keys, key=lambda k: float(k[len(prefix):-len(suffix)]))]
+
+
+# (row, goal, benchmark script, its arguments (full, quick) or None for the row above's run,
+#  how to read the figure from its JSON)
 ROWS = [
-    ("whole facility / two bare JSBSim F-16s, one thread", ">= 0.5",
+    ("whole facility / two bare JSBSim F-16s, one process", ">= 0.5",
      "bench_simulator.py", (["--seconds", "30", "--repeats", "5"], ["--seconds", "5", "--repeats", "1"]),
      lambda r: r["speed_vs_bare"]["facility_serial"]),
     ("whole facility / two bare JSBSim F-16s, second core", ">= 0.75",
      "bench_simulator.py", None, lambda r: r["speed_vs_bare"]["facility"]),
-    ("per-frame cost, 1,500 s run / 150 s run", "<= 1.05",
+    ("per-frame cost of a long run / of a run a tenth as long", "<= 1.05",
      "bench_simulator.py", (["--growth", "--long", "1500"], ["--growth", "--long", "100"]),
      lambda r: r["per_frame_cost_ratio"]),
-    ("memory growth, 1,500 s run - 150 s run, MB", "flat",
+    ("peak memory, long run - short run, MB", "flat",
      "bench_simulator.py", None, lambda r: r["rss_growth_mb"]),
+    ("recorder per frame on the loop's path, long run, CPU us", "(5-7 us)",
+     "bench_recorder.py", ([], ["--long", "150", "--short", "15", "--repeats", "1"]),
+     lambda r: _longest(r, "new_fast_rows_", "s")["cpu_us_per_frame"]),
+    ("recorder per frame, the loop's path / the old append, long run", "",
+     "bench_recorder.py", None, lambda r: _longest(r, "new_fast_rows_over_old_", "s")),
+    ("vehicle layer (adapter + pilots + geometry) / bare JSBSim", "<= 1.5",
+     "bench_vehicles.py", (["--seconds", "30", "--repeats", "5"], ["--seconds", "5", "--repeats", "1"]),
+     lambda r: r["layer_over_bare"]),
+    ("first dualdome run after install (cold numba cache), wall s", "<= 15",
+     "bench_cold_start.py", ([], ["--duration", "5"]), lambda r: r["tree"]["cold"]["wall_s"]),
+    ("warm dualdome run, wall s", "<= 3",
+     "bench_cold_start.py", None, lambda r: r["tree"]["warm"]["wall_s"]),
+    ("sky-Earth hardware step / MuJoCo mj_step RK4, compiled loops", "<= 0.4",
+     "bench_ses_dynamics.py", ([], ["--steps", "5000", "--repeats", "1"]),
+     lambda r: r["this_tree"]["ratio_compiled"]),
+    ("sky-Earth hardware step / MuJoCo mj_step RK4, one call per step", "(0.47)",
+     "bench_ses_dynamics.py", None, lambda r: r["this_tree"]["ratio_per_call"]),
+    ("kinematic tracker, RK4 steps/s (slowest Table 2 case)", ">= 400k",
+     "bench_tracker.py", ([], ["--duration", "2", "--repeats", "1"]), lambda r: min(r["steps_per_s"].values())),
 ]
 
 
@@ -66,7 +93,7 @@ def main() -> None:
             last = raw[key]
         try:
             value = read(last)
-            shown = f"{value:,.3g}" if isinstance(value, float) else str(value)
+            shown = f"{value:,.0f}" if value >= 1000 else f"{value:.3g}"
         except (KeyError, TypeError, ValueError):
             shown = f"n/a ({last.get('error', 'not measured')})"
         lines.append((row, shown, goal))
