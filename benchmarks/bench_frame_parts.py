@@ -13,10 +13,7 @@ part of a frame is called again and again on that state, best of ``--repeats``:
 * ``station_step_words`` -- the same without the values dict (``DomeStation.step_words``, the
   loop's path);
 * ``station_kernel``    -- ``station_frame_nb``: interface computing, hardware twin and optics;
-* ``commands_kernel``   -- its interface-computing part (geometry, sky-Earth, drive law, target:
-  ``interface.frame.commands_frame_nb``);
 * ``ses_frame``         -- its sky-Earth gimbal hardware part (``ses_frame_nb``, the RK4 substeps);
-* ``optics_kernel``     -- its optics part (V0, B, Delta: ``hardware.twin.optics_frame_nb``);
 * ``buffet_eye``        -- ``BuffetEyeMotion.step``: the eye on the buffet mechanism's arm;
 * ``cockpit``           -- ``CockpitDrives.step_words``;
 * ``record_frame``      -- both vehicles' values and ``Recorder.append`` of one frame, flushes
@@ -80,11 +77,9 @@ def main() -> None:
                     own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
                     other.quat_body_from_ned, st.frame_dt)
     eye = st._eye.copy()
-    t("station_kernel", lambda: S.station_frame_nb(*vehicle_args, *fixed, prev, eye, out))
-    t("commands_kernel", lambda: S.station_commands_nb(*vehicle_args, *fixed[:4], out))
+    t("station_kernel", lambda: S.station_frame_nb(*vehicle_args, *fixed, prev, eye, out, False, False))
     commands = np.concatenate([prev[S.FRAME.words_of("gimbal_angles")], prev[S.FRAME.words_of("gimbal_rates")]])
     t("ses_frame", lambda: ses_frame_nb(ses, commands, st._params, st.hw_dt, st.substeps))
-    t("optics_kernel", lambda: S.station_optics_nb(ses, ideal, fixed[-1], fixed[2], eye, out))
     t("buffet_eye", lambda: st.buffet_eye.step(0.0))
     t("cockpit", lambda: st.cockpit.step_words(own))
     # Recorder: one frame's values, flushes included.

@@ -160,18 +160,22 @@ def test_nan_in_station_commands_or_hardware_state_stops_the_run(tmp_path, what,
 
 
 def test_nan_in_the_optics_output_stops_the_run(tmp_path, monkeypatch):
-    # Perfect servos call the optics kernel from Python: corrupt its output (Delta) there.
+    # Corrupt the optics' output (Delta) of one frame as the frame kernel returns, then let the
+    # station check the frame as the kernel's own final isfinite pass would have.
     frame = int(rng.integers(5, 60))
-    real = station_module.station_optics_nb
+    real = station_module.station_frame_nb
     calls = {"n": 0}
 
-    def optics(*args):
-        real(*args)
+    def kernel(*args):
+        code = real(*args)
         calls["n"] += 1
         if calls["n"] == 2 * frame + 1:                # two stations, one call each per frame
-            args[-1][station_module.FRAME.words_of("delta_rotation")] = NAN
+            words = args[-3]
+            words[station_module.FRAME.words_of("delta_rotation")] = NAN
+            code = station_module.first_nonfinite_nb(words, station_module.FRAME.float_words)
+        return code
 
-    monkeypatch.setattr(station_module, "station_optics_nb", optics)
+    monkeypatch.setattr(station_module, "station_frame_nb", kernel)
     sim = standin_simulator(servos="perfect", duration=2.0)
     exc = fly(sim, tmp_path / "log.h5")
     check_failed_log(tmp_path / "log.h5", exc, frame, r"A/display/delta_rotation")

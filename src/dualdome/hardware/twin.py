@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..gimbal.dynamics import inverse_dynamics_nb
 from ..records import Field, Record
 from .optics import projection_errors_nb
 from .servo import ideal_servo_step_nb
@@ -148,4 +149,39 @@ def twin_frame_nb(start, ses, ses_params, ideal_state, params, projectors, eye, 
     for i in range(5):                 # element by element: a 2-D slice assignment compiles numba's
         for j in range(2):             # shape-mismatch message machinery, about 2 s of a first run
             ideal_state[i, j] = new_ideal[i, j]
+    optics_frame_nb(ses, ideal_state, params, projectors, eye, frame)
+
+
+@njit(cache=True)
+def twin_on_commands_nb(ses, ses_params, ideal_state, params, projectors, eye, frame, perfect, inertias) -> None:
+    """Every drive put on ``frame[0]``'s commands, then the optics: the first frame, or perfect servos.
+
+    The sky-Earth gimbals take the commanded angles, rates and accelerations (the rates clipped to
+    the drives' slew rates, unless ``perfect``: the hardware cannot start faster than that, while a
+    lock start's bounded inverse can ask for about 100 times the body rate); with ``perfect`` the
+    drive torques are the inverse dynamics (the torque needed to follow exactly, ``inertias``: the
+    four gimbals' inertia rows, kg m^2, :func:`dualdome.gimbal.dynamics.inverse_dynamics_nb`), else
+    they are left as they are in ``ses``. The lamp and mirror drives take their commanded positions
+    and rates. ``ses``, ``ses_params``, ``ideal_state``, ``params``, ``projectors``, ``eye``, ``frame``
+    as in :func:`twin_frame_nb`.
+    """
+    f, par = frame[0], params[0]
+    for i in range(4):
+        ses[i] = f.gimbal_angles[i]
+        ses[4 + i] = f.gimbal_rates[i]
+        ses[12 + i] = f.ses_commanded_accels[i]
+    if not perfect:
+        limited = slew_limited_rates_nb(ses[4:8].copy(), ses_params)
+        for i in range(4):
+            ses[4 + i] = limited[i]
+    for i in range(3):
+        ideal_state[i, 0] = f.lamp_position[i]
+        ideal_state[i, 1] = f.lamp_rate[i]
+    for i in range(2):
+        ideal_state[3 + i, 0] = f.mirror_angles[i]
+        ideal_state[3 + i, 1] = f.mirror_rates[i]
+    if perfect:
+        torques = inverse_dynamics_nb(ses[0:4].copy(), ses[4:8].copy(), ses[12:16].copy(), inertias, par.beta)
+        for i in range(4):
+            ses[8 + i] = torques[i]
     optics_frame_nb(ses, ideal_state, params, projectors, eye, frame)

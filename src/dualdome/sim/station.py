@@ -50,12 +50,10 @@ from ..frames import dcm_from_quat
 from ..geometry import GEOMETRY
 from ..gimbal.drive_laws import make_law
 from ..hardware.servo_models import servo_model
-from ..gimbal.dynamics import inverse_dynamics_nb
 from ..gimbal.kinematics import LOCK_MARGIN_COS, dcm_transparency_from_mount_nb, min_theta_nb
 from ..hardware.buffet_motion import BuffetEyeMotion
 from ..hardware.servo import REFERENCE_WN, REFERENCE_ZETA, ideal_discretization
-from ..hardware.ses_gimbals import slew_limited_rates_nb
-from ..hardware.twin import TWIN_FIELDS, TWIN_PARAMS, optics_frame_nb, twin_frame_nb
+from ..hardware.twin import TWIN_FIELDS, TWIN_PARAMS, twin_frame_nb, twin_on_commands_nb
 from ..interface.cockpit import COCKPIT
 from ..interface.frame import COMMANDS, INTERFACE_PARAMS, MEMORY, commands_frame_nb
 from ..interface.target import CHAIN, TargetInterface
@@ -84,41 +82,17 @@ FRAME_NO_LINE_OF_SIGHT = -2
 
 
 @njit(cache=True)
-def station_commands_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                        other_q, dt, memory, params, projectors, chain, words) -> bool:
-    """:func:`dualdome.interface.frame.commands_frame_nb` on records given as their float64 words.
-
-    ``own_pos``, ``own_vel``, ``own_q``, ``own_omega``, ``own_omega_dot``, ``own_eye``, ``other_pos``,
-    ``other_vel``, ``other_q``: the two vehicles' states in SI (m, m/s, quaternion, rad/s, rad/s^2, m;
-    frames as in :func:`station_frame_nb`); ``dt``: the frame step, s. ``memory``, ``params``,
-    ``projectors``, ``chain``, ``words``: the words of the :data:`MEMORY`, :data:`INTERFACE_PARAMS`,
-    :data:`PROJECTORS`, :data:`CHAIN` and :data:`FRAME` records. (Records travel from Python as plain words that
-    the kernels view as the records: numpy takes microseconds to make a many-field record array,
-    numba's dispatch of a record array costs more than of a plain one, and a view costs numba nothing.)
-    """
-    return commands_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
-                             other_q, dt, memory.view(MEMORY_DTYPE), params.view(INTERFACE_PARAMS_DTYPE),
-                             projectors.view(PROJECTORS_DTYPE), chain.view(CHAIN_DTYPE), words.view(FRAME_DTYPE))
-
-
-@njit(cache=True)
-def station_optics_nb(ses, ideal_state, params, projectors, eye, words) -> None:
-    """:func:`dualdome.hardware.twin.optics_frame_nb` on records given as their float64 words.
-
-    ``ses``: the sky-Earth gimbals' state (:mod:`dualdome.hardware.ses_gimbals`); ``ideal_state``:
-    (5, 2) positions (m, rad) and rates of the lamp and mirror drives; ``params``, ``projectors``,
-    ``words``: the words of the :data:`TWIN_PARAMS`, :data:`PROJECTORS` and :data:`FRAME` records;
-    ``eye``: the pilot's eye, m, sphere axes.
-    """
-    optics_frame_nb(ses, ideal_state, params.view(TWIN_PARAMS_DTYPE), projectors.view(PROJECTORS_DTYPE), eye,
-                    words.view(FRAME_DTYPE))
-
-
-@njit(cache=True)
 def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye, other_pos, other_vel,
                      other_q, dt, memory, interface_params, projectors, chain, ses, ses_params, ideal_state,
-                     twin_params, start, eye, words) -> int:
-    """One whole frame with the hardware servo models: the interface's commands, then the twin.
+                     twin_params, inertias, start, eye, words, on_commands, perfect) -> int:
+    """One whole frame: the interface's commands, then the twin (the one compiled entry point).
+
+    With ``on_commands`` False the servo models move the hardware over the frame on the commands
+    of ``start`` (:func:`dualdome.hardware.twin.twin_frame_nb`); with it True every drive is put on
+    this frame's commands (:func:`dualdome.hardware.twin.twin_on_commands_nb`: the first frame,
+    and every frame with ``perfect`` servos, whose torques are then the inverse dynamics). One
+    entry point for both, because numba optimises each entry point's whole call tree again: two
+    more for the first frame cost several seconds of a first run.
 
     Returns ``FRAME_OK``; ``FRAME_NO_LINE_OF_SIGHT`` (nothing but the geometry and alpha moved); or
     the index of the first non-finite word (one isfinite pass over commands, geometry, hardware
@@ -150,6 +124,9 @@ def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye,
         The sky-Earth gimbals' plain ``params`` array (:mod:`dualdome.hardware.ses_gimbals`).
     ideal_state : ndarray
         (5, 2) positions (m, rad) and rates of the lamp and mirror drives, advanced in place.
+    inertias : ndarray
+        The four gimbals' inertia rows, kg m^2 (:class:`dualdome.hardware.ses_gimbals.SesGimbalParams`;
+        read only for ``perfect`` servos' inverse dynamics).
     start : ndarray
         The previous frame's :data:`FRAME` words: its commands drive the twin over this frame
         (:func:`dualdome.hardware.twin.twin_frame_nb`).
@@ -157,6 +134,11 @@ def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye,
         The pilot's eye at the frame's end, m, sphere axes.
     words : ndarray
         The float64 words of the :data:`FRAME` record to fill.
+    on_commands : bool
+        Put every drive on this frame's commands instead of moving it over the frame.
+    perfect : bool
+        Perfect servos (with ``on_commands``): the drive torques are the inverse dynamics, the
+        rates not clipped to the slew rates.
     """
     frame = words.view(FRAME_DTYPE)
     mounts = projectors.view(PROJECTORS_DTYPE)
@@ -165,8 +147,12 @@ def station_frame_nb(own_pos, own_vel, own_q, own_omega, own_omega_dot, own_eye,
                              interface_params.view(INTERFACE_PARAMS_DTYPE), mounts, chain.view(CHAIN_DTYPE),
                              frame):
         return FRAME_NO_LINE_OF_SIGHT
-    twin_frame_nb(start.view(FRAME_DTYPE), ses, ses_params, ideal_state, twin_params.view(TWIN_PARAMS_DTYPE),
-                  mounts, eye, frame)
+    if on_commands:
+        twin_on_commands_nb(ses, ses_params, ideal_state, twin_params.view(TWIN_PARAMS_DTYPE), mounts, eye, frame,
+                            perfect, inertias)
+    else:
+        twin_frame_nb(start.view(FRAME_DTYPE), ses, ses_params, ideal_state, twin_params.view(TWIN_PARAMS_DTYPE),
+                      mounts, eye, frame)
     return first_nonfinite_nb(words, FRAME_FLOAT_WORDS)
 
 
@@ -302,16 +288,15 @@ class DomeStation:
         self.cockpit.g_meter.reset()
         self._eye = self.buffet_eye.reset()
         self._buffet_accel = 0.0
-        words = self._commands(own, other, 0.0)
         self._ses = np.zeros(self._state_size)
         self._ideal_state = np.empty((5, 2))
         # The arguments of station_frame_nb that stay the same object every frame (the
         # arrays are updated in place), bound once.
         self._frame_args = (mem.view(np.float64), self._par.view(np.float64), self._projectors.view(np.float64),
                             self.target_interface.chain_record.view(np.float64), self._ses, self._params,
-                            self._ideal_state, self._twin_par.view(np.float64))
-        self._hardware_on_commands(words)
-        self._check_finite(first_nonfinite_nb(words, FRAME.float_words), own)
+                            self._ideal_state, self._twin_par.view(np.float64), self._inertias)
+        self._start = np.empty(FRAME.words)              # not read on a frame put on its commands
+        words = self._frame(own, other, 0.0, on_commands=True)
         frame, cockpit = self._advance(words, own)
         return self._read_cockpit(cockpit, self._read_frame(frame))
 
@@ -348,36 +333,30 @@ class DomeStation:
         # The cockpit moves under the buffet command sent at the frame's start.
         self._eye = self.buffet_eye.step(self._buffet_accel)
         if self.perfect:
-            words = self._commands(own, other, dt)
             self._ses[20:24] = 0.0
-            self._hardware_on_commands(words)
-            code = first_nonfinite_nb(words, FRAME.float_words)
-        else:
-            words = np.empty(FRAME.words)
-            code = station_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
-                                    own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
-                                    other.quat_body_from_ned, dt, *self._frame_args, self._start, self._eye,
-                                    words)
-            if code == FRAME_NO_LINE_OF_SIGHT:
-                self._no_line_of_sight(own, other, words)
-        if code != FRAME_OK:
-            self._check_finite(code, own)
-        return self._advance(words, own)
+        return self._advance(self._frame(own, other, dt, on_commands=self.perfect), own)
 
     def _check_finite(self, code: int, own: VehicleState) -> None:
         """Raise :class:`NonFiniteError` naming the field of the frame's float word ``code`` (``FRAME_OK``: nothing)."""
         if code != FRAME_OK:
             raise NonFiniteError(f"{self.name}/{FRAME.name_of_word(code)}", own.t)
 
-    def _commands(self, own: VehicleState, other: VehicleState, dt: float) -> np.ndarray:
-        """Interface computing for the state ``own`` (seeing ``other``): a fresh frame (its float64 words)."""
+    def _frame(self, own: VehicleState, other: VehicleState, dt: float, *, on_commands: bool) -> np.ndarray:
+        """One :func:`station_frame_nb` call for ``own`` seeing ``other``: a fresh frame's float64 words.
+
+        ``on_commands``: every drive put on this frame's commands (the first frame, perfect servos)
+        instead of moved over the frame by the servo models. Raises on a non-finite value or a
+        missing line of sight.
+        """
         words = np.empty(FRAME.words)
-        if not station_commands_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
-                                   own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
-                                   other.quat_body_from_ned, dt, self._mem.view(np.float64),
-                                   self._par.view(np.float64), self._projectors.view(np.float64),
-                                   self.target_interface.chain_record.view(np.float64), words):
+        code = station_frame_nb(own.position_ecef, own.velocity_ecef, own.quat_body_from_ned, own.omega_body,
+                                own.omega_dot_body, own.eye_body, other.position_ecef, other.velocity_ecef,
+                                other.quat_body_from_ned, dt, *self._frame_args, self._start, self._eye, words,
+                                on_commands, self.perfect)
+        if code == FRAME_NO_LINE_OF_SIGHT:
             self._no_line_of_sight(own, other, words)
+        if code != FRAME_OK:
+            self._check_finite(code, own)
         return words
 
     def _no_line_of_sight(self, own: VehicleState, other: VehicleState, words: np.ndarray):
@@ -387,26 +366,6 @@ class DomeStation:
         self._check_finite(FRAME_OK if bad == FRAME_OK else _GEOMETRY_WORDS.start + bad, own)
         raise DualdomeInputError(f"vehicles: no line of sight from {own.name} to {other.name} "
                                  f"at t = {own.t:g} s (range {float(words[_W['range']][0])!r} m)")
-
-    def _hardware_on_commands(self, words: np.ndarray) -> None:
-        """Put the hardware on this frame's commands (the start, or perfect servos), then optics."""
-        s, f, ideal = self._ses, words, self._ideal_state
-        s[0:4] = f[_W["gimbal_angles"]]
-        s[4:8] = f[_W["gimbal_rates"]]
-        s[12:16] = f[_W["ses_commanded_accels"]]
-        if not self.perfect:
-            # The drives cannot start faster than their slew rates (at a lock start the
-            # bounded inverse can still ask for ~100 times the body rate).
-            s[4:8] = slew_limited_rates_nb(s[4:8].copy(), self._params)
-        ideal[0:3, 0] = f[_W["lamp_position"]]
-        ideal[3:5, 0] = f[_W["mirror_angles"]]
-        ideal[0:3, 1] = f[_W["lamp_rate"]]
-        ideal[3:5, 1] = f[_W["mirror_rates"]]
-        if self.perfect:
-            s[8:12] = inverse_dynamics_nb(s[0:4].copy(), s[4:8].copy(), s[12:16].copy(), self._inertias,
-                                          self.beta)
-        station_optics_nb(s, ideal, self._twin_par.view(np.float64), self._projectors.view(np.float64), self._eye,
-                          words)
 
     def _advance(self, words: np.ndarray, own: VehicleState) -> tuple[np.ndarray, np.ndarray]:
         """Keep the frame for the next frame's hardware; step the cockpit; the frame's and the cockpit's words."""
