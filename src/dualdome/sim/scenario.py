@@ -406,7 +406,7 @@ class Scenario(_Model):
     mode: Literal["cooperative", "noncooperative"]
     duration_s: Number = Field(gt=0.0, le=36000.0)
     frame_rate_hz: Number = Field(50.0, gt=0.0, le=2000.0)
-    hardware_substeps: Count = Field(8, ge=1, le=1000)
+    hardware_substeps: Count = Field(4, ge=1, le=1000)
     on_ground_impact: Literal["stop", "continue"] = "stop"     # what a ground impact does (simulator)
     origin: Origin = Field(default_factory=Origin)
     vehicles: dict[str, VehicleConfig]

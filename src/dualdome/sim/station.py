@@ -187,7 +187,7 @@ class DomeStation:
     """
 
     def __init__(self, name: str, *, frame_dt: float, beta: float = OFFSET_BETA,
-                 law: str = "eq4", gain: float | None = None, servos: str = "model", substeps: int = 8,
+                 law: str = "eq4", gain: float | None = None, servos: str = "model", substeps: int = 4,
                  alpha0: float | None = None, ses_params=None, projection: dict | None = None):
         from ..hardware.ses_gimbals import STATE_SIZE, SesGimbalParams, check_params_array, check_step
 
