@@ -16,7 +16,12 @@ ratio to ``bare``:
 
 ``--growth`` instead measures how the per-frame cost grows with the run's length: the
 facility's wall time over ``--long`` simulated seconds against ``--long / 10`` (each in its own
-process, so the resident memory is that run's own), per-frame cost ratio and peak RSS.
+process, so the resident memory is that run's own), per-frame cost ratio and peak RSS, and within
+the long run the per-frame cost of each tenth of it (the last tenth against the second, the first
+holding the start-up: the same
+run, so the same start-up and machine state; the two runs differ in their flight too). JSBSim's
+fuel is frozen there: the default aircraft would run dry at about 320 s and crash, ending the
+run early in another flight regime.
 
 Run: ``python3 benchmarks/bench_simulator.py [--seconds 30] [--repeats 5] [--growth]``;
 prints JSON. A tree other than the installed one (main before a change): ``PYTHONPATH=TREE/src``.
@@ -55,8 +60,12 @@ def time_bare(seconds: float, dt: float) -> float:
     return seconds / (time.perf_counter() - t0)
 
 
-def time_simulator(seconds: float, *, stations: bool, record: bool, pipeline: str = "serial") -> float:
-    """Real-time factor of the default scenario's loop (trims excluded) over ``seconds``."""
+def time_simulator(seconds: float, *, stations: bool, record: bool, pipeline: str = "serial",
+                   fuel_frozen: bool = False, progress=None) -> float:
+    """Real-time factor of the default scenario's loop (trims excluded) over ``seconds``.
+
+    ``fuel_frozen``: JSBSim burns no fuel (``propulsion/fuel_freeze``), so that a long run flies
+    its whole length (the default aircraft run dry at about 320 s and then crash)."""
     from dualdome.sim.build import build_simulator
     from dualdome.sim.recorder import Recorder
     from dualdome.sim.scenario import load_scenario
@@ -68,11 +77,14 @@ def time_simulator(seconds: float, *, stations: bool, record: bool, pipeline: st
     if hasattr(sim, "pipeline"):          # main before the pipeline had only the serial loop
         sim.pipeline = pipeline
     sim.start()
+    if fuel_frozen:
+        for v in sim.vehicles:
+            v.fdm._fdm["propulsion/fuel_freeze"] = 1.0
     if not record:
-        return sim.run().real_time_factor
+        return sim.run(progress=progress).real_time_factor
     with tempfile.TemporaryDirectory() as tmp:
         with Recorder(Path(tmp) / "log.h5", sim.channels(), frame_dt=sim.dt) as rec:
-            return sim.run(rec).real_time_factor
+            return sim.run(rec, progress=progress).real_time_factor
 
 
 def jsbsim_dt() -> tuple[float, float]:
@@ -106,10 +118,18 @@ def speeds(seconds: float, repeats: int) -> dict:
 
 
 def _one_run(seconds: float) -> dict:
-    """The facility over ``seconds`` in this process: wall per frame, peak RSS."""
-    rtf = time_simulator(seconds, stations=True, record=True, pipeline="process")
-    frames = seconds / jsbsim_dt()[0]
-    return {"seconds": seconds, "us_per_frame": seconds / rtf / frames * 1e6,
+    """The facility over ``seconds`` in this process: wall per frame, over the run and in each
+    tenth of it (from the progress callback, once per simulated second), and peak RSS."""
+    marks = []
+    rtf = time_simulator(seconds, stations=True, record=True, pipeline="process", fuel_frozen=True,
+                         progress=lambda k, n: marks.append((k, time.perf_counter())))
+    frame_dt = jsbsim_dt()[0]
+    tenths: dict[int, list] = {}
+    for k, t in marks[:-1]:                         # the last call repeats the end
+        tenths.setdefault(min(9, int(10 * k * frame_dt / seconds)), []).append((k, t))
+    windows = [(m[-1][1] - m[0][1]) / (m[-1][0] - m[0][0]) * 1e6 for _, m in sorted(tenths.items()) if len(m) > 1]
+    return {"seconds": seconds, "us_per_frame": frame_dt / rtf * 1e6,
+            "us_per_frame_by_tenth": [round(w, 1) for w in windows],
             "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
 
@@ -121,8 +141,12 @@ def growth(long_s: float) -> dict:
                              text=True, check=True, env=dict(os.environ))
         runs[seconds] = json.loads(out.stdout.strip().splitlines()[-1])
     short, long_ = runs[long_s / 10.0], runs[long_s]
+    tenths = long_["us_per_frame_by_tenth"]
     return {"short": short, "long": long_,
             "per_frame_cost_ratio": round(long_["us_per_frame"] / short["us_per_frame"], 3),
+            # the second tenth, not the first: the first holds the start-up (the stations' process
+            # forks and loads its kernels, the caches warm up)
+            "last_tenth_over_second": round(tenths[-1] / tenths[1], 3) if len(tenths) > 2 else None,
             "rss_growth_mb": round(long_["max_rss_mb"] - short["max_rss_mb"], 1),
             "goal": "per-frame cost ratio <= 1.05, memory flat"}
 

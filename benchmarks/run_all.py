@@ -78,6 +78,8 @@ ROWS = [
      lambda r, b: r["speed_vs_bare"]["facility"], lambda r, b: b["speed_vs_bare"]["facility"]),
     ("per-frame cost of a long run / a run a tenth as long", "<= 1.05", "growth",
      lambda r, b: r["per_frame_cost_ratio"], lambda r, b: b["per_frame_cost_ratio"]),
+    ("per-frame cost, last tenth of the long run / its second tenth", "<= 1.05", "growth",
+     lambda r, b: r["last_tenth_over_second"], lambda r, b: b["last_tenth_over_second"]),
     ("peak memory, long run - short run, MB", "flat", "growth",
      lambda r, b: r["rss_growth_mb"], lambda r, b: b["rss_growth_mb"]),
     ("recorder per frame on the loop's path, long run, CPU us", "5-7 us", "recorder",
