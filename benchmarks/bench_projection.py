@@ -15,7 +15,7 @@ import numpy as np
 from dualdome.frames import dcm_from_quat
 from dualdome.hardware.optics import Optics, ProjectionHardwareState, projection_errors_nb
 from dualdome.interface.sky_earth import SKY_EARTH, SkyEarthInterface, sky_earth_commands_nb
-from dualdome.interface.target import CHAIN, TARGET, TargetInterface, target_commands_nb
+from dualdome.interface.target import TARGET, TargetInterface, target_commands_nb
 from dualdome.units import FOOT
 
 

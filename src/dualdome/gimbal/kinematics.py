@@ -29,7 +29,7 @@ from numba import njit
 
 from ..errors import DualdomeInputError, require_finite, require_in_range, require_rotation
 from ..frames import (dcm_x, dcm_x_into, dcm_y, dcm_y_into, dcm_z, dcm_z_into, mat_mul3, mat_mul3_into,
-                      mat_mul_t3, mat_mul_t3_into, mat_t_vec3, mat_t_vec3_into)
+                      mat_mul_t3_into, mat_t_vec3_into)
 from ..paper_tables import OFFSET_BETA
 
 # cos(theta) below this is treated as gimbal lock: phi and psi are then not separately
