@@ -473,7 +473,9 @@ class _StationStage:
     def __init__(self, pairs, dt: float, recorder, names):
         self.pairs, self.dt, self.recorder, self.names = pairs, dt, recorder, names
         fast = recorder is not None and hasattr(recorder, "next_row")
-        self.stepper = [s.step_words if (fast and hasattr(s, "step_words")) else s.step for s, _, _ in pairs]
+        # The dict of values only where it is recorded by path: with no recorder nothing reads it.
+        words = fast or recorder is None
+        self.stepper = [s.step_words if (words and hasattr(s, "step_words")) else s.step for s, _, _ in pairs]
         self.stepper_is_words = all(hasattr(s, "step_words") and hasattr(s, "log_records") for s, _, _ in pairs)
         self.plan = RowPlan(recorder, names, [s for s, _, _ in pairs]) if fast else None
         self.values: dict = {}
@@ -560,6 +562,7 @@ class _ProcessStage:
         os.close(to_child_r)
         os.close(done_w)
         os.close(errors_w)
+        self.blocking = True                              # os.pipe's ends start blocking
         self.alive = True
 
     # ------------------------------------------------------------------ the child
@@ -616,7 +619,9 @@ class _ProcessStage:
 
     def _collect(self, block: bool) -> None:
         """Record the frames the child has finished (waiting for at least one if ``block``)."""
-        os.set_blocking(self.from_child, block)
+        if block != self.blocking:                        # one fcntl only when the mode changes
+            os.set_blocking(self.from_child, block)
+            self.blocking = block
         try:
             got = os.read(self.from_child, 4096)
         except BlockingIOError:
