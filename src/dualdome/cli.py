@@ -239,10 +239,11 @@ def _add_run_export(subparsers) -> None:
 
 
 def _run_scenario_command(args) -> int:
-    from .job import format_summary, run_scenario
-    from .sim.scenario import load_scenario, with_overrides
-
     try:
+        # Inside the try: a signal during these imports is one during start-up, nothing written.
+        from .job import format_summary, run_scenario
+        from .sim.scenario import load_scenario, with_overrides
+
         scenario = load_scenario(args.scenario)
         if args.duration is not None:
             # Through the scenario's own validation: the same range as duration_s in a file.
