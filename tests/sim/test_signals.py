@@ -35,9 +35,10 @@ from dualdome.sim.recorder import (STATUS_COMPLETE, STATUS_INTERRUPTED, channel_
 PROMPT_S = 10.0
 # Before the interpreter has run dualdome/__main__.py's first lines no handler of ours exists:
 # SIGTERM then kills the process (a shell reports 143) and SIGINT is CPython's own: killed, or
-# (during the import of site and its .pth files, or of runpy for ``-m``) "Fatal Python error:
-# init_import_site" or "Could not import runpy module" and a KeyboardInterrupt traceback with
-# exit status 1, out of the package's reach. Only a signal
+# (during the interpreter's initialisation: the import of io for the standard streams, of site
+# and its .pth files, or of runpy for ``-m``) "Fatal Python error: init_sys_streams",
+# "init_import_site" or "Could not import runpy module" and a KeyboardInterrupt traceback with
+# exit status 1, out of the package's reach (CI met init_sys_streams with a SIGINT at 10 ms). Only a signal
 # sent within a few bare interpreter start-ups of the start may end the process that way, and
 # then with nothing written.
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -92,11 +93,13 @@ def _before_our_code(rc, stderr, sig) -> bool:
         # Killed by the signal: silently, or (SIGINT inside runpy's import of the package, before
         # its first line runs) after CPython printed its own traceback of frozen frames.
         return stderr == "" or (sig == signal.SIGINT and cpython_traceback)
-    # CPython's own KeyboardInterrupt while it imports site or runpy ("Fatal Python error:
-    # init_import_site", "Could not import runpy module"): exit status 1, its traceback, none
-    # of dualdome's code on it.
-    return (sig == signal.SIGINT and rc == 1 and not ours
-            and ("init_import_site" in stderr or "Could not import runpy module" in stderr)
+    # CPython's own KeyboardInterrupt while it initialises itself ("Fatal Python error:
+    # init_import_site", "init_sys_streams" while it imports io, or any other init_* stage) or
+    # imports runpy ("Could not import runpy module"): exit status 1, its traceback, none of
+    # dualdome's code on it.
+    in_cpython_init = (re.search(r"Fatal Python error: init_\w+", stderr) is not None
+                       or "Could not import runpy module" in stderr)
+    return (sig == signal.SIGINT and rc == 1 and not ours and in_cpython_init
             and stderr.rstrip().endswith("KeyboardInterrupt"))
 
 
@@ -206,6 +209,27 @@ def _warm_the_cache(tmp_path, run_args):
     is acted on when the compile returns, seconds later (the pilots' kernels: about 8 s cold)."""
     subprocess.run([sys.executable, "-m", "dualdome", "run", *run_args, "--duration", "0.2", "--out",
                     str(tmp_path / "warm-up"), "--no-progress"], env=_env(), check=True, capture_output=True)
+
+
+CI_INIT_SYS_STREAMS = (  # what CI's stderr was for a SIGINT 10 ms after the start (shortened)
+    "Fatal Python error: init_sys_streams: can't initialize sys standard streams\n"
+    "Python runtime state: core initialized\nTraceback (most recent call last):\n"
+    '  File "<frozen importlib._bootstrap>", line 1176, in _find_and_load\n'
+    '  File "<frozen io>", line 53, in <module>\n  File "<frozen abc>", line 48, in <module>\n'
+    "KeyboardInterrupt\n")
+
+
+def test_cpythons_own_start_up_ends_are_told_from_ours():
+    sigint = signal.SIGINT
+    assert _before_our_code(1, CI_INIT_SYS_STREAMS, sigint)
+    assert _before_our_code(1, CI_INIT_SYS_STREAMS.replace("init_sys_streams", "init_import_site"), sigint)
+    assert _before_our_code(-sigint, "", sigint)
+    # The same ending with a frame of dualdome's code in it is ours, and is not excused.
+    ours = CI_INIT_SYS_STREAMS.replace('  File "<frozen abc>"', '  File "/x/src/dualdome/cli.py"')
+    assert not _before_our_code(1, ours, sigint)
+    # A KeyboardInterrupt traceback with no CPython start-up message is not excused either.
+    assert not _before_our_code(1, "Traceback (most recent call last):\nKeyboardInterrupt\n", sigint)
+    assert not _before_our_code(1, CI_INIT_SYS_STREAMS, signal.SIGTERM)
 
 
 def test_signals_at_random_moments_of_a_prescribed_run(tmp_path):
