@@ -20,7 +20,10 @@
   const INCH_PER_DEG_SPHERE = 240 * Math.PI / 180;
   const CHART_SPAN_S = 20;            // the strip chart's window
   const CHART_REDRAW_MS = 200;        // 5 Hz: a chart redraw costs more than a frame's text
-  const RENDER_MIN_MS = 50;           // the numbers at most 20 times a second (a 2-core machine flies the loop)
+  // The numbers and meters 10 times a second: each redraw of the servo tables costs the browser about
+  // 0.01 s of CPU (software raster in headless Chromium), and this page may share two cores with the
+  // facility's real-time loop; a test engineer reads numbers at that rate anyway.
+  const RENDER_PERIOD_MS = 100;
   const INPUT_PERIOD_MS = 25;         // stick messages at 40 Hz while this page holds an aircraft
   const STICK_RATE_PER_S = 5;         // keyboard stick: full throw in 0.2 s, back to centre as fast
   const THROTTLE_RATE_PER_S = 0.5;    // throttle keys: idle to full in 2 s
@@ -43,7 +46,7 @@
     events: [], systest: {}, pendingConfig: {}, activeVehicle: null,
     stick: { pitch: 0, roll: 0, yaw: 0, throttle: THROTTLE_DEFAULT },
     keys: new Set(), gamepadThrottleRef: null, lastInputMs: 0, inputsSent: 0,
-    chart: {}, view: null, dirty: false, lastRenderMs: 0, peaksDeg: {},
+    chart: {}, view: null, dirty: false, peaksDeg: {},
   };
 
   // ---------------------------------------------------------------- small helpers
@@ -990,12 +993,10 @@
   }
 
   // ---------------------------------------------------------------- start
-  function loop(now) {
-    if (S.dirty && now - S.lastRenderMs >= RENDER_MIN_MS) {
-      S.lastRenderMs = now;
-      render();
-    }
-    window.requestAnimationFrame(loop);
+  // A timer, not a requestAnimationFrame loop: a rAF loop has the browser composite 60 times a second
+  // even when nothing changed, and this page shares two cores with the facility's real-time loop.
+  function renderTick() {
+    if (S.dirty && !document.hidden) render();
   }
 
   function init() {
@@ -1012,9 +1013,9 @@
     window.setInterval(pollStatus, 2000);
     // A render when nothing changes keeps the buttons in step with the connection.
     window.setInterval(() => { S.dirty = true; }, 500);
+    window.setInterval(renderTick, RENDER_PERIOD_MS);
     render();
     connect();
-    window.requestAnimationFrame(loop);
   }
 
   // For the browser tests and a curious operator's devtools: read-only use.
