@@ -228,6 +228,12 @@ def _add_run_export(subparsers) -> None:
     run.add_argument("--serial", action="store_true",
                      help="run the stations in this process (default on two or more CPUs: in a second "
                           "process behind the aircraft; the log is the same bit for bit)")
+    run.add_argument("--realtime", action="store_true",
+                     help="pace the frames to the wall clock (deadline scheduling); each frame's lateness "
+                          "and computing time are logged (realtime/*), overruns are events")
+    run.add_argument("--speed", type=float, default=None, metavar="X",
+                     help="with --realtime: simulated seconds per wall-clock second (default 1; 0.5 runs "
+                          "at half speed, 2 at twice real time)")
     run.set_defaults(func=_run_scenario_command)
 
     export = subparsers.add_parser("export", help="convert a run log to other formats",
@@ -248,8 +254,11 @@ def _run_scenario_command(args) -> int:
         if args.duration is not None:
             # Through the scenario's own validation: the same range as duration_s in a file.
             scenario = with_overrides(scenario, {"duration_s": ("--duration", args.duration)})
+        if args.speed is not None and not args.realtime:
+            raise DualdomeInputError("--speed: only with --realtime")
         summary = run_scenario(scenario, args.out, force=args.force, servos=args.servos,
-                               progress=not args.no_progress, pipeline="serial" if args.serial else "auto")
+                               progress=not args.no_progress, pipeline="serial" if args.serial else "auto",
+                               speed=(1.0 if args.speed is None else args.speed) if args.realtime else None)
         interrupt.checkpoint("after the run")
     except NonFiniteError as exc:
         print(f"dualdome run: error: {exc}", file=sys.stderr)

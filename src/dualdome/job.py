@@ -34,13 +34,19 @@ DEFAULT_OUT = Path("dualdome-run")
 
 
 def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None = None,
-                 progress: bool = False, pipeline: str = "auto") -> dict:
+                 progress: bool = False, pipeline: str = "auto", speed: float | None = None,
+                 pacer=None, on_start=None) -> dict:
     """Fly ``scenario`` and write its run folder ``out``; return the summary dict.
 
     ``force`` lets the run replace the outputs of an earlier run in ``out``; ``servos``
     ("model" or "perfect", None: each station's own setting) overrides every station's servos;
     ``progress`` shows a progress bar on stderr; ``pipeline`` ("auto", "process", "serial")
-    says where the stations run (:class:`~dualdome.sim.simulator.Simulator`).
+    says where the stations run (:class:`~dualdome.sim.simulator.Simulator`); ``speed`` (simulated s
+    per wall-clock s; None: as fast as it goes) paces the loop to the wall clock at ``speed`` times real time
+    (:class:`~dualdome.sim.realtime.Pacer`; the stations then run in this process); a ``pacer`` of
+    the caller's own (the console's, with its controls) does the same; ``on_start`` (called as
+    ``on_start(sim, recorder)``),
+    if given, is called once the aircraft are trimmed and the log is open, before the first frame.
 
     Everything that can fail on the user's input (scenario, aircraft, trims, the folder)
     is checked before the first file is written. A run stopped by a non-finite value
@@ -55,11 +61,14 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
     :class:`LogWriteError`, the log readable up to its last flush, no report or replay.
     """
     from .sim.build import build_simulator
+    from .sim.realtime import Pacer
 
     try:
         folder = RunFolder(out, RUN_OUTPUTS, force=force)
         folder.check()                           # raises before any work is done
-        sim = build_simulator(scenario, servos=servos, pipeline=pipeline)
+        if pacer is None and speed is not None:
+            pacer = Pacer(scenario.frame_dt, speed)
+        sim = build_simulator(scenario, servos=servos, pipeline="serial" if pacer else pipeline, pacer=pacer)
         interrupt.checkpoint()
         sim.start()
         interrupt.checkpoint()
@@ -75,10 +84,10 @@ def run_scenario(scenario, out: Path, *, force: bool = False, servos: str | None
     with interrupt.deferred():                   # the folder's claim and release are not cut short
         with folder:                             # this run owns the folder until its outputs are written
             with interrupt.resumed():
-                return _record_and_report(scenario, sim, out, servos, progress)
+                return _record_and_report(scenario, sim, out, servos, progress, on_start)
 
 
-def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict:
+def _record_and_report(scenario, sim, out: Path, servos, progress: bool, on_start=None) -> dict:
     from .outputs.report import lock_frames_from_log, peaks_from_log, write_report
     from .outputs.tacview import write_acmi
 
@@ -98,7 +107,10 @@ def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict
         with interrupt.deferred():
             with Recorder(log_path, sim.channels(), frame_dt=sim.dt,
                           flush_interval_s=scenario.outputs.flush_interval_s, attrs=attrs) as rec:
-                stats = sim.run(rec, progress=bar.callback if bar else None)
+                if on_start is not None:
+                    on_start(sim, rec)
+                with _scheduling(sim) as policy:
+                    stats = sim.run(rec, progress=bar.callback if bar else None)
     except NonFiniteError as exc:
         failed = exc
     except interrupt.Interrupted as exc:
@@ -132,9 +144,19 @@ def _record_and_report(scenario, sim, out: Path, servos, progress: bool) -> dict
         failed.outputs = outputs
         raise failed
     return {"stats": stats, "peaks": peaks_from_log(log_path), "outputs": outputs,
+            "timing": dict(sim.pacer.summary(), scheduling=policy) if sim.pacer is not None else None,
             "targets": sim.station_targets,
             "post_s": time.perf_counter() - t0, "lock_frames": lock_frames_from_log(log_path),
             "events": _logged_events(log_path)}
+
+
+def _scheduling(sim):
+    """The real-time scheduler around a paced run's loop (:func:`~dualdome.sim.realtime.realtime_scheduling`)."""
+    import contextlib
+
+    from .sim.realtime import realtime_scheduling
+
+    return realtime_scheduling() if sim.pacer is not None else contextlib.nullcontext("")
 
 
 def _logged_events(log_path) -> list:
@@ -175,6 +197,12 @@ def format_summary(summary: dict) -> str:
     lines = [f"simulated {stats.simulated_s:.1f} s in {stats.wall_s:.1f} s "
              f"({stats.real_time_factor:.1f}x real time); report and replay "
              f"{summary['post_s']:.1f} s"]
+    timing = summary.get("timing")
+    if timing:
+        lines.append(f"real time: lateness p50 {timing['lateness_p50_ms']:.3f} ms, p99 "
+                     f"{timing['lateness_p99_ms']:.3f} ms, max {timing['lateness_max_ms']:.3f} ms; computing "
+                     f"p50 {timing['compute_p50_ms']:.3f} ms, p99 {timing['compute_p99_ms']:.3f} ms; "
+                     f"{timing['overruns']} overruns, {timing['slips']} schedule slips; {timing['scheduling']}")
     by_station: dict[str, list] = {}
     for p in peaks:
         if p.channel.endswith(DELTA_DIFFERENCES):

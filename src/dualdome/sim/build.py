@@ -36,6 +36,25 @@ def station_defaults() -> dict:
     return station_defaults_file().model_dump()
 
 
+def station_law_and_gain(scenario: Scenario, name: str) -> tuple[str, float]:
+    """Station ``name``'s fourth-gimbal drive law (its registered name) and gain (1/s) in
+    ``scenario``, the data files' defaults where the scenario leaves them unset."""
+    config = scenario.station(name)
+    defaults = station_defaults()
+    law = config.drive_law or defaults["drive_law"]
+    gain = config.drive_gain_per_s if config.drive_gain_per_s is not None else defaults["drive_gain_per_s"]
+    return law, float(gain)
+
+
+def station_drives(scenario: Scenario, name: str) -> list:
+    """The sky-Earth gimbal drives of station ``name`` of ``scenario`` (alpha, phi, theta, psi), from its servo file
+    (:class:`~dualdome.hardware.servo.DriveParams`: slew rate rad/s, stall torque N m, ...)."""
+    from ..data_files import read_servo_file
+    from ..hardware.servo import drives_from_file
+
+    return drives_from_file(read_servo_file(_named(scenario, scenario.station(name).servo_file)))
+
+
 def make_station(name: str, config: StationConfig, scenario: Scenario):
     """The station (sphere) of vehicle ``name``; unset fields from the data files.
 
@@ -52,8 +71,7 @@ def make_station(name: str, config: StationConfig, scenario: Scenario):
     from ..hardware.ses_gimbals import SesGimbalParams
 
     defaults = station_defaults()
-    law = config.drive_law or defaults["drive_law"]
-    gain = config.drive_gain_per_s if config.drive_gain_per_s is not None else defaults["drive_gain_per_s"]
+    law, gain = station_law_and_gain(scenario, name)
     # No alpha0 in the scenario: the station starts alpha at the arg-min of |theta| for the
     # own aircraft's initial attitude (data/station_defaults.toml says so; not a number).
     alpha0 = config.alpha0_deg if config.alpha0_deg is not None else defaults.get("alpha0_deg")
@@ -89,9 +107,11 @@ def _named(scenario: Scenario, name: str | None):
     return None if not name else resolve_path(scenario, name)
 
 
-def build_simulator(scenario: Scenario, *, servos: str | None = None, pipeline: str = "auto") -> Simulator:
+def build_simulator(scenario: Scenario, *, servos: str | None = None, pipeline: str = "auto",
+                    pacer=None) -> Simulator:
     """The simulator of ``scenario``; ``servos`` ("perfect"/"model") overrides every station's;
-    ``pipeline`` as :class:`~dualdome.sim.simulator.Simulator`'s (where the stations run)."""
+    ``pipeline`` as :class:`~dualdome.sim.simulator.Simulator`'s (where the stations run);
+    ``pacer`` (a :class:`~dualdome.sim.realtime.Pacer`, or None) paces it to the wall clock."""
     vehicles = [build_vehicle(scenario, n) for n in scenario.vehicle_names]
     stations = []
     for n in scenario.station_names:
@@ -101,4 +121,5 @@ def build_simulator(scenario: Scenario, *, servos: str | None = None, pipeline: 
         stations.append(make_station(n, cfg, scenario))
     return Simulator(vehicles, stations, frame_rate_hz=scenario.frame_rate_hz,
                      duration_s=scenario.duration_s, on_ground_impact=scenario.on_ground_impact,
-                     targets={n: scenario.station_target(n) for n in scenario.station_names}, pipeline=pipeline)
+                     targets={n: scenario.station_target(n) for n in scenario.station_names}, pipeline=pipeline,
+                     pacer=pacer)

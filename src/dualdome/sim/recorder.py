@@ -346,6 +346,19 @@ class Recorder:
         if self._n_buffered == self.rows_per_flush:
             self.flush()
 
+    def last_row(self):
+        """The row of the frame committed last (the :meth:`next_row` tuple; None before the first).
+
+        The recorder's own buffers: valid until the next :meth:`commit` or :meth:`append` (the
+        console copies it at once)."""
+        if self.n_written == 0 and self._n_buffered == 0:
+            return None
+        return self._rows[(self._n_buffered - 1) % self.rows_per_flush]
+
+    def layout(self) -> dict:
+        """Where each channel lives in a row: path -> (kind, start, stop, shape, dtype string)."""
+        return {path: (p.kind, p.start, p.stop, tuple(p.shape), p.dtype.str) for path, p in self._places.items()}
+
     def append(self, t: float, values: dict) -> None:
         """Buffer one frame: time ``t`` (s) and a value for every channel path.
 

@@ -103,8 +103,12 @@ class RowPlan:
     """
 
     def __init__(self, recorder, vehicle_names, stations):
+        from .realtime import TIMING_CHANNELS
+
         self.recorder = recorder
         paths = {c.path for c in recorder.channels}
+        # A paced run's timing columns (lateness, compute, overruns), in TIMING_CHANNELS' order.
+        self.timing = [recorder.columns(c.path)[1].start for c in TIMING_CHANNELS if c.path in paths]
         self.vehicles = [_VehicleGather(recorder, name, paths) for name in vehicle_names]
         self.stations = []
         for s in stations:
@@ -113,9 +117,10 @@ class RowPlan:
             else:
                 self.stations.append(_DictGather(recorder, s))
 
-    def write(self, t: float, states, phases, station_outputs) -> None:
+    def write(self, t: float, states, phases, station_outputs, timing=None) -> None:
         """Record one frame at time ``t`` (s): the vehicles' ``states`` and ``phases`` (in the
-        loop's order), and ``station_outputs``, each station's (its ``step_words`` tuple, or its dict)."""
+        loop's order), ``station_outputs``, each station's (its ``step_words`` tuple, or its dict),
+        and a paced run's ``timing`` (lateness s, compute s, overruns; None for none)."""
         row = self.recorder.next_row()
         f8_row, i1_row, s_row = row[0], row[1], row[2]      # the recorder's fixed kinds, in order
         for gather, state, phase in zip(self.vehicles, states, phases):
@@ -126,4 +131,7 @@ class RowPlan:
             else:
                 for gather, words in zip(gathers, out):
                     gather.fill(words, f8_row, i1_row)
+        if timing is not None:
+            for column, value in zip(self.timing, timing):
+                f8_row[column] = value
         self.recorder.commit(t)

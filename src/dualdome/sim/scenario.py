@@ -626,6 +626,23 @@ def with_overrides(scenario: Scenario, options: dict[str, tuple[str, object]]) -
     return new
 
 
+def with_station_settings(scenario: Scenario, station: str, settings: dict, said: str) -> Scenario:
+    """A copy of ``scenario`` with fields of station ``station``'s table replaced (``settings``:
+    field -> value, e.g. ``{"drive_law": "eq3"}``), validated like the file's own; ``said`` (who
+    changed them: "the console") goes into the comment line added to the source TOML kept for the log."""
+    if station not in scenario.station_names:
+        raise DualdomeInputError(f"station: no station {station!r} in the scenario "
+                                 f"(stations: {', '.join(scenario.station_names) or 'none'})")
+    data = scenario.model_dump(exclude_unset=True)
+    # A station the file leaves out gets its table now (the defaults it would have had, plus these).
+    data.setdefault("stations", {}).setdefault(station, {}).update(settings)
+    new = _validate(data, {field: f"stations.{station}.{field}" for field in settings})
+    text = " ".join(f"{k} = {v!r}" for k, v in settings.items())
+    new._source_toml = source_toml(scenario) + f"\n# stations.{station} set by {said}: {text}\n"
+    new._base_dir = scenario._base_dir
+    return new
+
+
 def load_scenario(path: str | Path | None = None) -> Scenario:
     """Read and validate the scenario file at ``path`` (str or Path); ``None`` loads the embedded default."""
     if path is None:

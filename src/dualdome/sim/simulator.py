@@ -48,7 +48,13 @@ loop reads the stop request once per frame (one attribute read) and the handler 
 raise inside the loop.
 The loop does no I/O of its own: the recorder buffers in memory and writes once per
 flush interval, and the progress callback is called once per simulated second.
-Real-time pacing is a separate concern and lives outside this loop.
+Real-time pacing (``pacer``, a :class:`~dualdome.sim.realtime.Pacer`) is the pacer's: the loop
+calls ``pacer.begin(k)`` before frame k (it waits for the frame's release time, holds the loop
+while paused, raises :class:`~dualdome.sim.realtime.OperatorStop` for the operator's stop),
+``pacer.end(k)`` once the stations are done (the frame's lateness, compute time and overruns go
+into its row, channels ``realtime/*``) and ``pacer.on_frame(k, recorder, events)`` after the row
+is written (the console's live view: :meth:`Recorder.last_row`, the frame's new events). A paced run keeps the stations in the loop's process (``pipeline``
+"serial"): the console shows each frame as it is done, not 256 frames later.
 
 The interfaces are small on purpose: anything with these methods can be flown.
 
@@ -83,6 +89,7 @@ from ..units import FOOT, POUND_MASS
 from ..vehicle.state import VehicleState
 from .channels import vehicle_channels, vehicle_values
 from .events import FUEL_STARVATION, GROUND_IMPACT, Event
+from .realtime import TIMING_CHANNELS
 from .recorder import Channel, Recorder
 from .rows import RowPlan
 
@@ -237,15 +244,21 @@ class Simulator:
         ``_LAG_FRAMES`` frames behind the vehicles (a second core; the log is bit-identical;
         POSIX), ``"serial"`` in the loop's thread, ``"auto"`` (default) the child where the
         run allows it (:class:`~dualdome.sim.station.DomeStation` stations, a
-        :class:`Recorder` or none) and two or more CPUs are there.
+        :class:`Recorder` or none) and two or more CPUs are there; a paced run is serial.
+    pacer : Pacer, optional
+        Paces the loop to the wall clock (:mod:`dualdome.sim.realtime`); None: as fast as it goes.
     """
 
     def __init__(self, vehicles: Sequence[Vehicle], stations: Sequence[Station], *,
                  frame_rate_hz: float, duration_s: float, on_ground_impact: str = "stop",
-                 targets: dict[str, str] | None = None, pipeline: str = "auto"):
+                 targets: dict[str, str] | None = None, pipeline: str = "auto", pacer=None):
         if pipeline not in PIPELINES:
             raise DualdomeInputError(f"pipeline: must be one of {', '.join(PIPELINES)}, got {pipeline!r}")
-        self.pipeline = pipeline
+        if pacer is not None and pipeline == "process":
+            raise DualdomeInputError("pipeline: a paced (real-time) run keeps its stations in the loop's "
+                                     "process: \"process\" cannot be paced")
+        self.pipeline = "serial" if pacer is not None else pipeline
+        self.pacer = pacer
         if on_ground_impact not in ("stop", "continue"):
             raise DualdomeInputError(f"on_ground_impact: must be \"stop\" or \"continue\", got {on_ground_impact!r}")
         self.on_ground_impact = on_ground_impact
@@ -293,12 +306,15 @@ class Simulator:
         return {s.name: self.station_target(s.name) for s in self.stations}
 
     def channels(self) -> list[Channel]:
-        """Every channel one frame records: every vehicle's, then every station's."""
+        """Every channel one frame records: every vehicle's, every station's, then (a paced run)
+        the frame's timing, ``realtime/*``."""
         out: list[Channel] = []
         for v in self.vehicles:
             out.extend(vehicle_channels(v.name, fuel=getattr(v, "has_fuel", False)))
         for s in self.stations:
             out.extend(s.channels())
+        if self.pacer is not None:
+            out.extend(TIMING_CHANNELS)
         return out
 
     def start(self) -> None:
@@ -350,6 +366,8 @@ class Simulator:
         wall0 = time.perf_counter()     # the loop only: trims are done in start()
         states, values = self._initial
         self._initial = None
+        if self.pacer is not None:       # frame 0 is the initial condition: not paced, no timing
+            values.update({c.path: 0.0 for c in TIMING_CHANNELS})
         self._record(recorder, 0.0, states, values)
         frames_per_report = max(1, int(round(self.frame_rate_hz)))
         self._reported: set = set()    # (vehicle, kind) already reported
@@ -357,8 +375,11 @@ class Simulator:
         stopped_by = None
         k_last = self.n_steps
         stage = self._station_stage(recorder, names)
+        pacer = self.pacer
         try:
             for k in range(1, self.n_steps + 1):
+                if pacer is not None:
+                    pacer.begin(k)             # waits for the frame's release; OperatorStop when asked
                 if stop.signum is not None:
                     stage.finish()             # every frame before this one is recorded
                     raise interrupt.Interrupted(stop.signum, t=(k - 1) * dt)
@@ -384,7 +405,13 @@ class Simulator:
                                     flying[i] = _Wreck(names[i], state)
                                     steppers[i] = (flying[i], -1)
                     events.extend(new_events)
+                if pacer is not None:
+                    late = pacer.take_events()   # overruns and slips of the frames before
+                    new_events.extend(late)
+                    events.extend(late)
                 stage.submit(k, states, [v.phase or "" for v in flying], new_events)
+                if pacer is not None and pacer.on_frame is not None:
+                    pacer.on_frame(k, recorder, new_events)
                 if progress is not None and k % frames_per_report == 0:
                     progress(k, self.n_steps)
                 if stopped_by is not None:
@@ -408,7 +435,7 @@ class Simulator:
 
     def _station_stage(self, recorder, names):
         """The stations and the recorder: in the loop's thread, or a frame behind it in a worker."""
-        serial = _StationStage(self._pairs, self.dt, recorder, names)
+        serial = _StationStage(self._pairs, self.dt, recorder, names, self.pacer)
         if not self._pipelined(serial):
             return serial
         return _ProcessStage(serial, names)
@@ -470,8 +497,9 @@ class _StationStage:
     that frame is recorded.
     """
 
-    def __init__(self, pairs, dt: float, recorder, names):
+    def __init__(self, pairs, dt: float, recorder, names, pacer=None):
         self.pairs, self.dt, self.recorder, self.names = pairs, dt, recorder, names
+        self.pacer = pacer
         fast = recorder is not None and hasattr(recorder, "next_row")
         # The dict of values only where it is recorded by path: with no recorder nothing reads it.
         words = fast or recorder is None
@@ -487,17 +515,21 @@ class _StationStage:
                        for step, (_, own, target) in zip(self.stepper, self.pairs)]
         except NonFiniteError as exc:
             raise _StationFailed(k, exc) from None
+        timing = self.pacer.end(k) if self.pacer is not None else None
         recorder = self.recorder
         if recorder is None:
             return
         for event in events:
             recorder.add_event(event)
         if self.plan is not None:
-            self.plan.write(k * dt, states, phases, outputs)
+            self.plan.write(k * dt, states, phases, outputs, timing)
             return
         values = self.values
         for out in outputs:
             values.update(out)
+        if timing is not None:
+            for channel, value in zip(TIMING_CHANNELS, timing):
+                values[channel.path] = value
         for name, state, phase in zip(self.names, states, phases):
             vehicle_values(name, state, phase, values)
         recorder.append(k * dt, values)
