@@ -16,7 +16,7 @@
   const FT_PER_M = 1 / 0.3048;
   const LB_PER_KG = 1 / 0.45359237;
   // The 40-ft sphere: 20 ft = 240 in radius, so an arc of 1 deg is 240 * pi / 180 = 4.19 in on the screen
-  // (outputs/report.py INCH_PER_DEG). The layout's run.inch_per_deg wins where the facility sends it.
+  // (outputs/report.py INCH_PER_DEG). The layout's inch_per_deg wins where the facility sends it.
   const INCH_PER_DEG_SPHERE = 240 * Math.PI / 180;
   const CHART_SPAN_S = 20;            // the strip chart's window
   const CHART_REDRAW_MS = 200;        // 5 Hz: a chart redraw costs more than a frame's text
@@ -119,8 +119,9 @@
   }
 
   function inchPerDeg() {
-    const r = S.layout && S.layout.run;
-    return (r && isNum(r.inch_per_deg)) ? r.inch_per_deg : INCH_PER_DEG_SPHERE;
+    const l = S.layout;
+    if (l && isNum(l.inch_per_deg)) return l.inch_per_deg;
+    return (l && l.run && isNum(l.run.inch_per_deg)) ? l.run.inch_per_deg : INCH_PER_DEG_SPHERE;
   }
 
   // ---------------------------------------------------------------- websocket
@@ -201,6 +202,7 @@
       case 'systest': onSystest(msg); break;
       case 'holders': S.holders = msg.holders || {}; updateHolders(); break;
       case 'error': onError(msg); break;
+      case 'configured': onConfigured(msg); break;
       default: break;
     }
   }
@@ -269,6 +271,17 @@
     S.dirty = true;
   }
 
+  /** The facility's answer to configure / speed: what the next start will use. */
+  function onConfigured(msg) {
+    if (isNum(msg.speed)) setText($('speed-note'), 'next start at ×' + msg.speed);
+    if (msg.station && S.view && S.view.stations[msg.station]) {
+      const st = msg.settings || {};
+      const gain = isNum(st.drive_gain_per_s) ? st.drive_gain_per_s : st.gain_rad_s;
+      setText(S.view.stations[msg.station].gimbal.pending, 'next start: ' + (st.drive_law || '') +
+              (isNum(gain) ? ', ' + gain + ' rad/s' : ''));
+    }
+  }
+
   function onError(msg) {
     addEvent({ t_s: null, source: 'server', kind: 'error', message: String(msg.error || 'error') });
     for (const st of Object.keys(S.systest)) {
@@ -296,7 +309,8 @@
   function eventClass(kind) {
     const k = String(kind || '').toLowerCase();
     if (k.includes('error') || k.includes('impact') || k.includes('fail')) return 'bad';
-    if (k.includes('overrun') || k.includes('table') || k.includes('exceed') || k.includes('fuel')) return 'warn';
+    if (k.includes('overrun') || k.includes('slip') || k.includes('table') || k.includes('exceed') || k.includes('limit') ||
+        k.includes('fuel')) return 'warn';
     if (k.includes('run')) return 'run';
     return '';
   }
@@ -430,9 +444,15 @@
       r.row = el('tr', { class: 'servo' + (d.actual ? '' : ' notmodelled'), 'data-servo': d.name,
                          'data-testid': 'servo-' + view.name + '-' + d.name },
         el('td', { class: 'name' }, d.name, el('span', { class: 'group', text: d.group || '' })),
-        el('td', { class: 'meter' }, el('div', { class: 'track' }, r.zero, r.cmdMark, r.actMark), r.range),
+        el('td', { class: 'meter' }, el('div', { class: 'track' }, r.zero, r.cmdMark, r.actMark), r.range, r.rateBar || null),
         r.cmd, r.act, r.err, el('td', { class: 'unitcol', text: unit }), el('td', { class: 'flags' }, r.lim, r.sat));
-      if (!d.actual) setText(r.act, 'not modelled');
+      if (!d.actual) { setText(r.act, 'not modelled'); r.act.title = d.note || 'not modelled: commanded = actual'; }
+      if (d.rate) {
+        // Rate against the drive's slew rate: the sky-Earth drives' real limits are torque and slew.
+        r.rateFill = el('div', { class: 'fill' });
+        r.rateBar = el('div', { class: 'ratebar', title: 'rate / slew rate' + (isNum(d.rate_limit) ? ' (' +
+          fmt(d.rate_limit * DEG_PER_RAD, 0) + ' deg/s)' : '') }, r.rateFill);
+      }
       body.append(r.row);
       view.servos.push(r);
     }
@@ -720,7 +740,8 @@
     for (const st of S.layout.stations) {
       const v = S.view.stations[st.name];
       if (!v) continue;
-      setText(v.heads.title, ' — ' + st.drive_law + (isNum(st.gain_rad_s) ? ', gain ' + st.gain_rad_s + ' rad/s' : ''));
+      setText(v.heads.title, ' — ' + st.drive_law + (isNum(st.gain_rad_s) ? ', gain ' + st.gain_rad_s + ' rad/s' : '') +
+                             (st.servos ? ', servos ' + st.servos : ''));
       setText(v.gimbal.law, st.drive_law || '—');
       setText(v.gimbal.gain, isNum(st.gain_rad_s) ? String(st.gain_rad_s) : '—');
       setText(v.gimbal.pending, '');
@@ -746,6 +767,7 @@
     setText($('overruns'), isNum(tm.overruns) ? String(tm.overruns) : '—');
     $('overruns').classList.toggle('alarm', isNum(tm.overruns) && tm.overruns > 0);
     setText($('rtf'), fmt(tm.real_time_factor, 3));
+    setText($('slips'), isNum(tm.slips) ? String(tm.slips) : '—');
     if (!S.view) return;
     for (const v of Object.values(S.view.vehicles)) renderVehicle(v);
     for (const v of Object.values(S.view.stations)) renderStation(v);
@@ -795,12 +817,14 @@
     const n = v.name;
     const d = S.frame.values[n + '/display/delta_components'];
     const ipd = inchPerDeg();
+    // Peaks since the run started: the facility's (every frame), else the frames this page saw.
     const peaks = S.peaksDeg[n] || (S.peaksDeg[n] = { dX: 0, dY: 0, dZ: 0 });
+    const fp = S.frame.delta_peaks_deg && S.frame.delta_peaks_deg[n];
     ['dX', 'dY', 'dZ'].forEach((c, i) => {
       const cells = v.delta[c];
       if (!Array.isArray(d) || !isNum(d[i])) return;
       const deg = d[i] * DEG_PER_RAD;
-      peaks[c] = Math.max(peaks[c], Math.abs(deg));
+      peaks[c] = fp && isNum(fp[c]) ? fp[c] : Math.max(peaks[c], Math.abs(deg));
       setText(cells[0], fmt(deg, 3));
       setText(cells[1], fmt(deg * ipd, 2));
       setText(cells[2], fmt(peaks[c], 3));
@@ -852,7 +876,14 @@
     const sat = isNum(flag) && flag !== 0;
     r.lim.classList.toggle('on', !!atLimit);
     r.sat.classList.toggle('on', sat);
-    r.sat.title = sat ? flagText(d, flag) : 'saturated';
+    r.sat.title = sat ? flagText(d, flag) : (d.flag_meaning ? 'flag: ' + d.flag_meaning : 'saturated');
+    if (r.rateBar) {
+      const rate = pick(d.rate);
+      const frac = isNum(rate) && isNum(d.rate_limit) && d.rate_limit > 0 ? Math.abs(rate) / d.rate_limit : NaN;
+      r.rateFill.style.width = (isNum(frac) ? 100 * Math.min(1, frac) : 0) + '%';
+      r.rateFill.classList.toggle('high', frac > 0.9);
+      setText(r.range, r.range.textContent.split(' · ')[0] + (isNum(rate) ? ' · ' + fmt(rate * DEG_PER_RAD, 1) + ' deg/s' : ''));
+    }
     r.row.classList.toggle('alarm', !!atLimit || sat);
   }
 
