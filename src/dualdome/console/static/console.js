@@ -682,10 +682,13 @@
       const arr = S.frame.values[name + '/display/delta_components'];
       if (!isNum(t) || !Array.isArray(arr)) continue;
       const [ts, x, y, z] = c.data;
+      // B - V0 of unit vectors: rad to first order, shown in deg. A value the frame does not have
+      // (null: NaN in the log, no target image) is a gap, never a zero.
+      const deg = (u) => (isNum(u) ? u * DEG_PER_RAD : null);
       ts.push(t);
-      x.push(arr[0] * DEG_PER_RAD);   // B - V0 of unit vectors: rad to first order, shown in deg
-      y.push(arr[1] * DEG_PER_RAD);
-      z.push(arr[2] * DEG_PER_RAD);
+      x.push(deg(arr[0]));
+      y.push(deg(arr[1]));
+      z.push(deg(arr[2]));
       let cut = 0;
       while (cut < ts.length && ts[cut] < t - CHART_SPAN_S) cut += 1;
       if (cut) for (const a of c.data) a.splice(0, cut);
