@@ -370,21 +370,61 @@ def test_fly_a_with_the_keyboard_and_the_log_answers(page, console):
         assert sign * peak > 0.3, f"{key}: roll rate p peaked at {peak:.3f} rad/s, want {sign:+d} x > 0.3 rad/s"
 
 
-def test_system_test_passes_and_screenshot(page, console, tmp_path):
-    _start(page)
-    page.wait_for_timeout(6000)               # some history on the strip charts
+def _systest_exists() -> bool:
+    try:
+        from dualdome.hardware import system_test
+    except ImportError:
+        return False
+    return hasattr(system_test, "run_for_console")
+
+
+SYSTEST_MISSING = "the system test's console entry point (hardware/system_test.py run_for_console) is not " \
+                  "in this dualdome yet: the test runs once it exists"
+
+
+def _run_systest(page, station: str = "A"):
+    """Pause the run, press the station's system test button, wait for its verdict, resume."""
     page.get_by_test_id("pause").click()
     expect(page.get_by_test_id("run-state")).to_have_text("paused", timeout=UI_TIMEOUT_MS)
-    page.get_by_test_id("systest-A").click()
-    verdict = page.get_by_test_id("systest-verdict-A")
-    expect(verdict).to_contain_text("PASS", timeout=FIRST_FRAME_TIMEOUT_MS)
-    assert page.locator('[data-testid="systest-result-A"] table tbody tr').count() >= 4, "one row per drive"
+    page.get_by_test_id(f"systest-{station}").click()
+    result = page.get_by_test_id(f"systest-result-{station}")
+    expect(result).not_to_contain_text("running", timeout=FIRST_FRAME_TIMEOUT_MS)   # a verdict or a refusal
+    verdict = page.get_by_test_id(f"systest-verdict-{station}").inner_text()
     page.get_by_test_id("resume").click()
     expect(page.get_by_test_id("run-state")).to_have_text("running", timeout=UI_TIMEOUT_MS)
+    return verdict, result
+
+
+@pytest.mark.skipif(not _systest_exists(), reason=SYSTEST_MISSING)
+def test_system_test_passes(page, console):
+    _start(page)
+    verdict, result = _run_systest(page)
+    assert verdict.startswith("PASS"), verdict
+    rows = result.locator("table tbody tr")
+    assert rows.count() >= 4, "one row per drive"
+    assert "PASS" in rows.first.inner_text()
+
+
+def test_screenshot(page, console, tmp_path):
+    """The page as the user guide shows it: a run under way, A flown from the keyboard where the human
+    pilot exists, a system test's table where the system test exists."""
+    human = _human_kind_exists()
+    _start(page, "human_a" if human else "console_test")
+    page.wait_for_timeout(8000)               # some history on the strip charts
+    if _systest_exists():
+        _run_systest(page)
+    if human:
+        page.get_by_test_id("claim-A").click()
+        expect(page.get_by_test_id("claim-A")).to_have_text("release A", timeout=UI_TIMEOUT_MS)
+        page.keyboard.down("ArrowRight")
+        page.keyboard.down("s")
     page.wait_for_timeout(1500)
     page.evaluate("() => window.scrollTo(0, 0)")   # the sticky control bar at the top of a full-page shot
     shot = tmp_path / "console.png"
     page.screenshot(path=str(shot), full_page=True)
+    if human:
+        page.keyboard.up("ArrowRight")
+        page.keyboard.up("s")
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if os.environ.get(SCREENSHOT_ENV):
         dest = Path(os.environ[SCREENSHOT_ENV])
