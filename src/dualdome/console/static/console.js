@@ -429,7 +429,12 @@
 
   function buildServos(view, servos) {
     const body = el('tbody');
+    let group = null;
     for (const d of servos) {
+      if (d.group && d.group !== group) {
+        group = d.group;
+        body.append(el('tr', { class: 'grouprow' }, el('td', { colspan: '7', text: group })));
+      }
       const [scale, unit] = displayUnit(d.unit);
       const r = { d, scale, unit, auto: 0 };
       r.cmdMark = el('div', { class: 'mark cmd', title: 'commanded' });
@@ -443,7 +448,7 @@
       r.sat = el('span', { class: 'flag', text: 'SAT', title: 'saturated' });
       r.row = el('tr', { class: 'servo' + (d.actual ? '' : ' notmodelled'), 'data-servo': d.name,
                          'data-testid': 'servo-' + view.name + '-' + d.name },
-        el('td', { class: 'name' }, d.name, el('span', { class: 'group', text: d.group || '' })),
+        el('td', { class: 'name', title: (d.group ? d.group + ': ' : '') + d.name }, d.name),
         el('td', { class: 'meter' }, el('div', { class: 'track' }, r.zero, r.cmdMark, r.actMark), r.range, r.rateBar || null),
         r.cmd, r.act, r.err, el('td', { class: 'unitcol', text: unit }), el('td', { class: 'flags' }, r.lim, r.sat));
       if (!d.actual) { setText(r.act, 'not modelled'); r.act.title = d.note || 'not modelled: commanded = actual'; }
@@ -1021,6 +1026,9 @@
       const r = await fetch(withToken('/api/status'), { cache: 'no-store' });
       if (!r.ok) return;
       const s = await r.json();
+      // The server outlives its facility process (a crash there): say so, the frames have stopped.
+      if (s.alive === false && S.connected) setConn('bad', 'facility process ended: restart dualdome console');
+      else if (S.connected) setConn('ok', 'connected');
       setText($('clients'), isNum(s.clients) ? String(s.clients) : '—');
       setText($('rejected'), isNum(s.rejected_messages) ? String(s.rejected_messages) : '—');
     } catch (e) { /* the socket's state says the rest */ }
