@@ -68,6 +68,10 @@ def _scenario_text(*, human_a: bool) -> str:
     """The default scenario, shortened to a minute, no report or Tacview file (a stop is quick); with
     ``human_a`` aircraft A is flown from the console (pilot kind "human")."""
     text = DEFAULT_SCENARIO.read_text()
+    title = ("Console test: A flown from the console (human pilot), B pursues" if human_a
+             else "Console test: the default scenario, 60 s")
+    start = text.index("\ntitle = ")
+    text = text[:start] + f'\ntitle = "{title}"' + text[text.index("\n", start + 1):]
     text = text.replace("duration_s = 150.0", "duration_s = 60.0")
     text = text.replace("report = true", "report = false").replace("tacview = true", "tacview = false")
     if human_a:
@@ -366,7 +370,7 @@ def test_fly_a_with_the_keyboard_and_the_log_answers(page, console):
     for key, (t0, t1, sign) in windows.items():
         during = p[(t >= t0) & (t <= t1 + 0.5)]
         assert during.size, f"no frames logged while {key} was held"
-        peak = sign * during[np.argmax(sign * during)]
+        peak = during[np.argmax(sign * during)]      # the extreme of p in the key's direction
         assert sign * peak > 0.3, f"{key}: roll rate p peaked at {peak:.3f} rad/s, want {sign:+d} x > 0.3 rad/s"
 
 
