@@ -927,14 +927,12 @@
     const res = msg.result || {};
     const passed = systestPassed(res);
     addEvent({ t_s: null, source: msg.station, kind: 'systest',
-               message: 'system test ' + (passed === null ? 'done' : passed ? 'PASS' : 'FAIL') + (msg.path ? ' — ' + msg.path : '') });
+               message: 'system test ' + (passed === null ? 'NOT TESTED' : passed ? 'PASS' : 'FAIL') + (msg.path ? ' — ' + msg.path : '') });
   }
 
+  /** The station's verdict: true PASS, false FAIL, null not tested (no drive modelled). */
   function systestPassed(res) {
-    for (const k of ['passed', 'pass', 'ok']) if (typeof res[k] === 'boolean') return res[k];
-    if (typeof res.result === 'string') return res.result.toUpperCase() === 'PASS';
-    if (typeof res.verdict === 'string') return res.verdict.toUpperCase() === 'PASS';
-    return null;
+    return typeof res.passed === 'boolean' ? res.passed : null;
   }
 
   function renderSystest(station) {
@@ -948,75 +946,57 @@
     const passed = systestPassed(res);
     const out = [el('p', { class: 'verdict ' + (passed ? 'pass' : passed === false ? 'fail' : ''),
                            'data-testid': 'systest-verdict-' + station,
-                           text: (passed === null ? 'done' : passed ? 'PASS' : 'FAIL') + (s.path ? ' — saved ' + s.path : '') })];
+                           text: (passed === null ? 'NOT TESTED' : passed ? 'PASS' : 'FAIL') +
+                                 (isNum(res.seconds) ? ' in ' + res.seconds.toFixed(2) + ' s' : '') +
+                                 (s.path ? ' — saved ' + s.path : '') })];
     out.push(systestTable(res));
     card.replaceChildren(...out);
   }
 
-  /** One row per drive: rise, overshoot, gain/phase at each sweep frequency, verdict — measured with the
-   *  design's value beside it. Field names follow hardware/system_test.py's JSON; unknown ones are skipped. */
+  /** One row per drive, as `dualdome systest` prints it (hardware/system_test.py format_table): rise time
+   *  and overshoot of the linear step, gain (dB) / phase (deg) at each sweep frequency, measured with the
+   *  design's value in brackets, and the drive's verdict (every check: coupled and large step too). */
   function systestTable(res) {
-    const drives = normaliseDrives(res);
+    const drives = Array.isArray(res.drives) ? res.drives.filter((d) => d && typeof d === 'object') : [];
     if (!drives.length) return el('pre', { class: 'raw', text: JSON.stringify(res, null, 1).slice(0, 4000) });
-    const freqs = [];
-    for (const d of drives) for (const p of sweepPoints(d)) if (!freqs.includes(p.f)) freqs.push(p.f);
-    freqs.sort((a, b) => a - b);
+    const freqs = (res.config && Array.isArray(res.config.freqs_hz)) ? res.config.freqs_hz : [];
     const head = ['drive', 'rise ms', 'overshoot %'].concat(freqs.map((f) => f + ' Hz dB / deg'), ['']);
+    const ncol = head.length;
     const rows = drives.map((d) => {
-      const st = d.step || d;
-      const rise = num(st, ['rise_time_s', 'rise_s', 'rise']);
-      const riseD = num(st, ['rise_time_design_s', 'rise_design_s']) ?? num(d.design || {}, ['rise_time_s', 'rise_s']);
-      const os = num(st, ['overshoot_pct', 'overshoot_percent', 'overshoot']);
-      const osD = num(st, ['overshoot_design_pct']) ?? num(d.design || {}, ['overshoot_pct', 'overshoot_percent']);
-      const pts = sweepPoints(d);
-      const cells = freqs.map((f) => {
-        const p = pts.find((x) => x.f === f);
-        return el('td', { class: 'num', title: p && isNum(p.gd) ? 'design ' + fmt(p.gd, 2) + ' dB / ' + fmt(p.pd, 1) + ' deg' : '' },
-                  p ? fmt(p.g, 2) + ' / ' + fmt(p.p, 1) : '—');
+      const name = String(d.drive || d.name || '?');
+      if (d.status !== 'tested') {
+        return el('tr', { class: 'notmodelled' }, el('td', { text: name }),
+                  el('td', { colspan: String(ncol - 1), class: 'note', text: d.note || String(d.status || '') }));
+      }
+      const s = d.single_axis || {};
+      const step = s.step || {};
+      const dstep = s.design_step || {};
+      const sw = s.sweep || {};
+      const dsw = s.design_sweep || {};
+      const both = (x, y, scale, digits) => (isNum(x) ? fmt(x * scale, digits) : '—') +
+                                            (isNum(y) ? ' (' + fmt(y * scale, digits) + ')' : '');
+      const cells = freqs.map((f, i) => {
+        const g = sw.gain_db && sw.gain_db[i];
+        const ph = sw.phase_deg && sw.phase_deg[i];
+        const gd = dsw.gain_db && dsw.gain_db[i];
+        const pd = dsw.phase_deg && dsw.phase_deg[i];
+        return el('td', { class: 'num', title: 'design ' + fmt(gd, 2) + ' dB / ' + fmt(pd, 1) + ' deg' },
+                  fmt(g, 2) + ' / ' + fmt(ph, 1));
       });
-      const ok = driveOk(d);
-      return el('tr', { class: ok === false ? 'fail' : '' },
-        el('td', { text: d.name }),
-        el('td', { class: 'num', title: isNum(riseD) ? 'design ' + fmt(riseD * 1000, 1) + ' ms' : '' },
-           isNum(rise) ? fmt(rise * 1000, 1) + (isNum(riseD) ? ' (' + fmt(riseD * 1000, 1) + ')' : '') : '—'),
-        el('td', { class: 'num' }, isNum(os) ? fmt(os, 1) + (isNum(osD) ? ' (' + fmt(osD, 1) + ')' : '') : '—'),
+      const failed = (Array.isArray(d.checks) ? d.checks : []).filter((c) => c && c.passed === false)
+        .map((c) => c.metric + ' (' + c.test + ')');
+      const ok = d.passed === true ? true : d.passed === false ? false : null;
+      return el('tr', { class: ok === false ? 'fail' : '', title: d.model || '' },
+        el('td', { text: name }),
+        el('td', { class: 'num' }, both(step.rise_time_s, dstep.rise_time_s, 1000, 1)),
+        el('td', { class: 'num' }, both(step.overshoot_pct, dstep.overshoot_pct, 1, 1)),
         ...cells,
-        el('td', { class: 'verdict ' + (ok ? 'pass' : ok === false ? 'fail' : ''),
-                   text: d.note ? d.note : ok === null ? '' : ok ? 'PASS' : 'FAIL' }));
+        el('td', { class: 'verdict ' + (ok ? 'pass' : ok === false ? 'fail' : ''), title: failed.join(', '),
+                   text: ok === null ? '' : ok ? 'PASS' : 'FAIL' + (failed.length ? ': ' + failed.slice(0, 2).join(', ') +
+                                                                   (failed.length > 2 ? ' …' : '') : '') }));
     });
     return el('table', { class: 'systable' }, el('thead', {}, el('tr', {}, ...head.map((h) => el('th', { text: h })))),
               el('tbody', {}, ...rows));
-  }
-
-  function num(obj, keys) {
-    for (const k of keys) if (obj && isNum(obj[k])) return obj[k];
-    return undefined;
-  }
-
-  function normaliseDrives(res) {
-    let drives = res.drives;
-    if (!drives) return [];
-    if (!Array.isArray(drives)) drives = Object.entries(drives).map(([k, v]) => Object.assign({ name: k }, v));
-    return drives.filter((d) => d && typeof d === 'object')
-      .map((d) => Object.assign({}, d, { name: d.name || d.drive || '?',
-                                         note: typeof d.note === 'string' ? d.note : (d.modelled === false ? 'not modelled' : '') }));
-  }
-
-  function sweepPoints(d) {
-    let sw = d.sweep || d.sine_sweep || d.frequency_response || [];
-    if (!Array.isArray(sw)) sw = Object.entries(sw).map(([k, v]) => Object.assign({ f_hz: parseFloat(k) }, v));
-    return sw.map((p) => ({ f: num(p, ['f_hz', 'frequency_hz', 'freq_hz']),
-                            g: num(p, ['gain_db', 'amplitude_db', 'amplitude_ratio_db']),
-                            p: num(p, ['phase_deg']),
-                            gd: num(p, ['gain_design_db', 'design_gain_db', 'amplitude_design_db']),
-                            pd: num(p, ['phase_design_deg', 'design_phase_deg']) }))
-      .filter((p) => isNum(p.f));
-  }
-
-  function driveOk(d) {
-    for (const k of ['passed', 'pass', 'ok']) if (typeof d[k] === 'boolean') return d[k];
-    if (typeof d.verdict === 'string') return d.verdict.toUpperCase() === 'PASS';
-    return null;
   }
 
   // ---------------------------------------------------------------- status poll (clients, refused messages)
