@@ -85,10 +85,14 @@ def realtime_scheduling(priority: int = REALTIME_PRIORITY):
     Allowed for root or with CAP_SYS_NICE / an rtprio limit; elsewhere (or on another OS) the
     loop runs as it is. The loop is safe at that priority: it sleeps most of each period and spins
     at most :data:`SPIN_S` per frame. The former policy is restored on exit (the report that
-    follows a run must not run ahead of every other process). Yields the policy in force, by name.
+    follows a run must not run ahead of every other process). The environment variable
+    ``DUALDOME_NO_FIFO`` (any value) keeps the default scheduler. Yields the policy in force, by name.
     """
     if not hasattr(os, "sched_setscheduler"):
         yield "default (no real-time scheduling on this OS)"
+        return
+    if os.environ.get("DUALDOME_NO_FIFO"):          # the operator's (or a benchmark's) choice
+        yield "SCHED_OTHER (DUALDOME_NO_FIFO set)"
         return
     before = os.sched_getscheduler(0), os.sched_getparam(0)
     try:
