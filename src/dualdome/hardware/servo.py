@@ -573,12 +573,12 @@ def closed_loop_transfer_function(drive: DriveParams, gains: ServoGains, inertia
     return num, den
 
 
-def response_metrics(num, den, t_end: float = 1.0, n: int = 20001):
+def response_metrics(num, den, t_end: float = 1.0, n: int = 20001, freqs_hz=(1.0, 2.0, 3.0, 4.0)):
     """Step and frequency-response figures of a linear transfer function ``num/den``.
 
     Returns a dict: ``rise_time`` (10-90 %, s), ``overshoot`` (fraction), ``settling_time``
-    (2 %, s), ``phase_deg`` at 1, 2, 3, 4 Hz, ``gain`` at those frequencies, and
-    ``equivalent_delay`` (s): the least-squares slope of -phase(omega) over 0-4 Hz.
+    (2 %, s), ``phase_deg`` at ``freqs_hz`` (by default 1, 2, 3, 4 Hz), ``gain`` at those
+    frequencies, and ``equivalent_delay`` (s): the least-squares slope of -phase(omega) over 0-4 Hz.
 
     Parameters
     ----------
@@ -588,6 +588,8 @@ def response_metrics(num, den, t_end: float = 1.0, n: int = 20001):
         Length of the step response, s.
     n : int
         The number of samples of the step response.
+    freqs_hz : sequence of float
+        The frequencies of ``gain`` and ``phase_deg``, Hz.
     """
     from scipy import signal
 
@@ -600,7 +602,7 @@ def response_metrics(num, den, t_end: float = 1.0, n: int = 20001):
     t90 = t[np.argmax(y >= 0.9)]
     outside = np.nonzero(np.abs(y - 1.0) > 0.02)[0]
     settling = t[outside[-1] + 1] if outside.size and outside[-1] + 1 < n else 0.0
-    freqs_hz = np.array([1.0, 2.0, 3.0, 4.0])
+    freqs_hz = np.asarray(freqs_hz, dtype=float).reshape(-1)
     w = 2 * np.pi * freqs_hz
     _, h = signal.freqresp(system, w)
     w_fit = np.linspace(1e-3, 2 * np.pi * 4.0, 400)
