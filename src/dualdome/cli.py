@@ -277,6 +277,44 @@ def _export_command(args) -> int:
     return 0
 
 
+def _add_systest(sub) -> None:
+    """Add ``systest``: the console's system test of every drive of a station's hardware twin."""
+    p = sub.add_parser(
+        "systest", help="system test: a step and a 1-4 Hz sine sweep of every drive of each station's twin",
+        description="Run the console's system test on the hardware twin of each station of a scenario: per "
+                    "drive a linear step, a large step and a 1-4 Hz sine sweep, judged against the design's "
+                    "transfer functions; print a table and write the result as JSON. Exit status 0: every "
+                    "tested drive passed; 1: a check failed; 2: bad input.")
+    p.add_argument("scenario", nargs="?", type=Path, default=None, metavar="SCENARIO.toml",
+                   help="scenario file (default: the embedded default scenario)")
+    p.add_argument("--station", default=None, metavar="NAME", help="test this station only (default: every one)")
+    p.add_argument("--out", type=Path, default=Path("dualdome-systest.json"), metavar="FILE",
+                   help="the JSON result (default ./dualdome-systest.json; replaced whole)")
+    p.set_defaults(func=_systest_command)
+
+
+def _systest_command(args) -> int:
+    from .hardware.system_test import TwinConfig, save_results, system_test
+    from .sim.build import make_station
+    from .sim.scenario import load_scenario
+
+    folder = args.out.parent if str(args.out.parent) else Path(".")
+    if args.out.is_dir() or not folder.is_dir():
+        raise DualdomeInputError(f"out: {str(args.out)!r} must be a file in an existing folder")
+    scenario = load_scenario(args.scenario)
+    names = list(scenario.station_names)
+    if args.station is not None and args.station not in names:
+        raise DualdomeInputError(f"station: must be one of {', '.join(map(repr, names))}, got {args.station!r}")
+    results = []
+    for name in [args.station] if args.station is not None else names:
+        station = make_station(name, scenario.station(name), scenario)
+        results.append(system_test(TwinConfig.from_station(station), station=name))
+        print(results[-1].table(), flush=True)
+    save_results(args.out, results)
+    print(f"wrote {args.out}")
+    return 1 if any(r.passed is False for r in results) else 0
+
+
 def _make_folder(path: Path) -> Path:
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -296,6 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_gimbal(sub)
     _add_study(sub)
     _add_run_export(sub)
+    _add_systest(sub)
     return parser
 
 

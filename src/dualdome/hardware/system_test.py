@@ -169,8 +169,8 @@ class TwinConfig:
 
     @classmethod
     def from_station(cls, station) -> "TwinConfig":
-        """The twin of a built station (:class:`dualdome.sim.station.DomeStation`, or anything with its
-        ``ses_params``, ``frame_dt`` (s), ``substeps`` (a count) and ``servo_model``)."""
+        """The twin of ``station``, a built station (:class:`dualdome.sim.station.DomeStation`, or anything
+        with its ``ses_params``, ``frame_dt`` (s), ``substeps`` (a count) and ``servo_model``)."""
         return cls(station.ses_params, float(station.frame_dt), int(station.substeps), station.servo_model.name)
 
     def to_dict(self) -> dict:
@@ -224,7 +224,7 @@ class SystemTestResult:
 
     @classmethod
     def from_dict(cls, data: dict) -> "SystemTestResult":
-        """The result of a dict written by :meth:`to_dict` (raises naming what is missing)."""
+        """The result of ``data``, a dict written by :meth:`to_dict` (raises naming what is missing)."""
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             raise DualdomeInputError(f"systest: not a {FORMAT} record")
         try:
@@ -581,10 +581,20 @@ def sine_command(freq_hz: float, amplitude: float, dt: float):
 
 def fit_sinusoid(t, y, freq_hz: float, amplitude: float) -> tuple[float, float]:
     """``(gain, phase_deg)`` of the least-squares ``a sin(w t) + b cos(w t) + c`` fitted to ``y`` over
-    the last :data:`FIT_CYCLES` whole cycles after :data:`SETTLE_S`, relative to ``amplitude sin(w t)``.
+    the last :data:`FIT_CYCLES` whole cycles after :data:`SETTLE_S`, relative to the command.
 
-    ``t`` in s; ``y`` in the drive's unit; ``freq_hz`` in Hz; ``amplitude`` in ``y``'s unit. The
-    offset ``c`` takes up a friction's bias. Phase in (-180, 180] deg, the gain a ratio.
+    The offset ``c`` takes up a friction's bias. Phase in (-180, 180] deg, the gain a ratio.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times, s.
+    y : array_like
+        The response at ``t``, in the drive's unit (rad or m).
+    freq_hz : float
+        The command's frequency, Hz.
+    amplitude : float
+        The command's amplitude ``A`` of ``A sin(w t)``, in the drive's unit (rad or m).
     """
     t = np.asarray(t, float)
     y = np.asarray(y, float)
