@@ -52,7 +52,8 @@ import math
 import os
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -554,11 +555,18 @@ def _ideal_record(name: str, twin: TwinConfig, design: TwinConfig, freqs) -> dic
 
 
 def _design_step(num, den, freqs) -> dict:
-    return response_metrics(num, den, t_end=STEP_RECORD_S, n=DESIGN_STEP_SAMPLES, freqs_hz=freqs)
+    return _design_figures(tuple(map(float, num)), tuple(map(float, den)), tuple(freqs), DESIGN_STEP_SAMPLES)
 
 
 def _design_sweep(num, den, freqs) -> dict:
-    return response_metrics(num, den, t_end=STEP_RECORD_S, n=DESIGN_SWEEP_SAMPLES, freqs_hz=freqs)
+    return _design_figures(tuple(map(float, num)), tuple(map(float, den)), tuple(freqs), DESIGN_SWEEP_SAMPLES)
+
+
+@lru_cache(maxsize=256)
+def _design_figures(num: tuple, den: tuple, freqs: tuple, n: int) -> dict:
+    """:func:`response_metrics` of ``num/den`` (coefficients in s, rad/s), kept: the design's figures are
+    the same for every station built to it and every rerun from the console (two thirds of a test's time)."""
+    return response_metrics(np.array(num), np.array(den), t_end=STEP_RECORD_S, n=n, freqs_hz=freqs)
 
 
 # ----------------------------------------------------------------------------
