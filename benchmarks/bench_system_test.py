@@ -7,7 +7,8 @@ Run: ``python3 benchmarks/bench_system_test.py [--repeats N]``; prints JSON (sec
 * ``warm_test_s``: the median of ``--repeats`` further tests, with their spread;
 * ``uncached_test_s``: the median of ``--repeats`` tests with the design's figures recomputed each time
   (scipy's lsim of the transfer functions' step responses; a warm test finds them kept), the first
-  test of a design that no station has used yet;
+  test of a design that no station has used yet; beside it, interleaved, the same with the design's
+  step responses at response_metrics' default 20001 samples instead of the 4001 the test uses;
 * ``goal_s``: 3 s a station.
 """
 
@@ -43,17 +44,23 @@ def main() -> None:
         start = time.perf_counter()
         st.system_test(twin, station=name)
         warm.append(time.perf_counter() - start)
-    uncached = []
-    for _ in range(args.repeats):
-        st._design_figures.cache_clear()
-        start = time.perf_counter()
-        st.system_test(twin, station=name)
-        uncached.append(time.perf_counter() - start)
+    uncached, fine = [], []
+    for _ in range(args.repeats):          # interleaved: the machine's load falls on both alike
+        for samples, into in ((4001, uncached), (20001, fine)):
+            st.DESIGN_STEP_SAMPLES = samples
+            st._design_figures.cache_clear()
+            start = time.perf_counter()
+            st.system_test(twin, station=name)
+            into.append(time.perf_counter() - start)
+    st.DESIGN_STEP_SAMPLES = 4001
     print(json.dumps({
         "imports_and_scenario_s": t1 - t0, "build_station_s": t2 - t1, "first_test_s": t3 - t2,
         "first_passed": first.passed, "warm_test_s": statistics.median(warm),
         "warm_test_min_max_s": [min(warm), max(warm)], "uncached_test_s": statistics.median(uncached),
         "uncached_test_min_max_s": [min(uncached), max(uncached)],
+        "uncached_test_20001_samples_s": statistics.median(fine),
+        "uncached_ratio_4001_to_20001": statistics.median(u / f for u, f in zip(uncached, fine)),
+        "warm_to_uncached": statistics.median(warm) / statistics.median(uncached),
         "repeats": args.repeats, "goal_s": 3.0,
     }, indent=1))
 

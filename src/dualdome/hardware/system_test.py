@@ -39,6 +39,8 @@ The test signals update at the twin's hardware step (``frame_dt / substeps``), t
 ramping at its rate command within each step as the twin's commands ramp within a frame: the test
 sees the servo, not the frame rate's reconstruction of a 4 Hz command. Tolerances and their reasons:
 :data:`TOLERANCES`. The result (:class:`SystemTestResult`) is a JSON-able record, saved atomically.
+A test takes 0.3 s to 2 s of one core and holds the GIL throughout (numba kernels, scipy): a real-time
+loop should run it in another process (:class:`TwinConfig` pickles; the result is plain data).
 
 Units: SI (rad, m, s, N m, kg m^2); the figures' units are in their names (``_s``, ``_pct``, ``_db``,
 ``_deg``).
@@ -109,7 +111,7 @@ TOLERANCES = {
     "settling_time_s": ("relative", 0.25, "fraction",
                         "the 2 % time jumps with the friction's 1 % static error and the RK4 step; it flags a "
                         "loop that rings or creeps"),
-    "gain_db": ("absolute", 1.0, "dB", "friction and the coupling's change with angle move it by under 0.3 dB"),
+    "gain_db": ("absolute", 1.0, "dB", "friction moves it by under 0.2 dB on the default drives"),
     "phase_deg": ("absolute", 5.0, "deg", "friction moves it by under 2 deg; 5 deg at 4 Hz is 3.5 ms of delay"),
     "limit_samples": ("absolute", 0.0, "samples",
                       "the linear tests are sized to stay inside every limit: a flag means the drive is weaker "
@@ -715,8 +717,9 @@ def format_table(result: SystemTestResult) -> str:
         over = f"{_num(s['step']['overshoot_pct'], 1)}/{_num(s['design_step']['overshoot_pct'], 1)}"
         cells = "".join(f"{_num(g, 1) + '/' + _num(p, 0):>16}"
                         for g, p in zip(s["sweep"]["gain_db"], s["sweep"]["phase_deg"]))
-        verdict = "PASS" if d["passed"] else "FAIL: " + ", ".join(
-            sorted({f"{c['metric']} ({c['test']})" for c in d["checks"] if not c["passed"]}))
+        failed = [f"{c['metric']} ({c['test']})" for c in d["checks"] if not c["passed"]]
+        more = f" and {len(failed) - 3} more" if len(failed) > 3 else ""
+        verdict = "PASS" if d["passed"] else "FAIL: " + ", ".join(failed[:3]) + more
         lines.append(f"{d['drive']:<17}{rise:>13}{over:>13}{cells}  {verdict}")
     verdict = {True: "PASS", False: "FAIL", None: "NOT TESTED (no drive modelled)"}[result.passed]
     lines.append(f"station {result.station or '?'}: {verdict} ({result.seconds:.2f} s)")
