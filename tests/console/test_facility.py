@@ -167,3 +167,22 @@ def test_commands_refused_with_one_line_and_the_facility_keeps_going(facility):
     f0 = w.frame()
     time.sleep(0.5)
     assert w.frame() > f0                                         # still flying
+
+
+def test_the_system_test_runs_between_runs_and_is_refused_while_one_flies(facility, tmp_path):
+    from dualdome.hardware.system_test import load_results
+
+    w = Watch(facility)
+    facility.send({"command": "systest", "station": "A"})
+    got = w.wait_for(lambda m: m["type"] in ("systest", "error"), timeout=120)
+    assert got["type"] == "systest", got
+    assert got["station"] == "A" and got["result"]["passed"] is True
+    saved = load_results(got["path"])                       # the saved file reads back as the same result
+    assert saved[0].passed is True and saved[0].station == "A"
+    assert {d["drive"] for d in got["result"]["drives"]} >= {"alpha", "phi", "theta", "psi", "lamp_x"}
+    facility.send({"command": "systest", "station": "Q"})
+    assert "station" in w.wait_for(lambda m: m["type"] == "error")["error"]
+    facility.send({"command": "start"})
+    w.wait_for(lambda m: m["type"] == "layout")
+    facility.send({"command": "systest", "station": "A"})
+    assert "pause" in w.wait_for(lambda m: m["type"] == "error")["error"]

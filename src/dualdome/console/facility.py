@@ -428,22 +428,25 @@ class _FacilityLoop:
         self.send({"type": "configured", "speed": self.speed, "note": "applies at the next start or reset"})
 
     def _systest(self, cmd: dict) -> None:
-        try:
-            from ..hardware import system_test
-        except ImportError:
-            self.error("systest: the system test is not available in this version")
-            return
-        scenario = self._scenario_for_check()
+        """The hardware twin's system test of a station's drives (:mod:`dualdome.hardware.system_test`),
+        run here, between runs or while one is paused; the result saved as JSON in out_dir."""
+        from ..hardware.system_test import DRIVES, TwinConfig, system_test
+        from ..sim.build import make_station
+
+        scenario = self._scenario(None)                    # the settings "configure" made apply
         station = cmd.get("station")
         if station not in scenario.station_names:
-            raise DualdomeInputError(f"systest.station: no station {station!r}")
-        runner = getattr(system_test, "run_for_console", None)
-        if runner is None:
-            self.error("systest: the system test has no console entry point in this version")
-            return
+            raise DualdomeInputError(f"systest.station: no station {station!r} (stations: "
+                                     f"{', '.join(scenario.station_names)})")
+        drive = cmd.get("drive")
+        if drive is not None and drive not in DRIVES:
+            raise DualdomeInputError(f"systest.drive: no drive {drive!r} (one of {', '.join(DRIVES)})")
+        twin = TwinConfig.from_station(make_station(station, scenario.station(station), scenario))
+        result = system_test(twin, drives=None if drive is None else [drive], station=station)
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        result, path = runner(scenario, station, cmd.get("drive"), self.out_dir)
-        self.send({"type": "systest", "station": station, "result": result, "path": str(path)})
+        path = result.save(self.out_dir / f"systest-{station}-{time.strftime('%Y%m%d-%H%M%S')}.json")
+        self.send({"type": "systest", "station": station, "result": result.to_dict(), "path": str(path),
+                   "table": result.table()})
 
     # -------------------------------------------------------------- runs
 
