@@ -376,14 +376,14 @@ def test_fly_a_with_the_keyboard_and_the_log_answers(page, console):
 
 def _systest_exists() -> bool:
     try:
-        from dualdome.hardware import system_test
+        from dualdome.hardware.system_test import system_test  # noqa: F401
     except ImportError:
         return False
-    return hasattr(system_test, "run_for_console")
+    return True
 
 
-SYSTEST_MISSING = "the system test's console entry point (hardware/system_test.py run_for_console) is not " \
-                  "in this dualdome yet: the test runs once it exists"
+SYSTEST_MISSING = "the hardware twin's system test (hardware/system_test.py) is not in this dualdome yet: " \
+                  "the test runs once it exists"
 
 
 def _run_systest(page, station: str = "A"):
