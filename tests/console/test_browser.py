@@ -200,13 +200,20 @@ def _select_scenario(page, stem: str):
     page.get_by_test_id("scenario").select_option(match[0])
 
 
+def _run_dir(page) -> str:
+    return page.evaluate("() => { const l = window.dualdomeConsole.state.layout; return l ? l.run.run_dir : ''; }")
+
+
 def _start(page, stem: str = "console_test"):
-    """Start a run of scenario ``stem`` and wait for its frames to flow."""
+    """Start a run of scenario ``stem`` (a run going is stopped first) and wait for the new run's frames."""
+    before = _run_dir(page)
     _select_scenario(page, stem)
     page.get_by_test_id("start").click()
-    expect(page.get_by_test_id("run-state")).to_have_text("running", timeout=FIRST_FRAME_TIMEOUT_MS)
-    page.wait_for_function("() => { const f = window.dualdomeConsole.state.frame; "
-                           "return f && f.running && f.frame > 5; }", timeout=FIRST_FRAME_TIMEOUT_MS)
+    page.wait_for_function("(before) => { const s = window.dualdomeConsole.state; const f = s.frame; "
+                           "return s.layout && s.layout.run.run_dir !== before && f && f.running && f.frame > 5 "
+                           "&& f.values && Object.keys(f.values).length > 0; }",
+                           arg=before, timeout=FIRST_FRAME_TIMEOUT_MS)
+    expect(page.get_by_test_id("run-state")).to_have_text("running", timeout=UI_TIMEOUT_MS)
 
 
 def _frame(page) -> int:
