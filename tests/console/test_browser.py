@@ -22,6 +22,7 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.error
 import urllib.request
 from pathlib import Path
 
@@ -99,10 +100,10 @@ def _get_json(url: str):
 class Console:
     """A ``dualdome console`` subprocess on a loopback port."""
 
-    def __init__(self, folder: Path):
+    def __init__(self, folder: Path, host: str = "127.0.0.1"):
         self.folder = folder
         self.port = _free_port()
-        self.url = f"http://127.0.0.1:{self.port}/"
+        self.url = f"http://127.0.0.1:{self.port}/"     # a bind on any address is reached through loopback
         scenarios = folder / "scenarios"
         scenarios.mkdir()
         (scenarios / "console_test.toml").write_text(_scenario_text(human_a=False))
@@ -112,7 +113,7 @@ class Console:
         self.stdout = (folder / "console.out").open("w")
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "dualdome", "console", str(self.scenario), "--host", "127.0.0.1",
+            [sys.executable, "-m", "dualdome", "console", str(self.scenario), "--host", host,
              "--port", str(self.port), "--out", str(self.out)],
             cwd=folder, stdout=self.stdout, stderr=subprocess.STDOUT, env=env)
 
@@ -127,6 +128,28 @@ class Console:
             except OSError:
                 time.sleep(0.5)
         raise AssertionError(f"dualdome console did not answer in {START_TIMEOUT_S} s:\n{self.output()}")
+
+    def wait_ready_any_status(self):
+        """Wait until the server answers HTTP at all (a 403 for want of the token counts)."""
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise AssertionError(f"dualdome console exited {self.proc.returncode}:\n{self.output()}")
+            try:
+                _get_json(self.url + "api/status")
+                return
+            except urllib.error.HTTPError:
+                return
+            except OSError:
+                time.sleep(0.5)
+        raise AssertionError(f"dualdome console did not answer in {START_TIMEOUT_S} s:\n{self.output()}")
+
+    def printed_token(self) -> str:
+        """The token of the URL the console printed at start (``...?token=T``)."""
+        for line in self.output().splitlines():
+            if "?token=" in line:
+                return line.split("?token=", 1)[1].split()[0].rstrip(";)")
+        raise AssertionError(f"no ?token= in the console's output:\n{self.output()}")
 
     def status(self) -> dict:
         return _get_json(self.url + "api/status")
@@ -323,6 +346,26 @@ def test_reconnects_after_the_socket_drops(page):
     page.evaluate("() => window.dualdomeConsole.state.ws.close()")
     expect(page.get_by_test_id("conn")).to_contain_text("disconnected", timeout=UI_TIMEOUT_MS)
     expect(page.get_by_test_id("conn")).to_have_text("connected", timeout=UI_TIMEOUT_MS)
+
+
+def test_page_with_the_token_on_a_non_loopback_bind(browser, tmp_path):
+    """Bound to every address, the console wants its token: the page opened with the printed URL's
+    ?token= connects; without it the server answers 403. (Only loopback traffic: the test connects
+    through 127.0.0.1.)"""
+    c = Console(tmp_path, host="0.0.0.0")
+    try:
+        c.wait_ready_any_status()
+        token = c.printed_token()
+        pg = browser.new_page()
+        response = pg.goto(c.url)
+        assert response.status == 403, "no token, no page"
+        pg.goto(c.url + "?token=" + token)
+        expect(pg.get_by_test_id("conn")).to_have_text("connected", timeout=UI_TIMEOUT_MS)
+        pg.wait_for_timeout(2500)              # the page's /api/status poll carries the token too
+        expect(pg.locator("#clients")).not_to_have_text("—")
+        pg.close()
+    finally:
+        c.close()
 
 
 def _inputs(page, vehicle=None):
