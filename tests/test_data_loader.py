@@ -21,6 +21,7 @@ READERS = {
     "station_defaults.toml": df.station_defaults_file,
     "buffet.toml": df.buffet_file,
     "gsuit.toml": df.gsuit_file,
+    "control_loading.toml": df.control_loading_file,
     "profiles/index.toml": df.profile_index,
     "aircraft/f16.toml": df.aircraft_file,
     "ses_servos.toml": df.read_servo_file,
@@ -41,6 +42,8 @@ def test_the_models_hold_the_files_numbers():
     assert df.buffet_file().model_dump() == raw
     raw = tomllib.loads((DATA / "gsuit.toml").read_text())
     assert df.gsuit_file().model_dump() == raw
+    raw = tomllib.loads((DATA / "control_loading.toml").read_text())
+    assert df.control_loading_file().model_dump() == raw
     raw = tomllib.loads((DATA / "station_defaults.toml").read_text())
     assert df.station_defaults_file().model_dump() == raw
     raw = tomllib.loads((DATA / "profiles" / "index.toml").read_text())

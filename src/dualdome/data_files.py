@@ -25,6 +25,7 @@ file                                   model, reader                       read 
 ``buffet.toml``                        :class:`BuffetFile`                 interface.cockpit,
                                                                            hardware.buffet_motion
 ``gsuit.toml``                         :class:`GSuitFile`                  interface.cockpit
+``control_loading.toml``               :class:`ControlLoadingFile`         interface.cockpit
 ``profiles/index.toml``                :class:`ProfileIndexFile`           studies.maneuvers
 ``aircraft/f16.toml``                  :class:`AircraftFile`               vehicle.pilots
 =====================================  ==================================  ==========================
@@ -686,6 +687,85 @@ class GSuitFile(DataTable):
     """
 
     schedule: GSuitScheduleTable
+
+
+class ControlTravelTable(DataTable):
+    """Full travel of each cockpit control from neutral.
+
+    Attributes
+    ----------
+    pitch_in, roll_in, yaw_in : float
+        Stick fore and aft, stick left and right, pedals, in.
+    """
+
+    pitch_in: Positive
+    roll_in: Positive
+    yaw_in: Positive
+
+
+class ControlBreakoutTable(DataTable):
+    """Breakout force of each control: what starts it moving from neutral.
+
+    Attributes
+    ----------
+    pitch_lbf, roll_lbf, yaw_lbf : float
+        Stick fore and aft, stick sideways, pedals, lbf (>= 0).
+    """
+
+    pitch_lbf: NonNegative
+    roll_lbf: NonNegative
+    yaw_lbf: NonNegative
+
+
+class ControlGradientTable(DataTable):
+    """Feel schedule: force gradient of each control against dynamic pressure.
+
+    Attributes
+    ----------
+    dynamic_pressure_psf : list of float
+        Dynamic pressures, lbf/ft^2, increasing from >= 0, at least 2.
+    pitch_lbf_per_in, roll_lbf_per_in, yaw_lbf_per_in : list of float
+        Gradient at each dynamic pressure, lbf per inch of travel (>= 0).
+    """
+
+    dynamic_pressure_psf: Annotated[list[NonNegative], Field(min_length=2)]
+    pitch_lbf_per_in: Annotated[list[NonNegative], Field(min_length=2)]
+    roll_lbf_per_in: Annotated[list[NonNegative], Field(min_length=2)]
+    yaw_lbf_per_in: Annotated[list[NonNegative], Field(min_length=2)]
+
+    @model_validator(mode="after")
+    def _schedule(self):
+        n = len(self.dynamic_pressure_psf)
+        for key in ("pitch_lbf_per_in", "roll_lbf_per_in", "yaw_lbf_per_in"):
+            if len(getattr(self, key)) != n:
+                raise ValueError(f"{key}: must have one value per dynamic_pressure_psf ({n}), "
+                                 f"got {len(getattr(self, key))}")
+        if any(b <= a for a, b in zip(self.dynamic_pressure_psf, self.dynamic_pressure_psf[1:])):
+            raise ValueError("dynamic_pressure_psf: must increase")
+        return self
+
+
+class ControlLoadingFile(DataTable):
+    """``control_loading.toml``: the control loader's feel (travel, breakout, gradient schedule).
+
+    Attributes
+    ----------
+    travel : ControlTravelTable
+        Full travel of each control.
+    breakout : ControlBreakoutTable
+        Breakout forces.
+    gradient : ControlGradientTable
+        Force gradients against dynamic pressure.
+    """
+
+    travel: ControlTravelTable
+    breakout: ControlBreakoutTable
+    gradient: ControlGradientTable
+
+
+def control_loading_file() -> ControlLoadingFile:
+    """The packaged ``control_loading.toml``."""
+    return load_packaged(ControlLoadingFile, "control_loading.toml")
 
 
 def buffet_file() -> BuffetFile:

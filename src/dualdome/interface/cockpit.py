@@ -20,11 +20,18 @@ Everything here is interface computing: vehicle state in, commands out (SI; load
   buffet servo's +-1 g and 20 Hz.
 * :class:`GSuitValve` -- suit pressure command from normal load factor, the standard single-stage
   anti-g valve schedule (``data/gsuit.toml``).
+* :class:`ControlLoader` -- the programmable three-axis control loading system (Sec. 2.2): the
+  force the loader must produce on the pitch stick, roll stick and pedals,
+  ``F = breakout sign(x) + gradient(q) x travel`` for the deflection ``x`` (the frame's commands,
+  :attr:`VehicleState.controls <dualdome.vehicle.state.VehicleState.controls>`, fractions of full
+  travel) and a feel schedule against the dynamic pressure ``q = 0.7 p M^2`` (Mach number and the
+  standard-atmosphere static pressure), ``data/control_loading.toml``.
 * :class:`CockpitDrives` -- all of them for one cockpit, one call a frame.
 
 Each formula is written once, in a small njit kernel (:func:`airspeed_indicator_nb`,
 :func:`heading_indicator_nb`, :func:`g_meter_nb`, :func:`attitude_indicator_nb`,
-:func:`buffet_severity_nb`, :func:`buffet_sample_nb`, :func:`gsuit_pressure_nb`): the frame
+:func:`buffet_severity_nb`, :func:`buffet_sample_nb`, :func:`gsuit_pressure_nb`,
+:func:`dynamic_pressure_nb`, :func:`stick_force_nb`): the frame
 kernel :func:`cockpit_frame_nb` (the run's path) calls them all, and each class is a checked
 wrapper over its own. Readable second versions are the tests' oracles
 (tests/oracles/cockpit_oracles.py).
@@ -38,12 +45,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ..data_files import buffet_file, gsuit_file
+from ..data_files import buffet_file, control_loading_file, gsuit_file
 from ..errors import DualdomeInputError, require_positive
 from ..frames import dcm_from_quat, euler321_from_dcm
 from ..records import Field, Record
-from ..units import DEG, G0, PSI
-from ..vehicle.earth import A0, P0, atmosphere_nb
+from ..units import DEG, FOOT, G0, INCH, POUND_FORCE, PSI
+from ..vehicle.earth import A0, GAMMA_AIR, P0, atmosphere_nb
 
 TWO_PI = 2.0 * math.pi
 
@@ -577,6 +584,112 @@ class GSuitValve:
 
 
 # ----------------------------------------------------------------------------
+# Control loading
+# ----------------------------------------------------------------------------
+
+AXES = ("pitch", "roll", "yaw")        # the loaded controls: stick fore-aft, stick sideways, pedals
+PSF = POUND_FORCE / FOOT ** 2          # Pa per lbf/ft^2
+
+
+@njit(cache=True)
+def dynamic_pressure_nb(mach: float, altitude: float) -> float:
+    """Dynamic pressure ``0.5 gamma p M^2``, Pa, from the Mach number ``mach`` (dimensionless) and the
+    standard-atmosphere static pressure at ``altitude`` (m above mean sea level, clamped to
+    [-1000, 32000] m as the airspeed indicator's)."""
+    static = atmosphere_nb(min(max(altitude, _ALTITUDE_MIN), _ALTITUDE_MAX))[1]
+    return 0.5 * GAMMA_AIR * static * mach * mach
+
+
+@njit(cache=True)
+def stick_force_nb(deflection: np.ndarray, dynamic_pressure: float, feel: np.ndarray, breakout: np.ndarray,
+                   travel: np.ndarray, out: np.ndarray) -> None:
+    """Control-loader forces into ``out`` (3,), N: ``breakout sign(x) + gradient(q) x travel`` per axis.
+
+    ``deflection``: (3,) pitch, roll, yaw deflections, dimensionless fractions of full travel (JSBSim's signs);
+    ``dynamic_pressure``: q, Pa; ``feel``: (n, 4) schedule rows (q Pa, then the pitch, roll and yaw
+    gradients, N/m), q increasing, linear between rows and held beyond the ends; ``breakout``: (3,) N;
+    ``travel``: (3,) full travel, m.
+    """
+    for i in range(3):
+        x = deflection[i]
+        gradient = np.interp(dynamic_pressure, feel[:, 0], feel[:, 1 + i])
+        side = 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0
+        out[i] = breakout[i] * side + gradient * x * travel[i]
+
+
+@dataclass
+class ControlLoader:
+    """The cockpit's programmable three-axis control loading system (paper Sec. 2.2).
+
+    Per axis (pitch stick, roll stick, pedals) the force the pilot must apply to hold a deflection
+    ``x`` (fraction of full travel, positive as the vehicle's ``controls``: stick forward, stick right,
+    left pedal), N: ``F = breakout sign(x) + gradient(q) x travel``; the loader pushes back with ``-F``.
+
+    Attributes
+    ----------
+    feel : ndarray (n, 4)
+        Feel schedule: dynamic pressure (Pa, increasing), then the pitch, roll and yaw force
+        gradients there, N/m; linear between rows, the end rows held beyond.
+    breakout : ndarray (3,)
+        Breakout forces, N.
+    travel : ndarray (3,)
+        Full travel of each control from neutral, m.
+    """
+
+    feel: np.ndarray
+    breakout: np.ndarray
+    travel: np.ndarray
+
+    def __post_init__(self):
+        self.feel = np.ascontiguousarray(self.feel, dtype=float)
+        self.breakout = np.ascontiguousarray(self.breakout, dtype=float)
+        self.travel = np.ascontiguousarray(self.travel, dtype=float)
+        if self.feel.ndim != 2 or self.feel.shape[1] != 4 or self.feel.shape[0] < 2:
+            raise DualdomeInputError(f"feel: must be rows of (dynamic pressure, 3 gradients), at least 2, "
+                                     f"got shape {self.feel.shape}")
+        if not np.all(np.isfinite(self.feel)) or np.any(self.feel < 0.0) or np.any(np.diff(self.feel[:, 0]) <= 0.0):
+            raise DualdomeInputError("feel: dynamic pressures must increase from >= 0 and gradients be >= 0, finite")
+        for name in ("breakout", "travel"):
+            v = getattr(self, name)
+            if v.shape != (3,) or not np.all(np.isfinite(v)) or np.any(v < 0.0):
+                raise DualdomeInputError(f"{name}: must be 3 finite values >= 0, got {v!r}")
+
+    @classmethod
+    def from_file(cls, config=None) -> "ControlLoader":
+        """The loader of ``config``, a :class:`~dualdome.data_files.ControlLoadingFile` (the packaged
+        ``data/control_loading.toml`` by default; lbf, in and lbf/ft^2 there, SI here)."""
+        cfg = config if config is not None else control_loading_file()
+        g = cfg.gradient
+        feel = np.column_stack([np.asarray(g.dynamic_pressure_psf) * PSF] +
+                               [np.asarray(getattr(g, f"{a}_lbf_per_in")) * (POUND_FORCE / INCH) for a in AXES])
+        breakout = np.array([getattr(cfg.breakout, f"{a}_lbf") for a in AXES]) * POUND_FORCE
+        travel = np.array([getattr(cfg.travel, f"{a}_in") for a in AXES]) * INCH
+        return cls(feel, breakout, travel)
+
+    def gradient(self, dynamic_pressure: float) -> np.ndarray:
+        """Force gradients (pitch, roll, yaw), N/m, at the dynamic pressure ``dynamic_pressure`` (Pa, >= 0)."""
+        return np.array([np.interp(self._q(dynamic_pressure), self.feel[:, 0], self.feel[:, 1 + i]) for i in range(3)])
+
+    def force(self, deflection, dynamic_pressure: float) -> np.ndarray:
+        """Forces (pitch, roll, yaw), N, for ``deflection`` (3 fractions of full travel in [-1, 1]) at
+        the dynamic pressure ``dynamic_pressure`` (Pa, >= 0): through :func:`stick_force_nb`, the frame
+        kernel's."""
+        x = np.ascontiguousarray(deflection, dtype=float)
+        if x.shape != (3,) or not np.all(np.isfinite(x)) or np.any(np.abs(x) > 1.0):
+            raise DualdomeInputError(f"deflection: must be 3 finite fractions of full travel in [-1, 1], got {deflection!r}")
+        out = np.empty(3)
+        stick_force_nb(x, self._q(dynamic_pressure), self.feel, self.breakout, self.travel, out)
+        return out
+
+    @staticmethod
+    def _q(dynamic_pressure) -> float:
+        q = float(dynamic_pressure)
+        if not (math.isfinite(q) and q >= 0.0):
+            raise DualdomeInputError(f"dynamic_pressure: must be finite and >= 0 Pa, got {dynamic_pressure!r}")
+        return q
+
+
+# ----------------------------------------------------------------------------
 # One cockpit
 # ----------------------------------------------------------------------------
 
@@ -601,6 +714,8 @@ class CockpitCommands:
         Buffet servo acceleration command, m/s^2, within +-1 g.
     gsuit_pressure : float
         g-suit pressure command, Pa (gauge).
+    stick_force : ndarray
+        (3,) control-loader forces (pitch, roll, yaw), N (:class:`ControlLoader`).
     """
 
     t: float
@@ -611,6 +726,7 @@ class CockpitCommands:
     buffet_severity: float
     buffet_accel: float
     gsuit_pressure: float
+    stick_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 # What cockpit_frame_nb fills: one frame of every cockpit drive. The paths are the station's
@@ -627,6 +743,9 @@ COCKPIT = Record("cockpit_commands", [
           "within +-1 g)", ("severity", "accel_m_s2"), path="cockpit/buffet", logged=True),
     Field("gsuit_pressure", (), "Pa", "", "g-suit pressure command (gauge)", path="cockpit/gsuit_pressure",
           logged=True),
+    Field("stick_force", (3,), "N", "", "control loader: force to hold the stick and pedals where the pilot "
+          "has them, + toward + vehicle/controls (stick forward, right, left pedal)", AXES,
+          path="cockpit/stick_force", logged=True),
     # A float (0.0, 1.0, 2.0): Python reads it as a word, the cheapest read.
     Field("status", (), "1", "", "0 ok, 1 non-finite quaternion, 2 non-finite load factor"),
 ])
@@ -646,6 +765,8 @@ COCKPIT_INPUTS = Record("cockpit_inputs", [
     Field("noise", (), "1", "", "this frame's unit white-noise sample of the buffet"),
     Field("g_min", (), "g", "", "g-meter minimum before this frame"),
     Field("g_max", (), "g", "", "g-meter maximum before this frame"),
+    Field("controls", (3,), "1", "", "stick and pedal deflections (elevator, aileron, rudder), fractions of "
+          "full travel", ("elevator", "aileron", "rudder")),
 ])
 
 # The buffet and g-suit constants of cockpit_frame_nb.
@@ -657,6 +778,8 @@ COCKPIT_PARAMS = Record("cockpit_params", [
     Field("gsuit_slope", (), "Pa/g", "", "g-suit pressure slope"),
     Field("gsuit_max", (), "Pa", "", "g-suit maximum pressure"),
     Field("peak_factor", (), "1", "", "buffet peak / RMS"),
+    Field("breakout", (3,), "N", "", "control loader breakout forces (pitch, roll, yaw)"),
+    Field("travel", (3,), "m", "", "full travel of the stick and pedals (pitch, roll, yaw)"),
 ])
 
 
@@ -667,15 +790,15 @@ COCKPIT_DTYPE, COCKPIT_INPUTS_DTYPE, COCKPIT_PARAMS_DTYPE = COCKPIT.dtype, COCKP
 @njit(cache=True)
 def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_prev: bool,
                      boundary_mach: np.ndarray, boundary_alpha: np.ndarray, buffet_b: np.ndarray,
-                     buffet_a: np.ndarray, buffet_z: np.ndarray, cockpit_params, words) -> None:
+                     buffet_a: np.ndarray, buffet_z: np.ndarray, feel: np.ndarray, cockpit_params, words) -> None:
     """One frame of every cockpit drive into ``words``, the float64 words of a :data:`COCKPIT`
     record (viewed as it here); ``buffet_z`` is advanced.
 
     Each drive through the kernel its class calls (:func:`airspeed_indicator_nb`,
     :func:`heading_indicator_nb`, :func:`g_meter_nb`, :func:`attitude_indicator_nb`,
-    :func:`buffet_severity_nb`, :func:`buffet_sample_nb`, :func:`gsuit_pressure_nb`), so each
-    formula is written once. On a non-finite quaternion or load factor it sets ``status`` and
-    stops (state untouched).
+    :func:`buffet_severity_nb`, :func:`buffet_sample_nb`, :func:`gsuit_pressure_nb`,
+    :func:`dynamic_pressure_nb`, :func:`stick_force_nb`), so each formula is written once. On a
+    non-finite quaternion or load factor it sets ``status`` and stops (state untouched).
 
     Parameters
     ----------
@@ -695,6 +818,8 @@ def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_
         (n, 3) biquad coefficients of the buffet filter (dimensionless).
     buffet_z : ndarray
         (n, 2) buffet filter states, in units of the unit noise (dimensionless); advanced.
+    feel : ndarray
+        (n, 4) control-loader feel schedule: dynamic pressure (Pa), pitch, roll, yaw gradients (N/m).
     words : ndarray
         The float64 words of a :data:`COCKPIT` record (units its fields'), written.
     """
@@ -721,6 +846,8 @@ def cockpit_frame_nb(q: np.ndarray, cockpit_inputs, ai_prev: np.ndarray, has_ai_
     out.buffet[1] = buffet_sample_nb(inputs.noise, sev, params.buffet_limit, params.peak_factor,
                                      params.filter_gain, buffet_b, buffet_a, buffet_z)
     out.gsuit_pressure = gsuit_pressure_nb(n_z, params.gsuit_onset, params.gsuit_slope, params.gsuit_max)
+    stick_force_nb(inputs.controls, dynamic_pressure_nb(inputs.mach, inputs.altitude), feel, params.breakout,
+                   params.travel, out.stick_force)
 
 
 @dataclass
@@ -737,6 +864,8 @@ class CockpitDrives:
         The buffet model (``BuffetModel(dt, seed)`` by default).
     gsuit : GSuitValve, optional
         The anti-g valve (``GSuitValve.from_toml()`` by default).
+    control_loader : ControlLoader, optional
+        The stick and pedal feel (``ControlLoader.from_file()`` by default).
     attitude_indicator : AttitudeIndicator
         The attitude indicator and its last gimbal angles.
     g_meter : GMeter
@@ -747,6 +876,7 @@ class CockpitDrives:
     seed: int = 0
     buffet: BuffetModel | None = None
     gsuit: GSuitValve | None = None
+    control_loader: ControlLoader | None = None
     attitude_indicator: AttitudeIndicator = field(default_factory=AttitudeIndicator)
     g_meter: GMeter = field(default_factory=GMeter)
 
@@ -755,6 +885,8 @@ class CockpitDrives:
             self.buffet = BuffetModel(self.dt, self.seed)
         if self.gsuit is None:
             self.gsuit = GSuitValve.from_toml()
+        if self.control_loader is None:
+            self.control_loader = ControlLoader.from_file()
         self._inputs = COCKPIT_INPUTS.empty()
         self._input_words = self._inputs.view(np.float64)   # the record's fields, one word each, in order
         self._consts_of = None
@@ -771,7 +903,7 @@ class CockpitDrives:
             t=state.t, instruments=inst, attitude_indicator=out["attitude_indicator"].copy(),
             g_meter_max=self.g_meter.maximum, g_meter_min=self.g_meter.minimum,
             buffet_accel=float(out["buffet"][1]), buffet_severity=float(out["buffet"][0]),
-            gsuit_pressure=float(out["gsuit_pressure"]))
+            gsuit_pressure=float(out["gsuit_pressure"]), stick_force=out["stick_force"].copy())
 
     def step_array(self, state) -> np.ndarray:
         """As :meth:`step`, for the aircraft ``state`` (a VehicleState, SI), as a :data:`COCKPIT`
@@ -800,11 +932,15 @@ class CockpitDrives:
         words[4] = buffet.next_noise()
         words[5] = gm.minimum
         words[6] = gm.maximum
+        controls = state.controls
+        words[7] = controls[0]
+        words[8] = controls[1]
+        words[9] = controls[2]
         prev = ai.angles
         words = np.empty(COCKPIT.words)
         cockpit_frame_nb(q, self._input_words, _NO_PREV if prev is None else prev, prev is not None,
                          buffet.boundary.mach, buffet.boundary.onset_alpha, buffet.filter_b, buffet.filter_a,
-                         buffet.filter_state, self._consts(), words)
+                         buffet.filter_state, self.control_loader.feel, self._consts(), words)
         status = words[_STATUS]
         if status != 0.0:
             buffet.unread_noise()
@@ -822,24 +958,26 @@ class CockpitDrives:
     def _consts(self) -> np.ndarray:
         """Buffet and g-suit constants of ``cockpit_frame_nb`` (the words of a :data:`COCKPIT_PARAMS` record).
 
-        Rebuilt when ``buffet`` or ``gsuit`` is replaced by another object; built from the
-        values they hold then (their data are set at construction).
+        Rebuilt when ``buffet``, ``gsuit`` or ``control_loader`` is replaced by another object; built
+        from the values they hold then (their data are set at construction).
         """
-        b, g = self.buffet, self.gsuit
-        if self._consts_of is None or self._consts_of[0] is not b or self._consts_of[1] is not g:
-            self._consts_of = (b, g)
+        b, g, c = self.buffet, self.gsuit, self.control_loader
+        of = self._consts_of
+        if of is None or of[0] is not b or of[1] is not g or of[2] is not c:
+            self._consts_of = (b, g, c)
             record = COCKPIT_PARAMS.new()
             for name, value in (("heavy_delta", b.boundary.heavy_delta), ("filter_gain", b.filter_gain),
                                 ("buffet_limit", b.max_accel), ("gsuit_onset", g.onset_g),
                                 ("gsuit_slope", g.slope_pa_per_g), ("gsuit_max", g.max_pa),
-                                ("peak_factor", b.peak_factor)):
+                                ("peak_factor", b.peak_factor), ("breakout", c.breakout),
+                                ("travel", c.travel)):
                 record[0][name] = value
             self._consts_words = record.view(np.float64)
         return self._consts_words
 
 
 __all__ = ["AttitudeIndicator", "BuffetBoundary", "BuffetModel", "CockpitCommands", "CockpitDrives",
-           "COCKPIT", "COCKPIT_INPUTS", "COCKPIT_PARAMS",
+           "COCKPIT", "COCKPIT_INPUTS", "COCKPIT_PARAMS", "ControlLoader", "dynamic_pressure_nb", "stick_force_nb",
            "FlightInstruments", "GMeter", "GSuitValve", "airspeed_indicator_nb", "attitude_indicator_nb",
            "buffet_sample_nb", "buffet_severity_nb", "calibrated_airspeed_nb", "cockpit_frame_nb",
            "flight_instruments", "g_meter_nb", "gsuit_pressure_nb", "heading_indicator_nb", "impact_pressure_nb"]

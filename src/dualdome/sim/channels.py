@@ -3,7 +3,8 @@
 The report, the exporters and the Tacview writer find what they need by these names;
 a station or vehicle may record more channels than these.
 
-Per vehicle ``v`` (group ``<v>/vehicle``): see :func:`vehicle_channels`.
+Per vehicle ``v`` (group ``<v>/vehicle``): see :func:`vehicle_channels`; ``<v>/vehicle/controls`` are
+the stick, pedal and throttle commands it was flown with (dimensionless, JSBSim's signs).
 Per station ``s`` (the sphere of vehicle ``s``):
 
 * ``<s>/ses/angles``, ``rates``, ``accels``, ``torques``: actual sky-Earth gimbal angles
@@ -26,7 +27,7 @@ import numpy as np
 
 from ..paper_tables import TABLE1_LIMITS
 from ..units import G0
-from ..vehicle.state import VEHICLE, VehicleState
+from ..vehicle.state import CONTROLS, VEHICLE, VehicleState
 from .recorder import Channel
 
 GIMBALS = ("alpha", "phi", "theta", "psi")
@@ -115,6 +116,9 @@ def vehicle_channels(name: str, fuel: bool = False) -> list[Channel]:
                 (), TABLE1_RATE_OF_CLIMB, TABLE1_SOURCE + " (individual)", extra=table1_bounds("rate_of_climb")),
         Channel(f"{g}/phase", (), "1", "", "name of the pilot's maneuver phase (empty: none)",
                 dtype=PHASE_DTYPE),
+        Channel(f"{g}/controls", (4,), "1", "", "the pilot's commands (JSBSim's signs: elevator > 0 stick "
+                "forward, aileron > 0 right, rudder > 0 left pedal; throttle 0..1); zeros: no controls",
+                CONTROLS),
     ]
     if fuel:
         ch.append(Channel(f"{g}/fuel", (), "kg", "", "fuel on board (JSBSim's total-fuel-lbs)"))
@@ -125,7 +129,7 @@ def vehicle_channels(name: str, fuel: bool = False) -> list[Channel]:
 _STATE_FIELDS = ("position_ned", "position_ecef", "latitude", "longitude", "altitude", "velocity_ned",
                  "velocity_ecef", "velocity_body", "quat_body_from_ned", "omega_body", "omega_dot_body",
                  "load_factor_normal", "load_factor_lateral", "mach", "true_airspeed",
-                 "angle_of_attack", "sideslip", "rate_of_climb")
+                 "angle_of_attack", "sideslip", "rate_of_climb", "controls")
 
 
 def vehicle_values(name: str, state: VehicleState, phase: str, out: dict) -> None:

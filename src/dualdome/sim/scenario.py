@@ -218,7 +218,40 @@ class HoldPilot(_Model):
     kind: Literal["hold"]
 
 
-Pilot = Annotated[Union[ManeuverPilot, PursuitPilot, FormationPilot, HoldPilot],
+class HumanPilot(_Model):
+    """A person flies it from the console (stick, pedals, throttle); attitude hold without input.
+
+    The raw axes: pitch > 0 stick aft (nose up), roll > 0 stick right, yaw > 0 right pedal, each in
+    [-1, 1]; throttle in [0, 1] (:mod:`dualdome.vehicle.human`). A run without a console (``dualdome
+    run``) gets no input and flies on attitude hold from the trimmed start.
+
+    Attributes
+    ----------
+    kind : "human"
+        The pilot table's tag.
+    hold_after_s : float
+        Simulated time without input after which the aircraft holds the bank, pitch attitude and
+        airspeed it has then, s (> 0, <= 60).
+    dead_zone : float
+        Dead zone of the stick and pedal axes, fraction of full deflection, [0, 0.5).
+    expo : float
+        Expo weight of the stick and pedal axes, ``y = (1 - e) x + e x^3`` after the dead zone, [0, 1]
+        (0: linear).
+    invert_pitch : bool
+        Flip the pitch axis (pitch > 0 then pushes the stick forward).
+    hold_max_load_factor_g : float
+        Largest normal load factor the attitude hold commands, g (> 1, <= 9).
+    """
+
+    kind: Literal["human"]
+    hold_after_s: Number = Field(1.0, gt=0.0, le=60.0)
+    dead_zone: Number = Field(0.05, ge=0.0, lt=0.5)
+    expo: Number = Field(0.3, ge=0.0, le=1.0)
+    invert_pitch: StrictBool = False
+    hold_max_load_factor_g: Number = Field(4.0, gt=1.0, le=9.0)
+
+
+Pilot = Annotated[Union[ManeuverPilot, PursuitPilot, FormationPilot, HoldPilot, HumanPilot],
                   Field(discriminator="kind")]
 
 
@@ -233,7 +266,7 @@ class JSBSimVehicleConfig(_Model):
         JSBSim aircraft name ("f16" by default).
     initial : InitialConditions
         Start state (trimmed).
-    pilot : ManeuverPilot, PursuitPilot, FormationPilot or HoldPilot
+    pilot : ManeuverPilot, PursuitPilot, FormationPilot, HoldPilot or HumanPilot
         Who flies it, by the pilot table's ``kind`` (hold by default).
     fuel_lbs : float or None
         Fuel on board at the start, lb (None: the aircraft file's load).
@@ -528,7 +561,7 @@ class Scenario(_Model):
 
 # --------------------------------------------------------------------------- loading
 
-_TAGS = {"jsbsim", "prescribed", "maneuver", "pursuit", "formation", "hold"}
+_TAGS = {"jsbsim", "prescribed", "maneuver", "pursuit", "formation", "hold", "human"}
 
 
 # Where each key of a scenario may stand, for the hints of an unknown-key message.
@@ -536,6 +569,7 @@ _TABLE_NAMES = {
     "InitialConditions": "a JSBSim vehicle's initial table", "PrescribedInitialConditions":
     "a prescribed vehicle's initial table", "ManeuverPilot": "a maneuver pilot", "PursuitPilot":
     "a pursuit pilot", "FormationPilot": "a formation pilot", "HoldPilot": "a hold pilot",
+    "HumanPilot": "a human pilot",
     "JSBSimVehicleConfig": "a jsbsim vehicle", "PrescribedVehicleConfig": "a prescribed vehicle",
     "StationConfig": "a station table", "Origin": "the origin table", "Outputs": "the outputs table",
     "Scenario": "the top level"}
@@ -545,7 +579,7 @@ def _field_owners() -> dict[str, list[str]]:
     """Every key of every scenario table -> the tables it belongs to."""
     owners: dict[str, list[str]] = {}
     for cls in (InitialConditions, PrescribedInitialConditions, ManeuverPilot, PursuitPilot, FormationPilot,
-                HoldPilot, JSBSimVehicleConfig, PrescribedVehicleConfig, StationConfig, Origin, Outputs,
+                HoldPilot, HumanPilot, JSBSimVehicleConfig, PrescribedVehicleConfig, StationConfig, Origin, Outputs,
                 Scenario):
         for key in cls.model_fields:
             if key != "kind":

@@ -7,7 +7,9 @@ Two kinds, both with the simulator's vehicle interface (:mod:`dualdome.sim.simul
 reference vehicle's state at the start of the frame, None when ``reference`` is None) and
 ``phase``.
 
-* :class:`PilotedJSBSim`: a JSBSim aircraft and its pilot (:mod:`dualdome.vehicle.pilots`).
+* :class:`PilotedJSBSim`: a JSBSim aircraft and its pilot (:mod:`dualdome.vehicle.pilots`, or a
+  :class:`~dualdome.vehicle.human.HumanPilot` for a pilot table of kind "human": the console reaches
+  its ``set_input`` as ``vehicle.pilot``, set by :meth:`PilotedJSBSim.initialize`).
 * :class:`PrescribedMotion`: prescribed body rates (:mod:`dualdome.vehicle.prescribed`).
 
 The adapters take plain configuration objects (anything with the attributes of the
@@ -70,6 +72,15 @@ class PilotedJSBSim:
         Frame period, s.
     origin_lat, origin_lon : float
         Geodetic origin of the scenario's NED mapping, rad.
+
+    Attributes
+    ----------
+    pilot : Pilot or HumanPilot or None
+        Who flies it, made by :meth:`initialize` (None before): for a pilot table of kind "human" a
+        :class:`~dualdome.vehicle.human.HumanPilot`, whose ``set_input`` the console calls between
+        frames.
+    fdm : JSBSimVehicle
+        The aircraft.
     """
 
     has_fuel = True       # logs vehicle/fuel
@@ -130,8 +141,9 @@ def make_pilot(config, throttle_trim: float):
     Parameters
     ----------
     config : pilot table
-        ``kind`` "maneuver", "pursuit", "formation" or "hold" and that kind's fields
-        (``max_load_factor_g`` in g, ``offset_ft`` in ft, ``level_leg_s`` in s).
+        ``kind`` "maneuver", "pursuit", "formation", "hold" or "human" and that kind's fields
+        (``max_load_factor_g`` in g, ``offset_ft`` in ft, ``level_leg_s`` and ``hold_after_s`` in s;
+        a human pilot's ``dead_zone``, ``expo``: fractions of full stick).
     throttle_trim : float
         The trimmed throttle setting, dimensionless, 0 to 1 (clipped).
     """
@@ -160,6 +172,12 @@ def make_pilot(config, throttle_trim: float):
                                 nz_max=config.max_load_factor_g, throttle_trim=trim)
     if kind == "hold":
         return pilots.Cruise(throttle_trim=trim)
+    if kind == "human":
+        from .human import HumanPilot
+
+        return HumanPilot(hold_after_s=config.hold_after_s, dead_zone=config.dead_zone, expo=config.expo,
+                          invert_pitch=config.invert_pitch, hold_max_load_factor_g=config.hold_max_load_factor_g,
+                          throttle_trim=trim)
     raise DualdomeInputError(f"pilot: unknown pilot {config!r}")
 
 

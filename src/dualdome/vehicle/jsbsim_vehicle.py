@@ -80,7 +80,7 @@ from ..errors import DualdomeInputError, require_finite, require_number, require
 from ..frames import cross3, dcm_from_quat, mat_vec3, quat_from_euler321
 from ..units import FOOT, INCH, POUND_MASS
 from .earth import geodetic_from_ned, ned_from_geodetic_nb, transport_rate_ned_nb
-from .state import VEHICLE, W, VehicleState
+from .state import CONTROLS, VEHICLE, W, VehicleState
 
 # ----------------------------------------------------------------------------
 # Properties read every step, in the order _si_state_nb expects them.
@@ -137,6 +137,7 @@ _CONTROL_PROPERTIES = {
     "rudder": "fcs/rudder-cmd-norm",
     "throttle": "fcs/throttle-cmd-norm",
 }
+_CONTROL_ORDER = CONTROLS      # elevator, aileron, rudder, throttle: set_control_values' order
 _CONTROL_RANGES = {"elevator": (-1.0, 1.0), "aileron": (-1.0, 1.0),
                    "rudder": (-1.0, 1.0), "throttle": (0.0, 1.0)}
 
@@ -162,9 +163,13 @@ _TRIM_FULL = 1
 _TRIM_TURN = 5
 
 # Layout of the SI state vector made by _si_state_nb: 39 state values, height above ground
-# (39), fuel (40, kg), on-ground flag (41), then a flag that is 1.0 when every raw value was finite.
-_N_SI = 43
+# (39), fuel (40, kg), on-ground flag (41), a flag that is 1.0 when every raw value was finite
+# (42), then the four commands the frame was flown with (43-46: elevator, aileron, rudder,
+# throttle; kept in the kernel's params at _P_CONTROLS, written by the setters).
+_N_SI = 47
 _FINITE_FLAG = 42
+_CONTROLS_AT = 43
+_P_CONTROLS = 9
 # A tank's capacity is read by asking JSBSim for more than any tank holds (it clips the contents
 # to the capacity), lb.
 _TANK_PROBE_LBS = 1.0e12
@@ -210,7 +215,8 @@ def _si_state_nb(raw: np.ndarray, params: np.ndarray) -> np.ndarray:
 
     ``raw`` holds the ``_N_RAW`` state values, then the three gear forces where they were read
     (near the ground; not there: no contact). ``params``: [origin lat, origin lon, 1.0 to use the
-    fixed eye point else 0.0, eye x, y, z (m), the aircraft file's eye point x, y, z (in)].
+    fixed eye point else 0.0, eye x, y, z (m), the aircraft file's eye point x, y, z (in), the
+    four commands now set (elevator, aileron, rudder, throttle; dimensionless)].
     (Two array arguments: numba's dispatch cost grows with the argument count.)
     """
     out = np.empty(_N_SI)
@@ -255,10 +261,13 @@ def _si_state_nb(raw: np.ndarray, params: np.ndarray) -> np.ndarray:
     out[40] = raw[35] * POUND_MASS
     touching = raw.shape[0] > _N_RAW and (raw[36] != 0.0 or raw[37] != 0.0 or raw[38] != 0.0)
     out[41] = 1.0 if (touching or raw[34] <= 0.0) else 0.0
+    for i in range(4):
+        out[_CONTROLS_AT + i] = params[_P_CONTROLS + i]
     return out
 
 
-if _N_SI != VEHICLE.words or _FINITE_FLAG != W["valid"] or W["on_ground"] != 41 or W["fuel"] != 40:
+if (_N_SI != VEHICLE.words or _FINITE_FLAG != W["valid"] or W["on_ground"] != 41 or W["fuel"] != 40
+        or W["controls"] != _CONTROLS_AT):
     raise ImportError("VEHICLE's layout changed: update jsbsim_vehicle._si_state_nb")
 
 
@@ -360,7 +369,7 @@ class JSBSimVehicle:
         self._set_control = {k: n.set_double_value for k, n in control_nodes.items()}
         self._get_control = {k: n.get_double_value for k, n in control_nodes.items()}
         # The pilot's commands in the order of set_control_values, as bound setters.
-        self._set_controls4 = tuple(self._set_control[k] for k in ("elevator", "aileron", "rudder", "throttle"))
+        self._set_controls4 = tuple(self._set_control[k] for k in _CONTROL_ORDER)
         self._ic = {k: pm.get_node(p, False) for k, p in _IC_PROPERTIES.items()}
         agl = self._read[_STATE_PROPERTIES.index("position/h-agl-ft")]
         # Substeps stop at the first ground contact: JSBSim's contact springs at impact speed
@@ -375,8 +384,10 @@ class JSBSimVehicle:
             self._tank_capacity_lbs.append(t.get_double_value())
             t.set_double_value(lbs)
         eyepoint = [pm.get_node(p, False).get_double_value() for p in _EYEPOINT_PROPERTIES]
+        # The commands (the last four words) are what the state's ``controls`` report: the setters
+        # keep them.
         self._kernel_params = np.array([self.origin_lat, self.origin_lon, float(self._use_fixed_eye),
-                                        *self._eye_fixed, *eyepoint])
+                                        *self._eye_fixed, *eyepoint, 0.0, 0.0, 0.0, 0.0])
         self._near_ground = True      # read the gear forces (until a state says the ground is far)
         self._state: VehicleState | None = None
         self._initial_conditions: dict | None = None
@@ -480,6 +491,10 @@ class JSBSimVehicle:
             n["engines_running"].set_double_value(-1)       # -1: every engine
             if trim:
                 self._trim(ic)
+        # What the trim left set (the F-16 keeps its pitch trim apart: elevator 0) is what the
+        # initial state reports as its controls.
+        for i, key in enumerate(_CONTROL_ORDER):
+            self._kernel_params[_P_CONTROLS + i] = self._get_control[key]()
         self._initial_conditions = ic
         self._state = self._read_state()
         return self._state
@@ -571,6 +586,7 @@ class JSBSimVehicle:
             if not (lo <= value <= hi):
                 raise DualdomeInputError(f"{key}: must be in [{lo:g}, {hi:g}], got {value!r}")
             self._set_control[key](value)
+            self._kernel_params[_P_CONTROLS + _CONTROL_ORDER.index(key)] = value
 
     def set_control_values(self, elevator: float, aileron: float, rudder: float, throttle: float) -> None:
         """Set all four normalized commands at once (what a pilot does every frame): the ranges and
@@ -587,6 +603,11 @@ class JSBSimVehicle:
         a(aileron)
         r(rudder)
         t(throttle)
+        p = self._kernel_params           # the next state's controls (p[_P_CONTROLS:], literal indices: cheaper)
+        p[9] = elevator
+        p[10] = aileron
+        p[11] = rudder
+        p[12] = throttle
 
     def controls(self) -> dict[str, float]:
         """The commands now set (after a trim: the trimmed throttle; the F-16 keeps its pitch

@@ -520,7 +520,8 @@ class PrescribedVehicle:
             mach=self._speed / sound, true_airspeed=self._speed, angle_of_attack=self.angle_of_attack,
             sideslip=self.sideslip, rate_of_climb=float(-v_ned[2]), eye_body=self.eye_body.copy(),
             name=self.name, position_ecef=ecef_from_geodetic_nb(lat, lon, altitude),
-            velocity_ecef=dcm_ned_from_ecef_nb(lat, lon).T @ v_ned)
+            velocity_ecef=dcm_ned_from_ecef_nb(lat, lon).T @ v_ned,
+            controls=np.zeros(4))      # no stick, pedals or throttle: nothing for the control loader
 
     def __repr__(self) -> str:
         return f"PrescribedVehicle(rates={self.rates!r}, name={self.name!r}, dt={self._dt:g})"

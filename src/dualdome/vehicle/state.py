@@ -19,11 +19,16 @@ from .earth import dcm_ned_from_ecef_nb, ecef_from_geodetic_nb
 
 XYZ = ("x", "y", "z")
 NED = ("north", "east", "down")
+# The four pilot commands a vehicle was flown with, dimensionless, JSBSim's signs and ranges
+# (dualdome.vehicle.jsbsim_vehicle): elevator [-1, 1] > 0 stick forward, aileron [-1, 1] > 0 stick
+# right, rudder [-1, 1] > 0 left pedal (nose left), throttle [0, 1].
+CONTROLS = ("elevator", "aileron", "rudder", "throttle")
 
 # A vehicle's state as one flat float64 array (``VehicleState.words``), what the JSBSim
 # adapter's kernel writes and the pilots' kernels read: every field a float64 word, in this
 # order (``VEHICLE.words_of(name)`` gives a field's slice). ``on_ground`` is 1.0 or 0.0;
-# ``valid`` is 1.0 when every value the vehicle model returned was finite.
+# ``valid`` is 1.0 when every value the vehicle model returned was finite; ``controls`` (last,
+# so the words before it keep their places) are the commands the frame was flown with.
 VEHICLE = Record("vehicle_state", [
     Field("t", (), "s", "", "simulation time"),
     Field("position_ned", (3,), "m", "NED", "CG in the flat scenario mapping (display only)", NED),
@@ -49,6 +54,8 @@ VEHICLE = Record("vehicle_state", [
     Field("fuel", (), "kg", "", "fuel on board (inf: no fuel model)"),
     Field("on_ground", (), "1", "", "1.0 when the vehicle touches the ground, else 0.0"),
     Field("valid", (), "1", "", "1.0 when every value the model returned was finite"),
+    Field("controls", (4,), "1", "", "the pilot's commands this frame (JSBSim's signs)",
+          CONTROLS),
 ])
 # Word indices of VEHICLE's fields, for kernels (a vector field: its first word).
 W = {f.name: VEHICLE.offsets[f.name] // 8 for f in VEHICLE.fields}
@@ -113,6 +120,11 @@ class VehicleState:
         The vehicle touches the ground: a JSBSim aircraft when any contact point of its file
         (gear, wing tips, radome) feels a ground force or ``height_agl <= 0``; when left out,
         ``height_agl <= 0``. The simulator makes the first such frame a ground-impact event.
+    controls : ndarray (4,)
+        The pilot's commands the vehicle was flown with over the frame that ended at ``t``
+        (elevator, aileron, rudder, throttle; dimensionless, JSBSim's signs and ranges: see
+        :data:`CONTROLS`); zeros for a vehicle without controls (prescribed motion). The
+        cockpit's control loader reads the stick and pedal positions from them.
     """
 
     t: float
@@ -139,6 +151,7 @@ class VehicleState:
     height_agl: float | None = None
     fuel: float = math.inf
     on_ground: bool | None = None
+    controls: np.ndarray = field(default_factory=lambda: np.zeros(4))
 
     def __post_init__(self):
         if self.height_agl is None:
@@ -162,7 +175,7 @@ class VehicleState:
         # that forgets the words when a field is assigned.
         self = VehicleState(s[0], v[1:4], s[4], s[5], s[6], v[7:10], v[10:13], v[13:17], v[17:20], v[20:23],
                             s[23], s[24], s[25], s[26], s[27], s[28], s[29], v[30:33], name, v[33:36], v[36:39],
-                            s[39], s[40], s[41] != 0.0)
+                            s[39], s[40], s[41] != 0.0, v[43:47])
         self._words = words
         self.__class__ = _WordsState
         return self
@@ -181,7 +194,7 @@ class VehicleState:
             self.velocity_body, self.quat_body_from_ned, self.omega_body, self.omega_dot_body,
             [self.load_factor_normal, self.load_factor_lateral, self.mach, self.true_airspeed,
              self.angle_of_attack, self.sideslip, self.rate_of_climb], self.eye_body, self.position_ecef,
-            self.velocity_ecef, [self.height_agl, self.fuel, 1.0 if self.on_ground else 0.0, 1.0]),
+            self.velocity_ecef, [self.height_agl, self.fuel, 1.0 if self.on_ground else 0.0, 1.0], self.controls),
             dtype=np.float64, casting="unsafe")
 
     @property
@@ -212,6 +225,6 @@ _FIELD_ORDER = ("t", "position_ned", "latitude", "longitude", "altitude", "veloc
                 "velocity_body", "quat_body_from_ned", "omega_body", "omega_dot_body",
                 "load_factor_normal", "load_factor_lateral", "mach", "true_airspeed",
                 "angle_of_attack", "sideslip", "rate_of_climb", "eye_body", "name",
-                "position_ecef", "velocity_ecef", "height_agl", "fuel", "on_ground")
-if tuple(f.name for f in fields(VehicleState)) != _FIELD_ORDER:
+                "position_ecef", "velocity_ecef", "height_agl", "fuel", "on_ground", "controls")
+if tuple(f.name for f in fields(VehicleState)) != _FIELD_ORDER or W["controls"] != 43 or VEHICLE.words != 47:
     raise ImportError("VehicleState's field order changed: update VehicleState.from_words")
