@@ -22,7 +22,8 @@ TABLES = [
     ("(top level)", sc.Scenario), ("[origin]", sc.Origin), ("jsbsim vehicle", sc.JSBSimVehicleConfig),
     ("jsbsim initial", sc.InitialConditions), ("prescribed vehicle", sc.PrescribedVehicleConfig),
     ("prescribed initial", sc.PrescribedInitialConditions), ("maneuver pilot", sc.ManeuverPilot),
-    ("pursuit pilot", sc.PursuitPilot), ("formation pilot", sc.FormationPilot), ("[stations.NAME]", sc.StationConfig),
+    ("pursuit pilot", sc.PursuitPilot), ("formation pilot", sc.FormationPilot), ("human pilot", sc.HumanPilot),
+    ("[stations.NAME]", sc.StationConfig),
     ("[outputs]", sc.Outputs),
 ]
 

@@ -72,3 +72,23 @@ def test_words_map_gives_the_values_of_vehicle_values(fuel):
     assert [p for p, _ in mapped] == paths
     for path, sl in mapped:
         assert np.array_equal(s.words[sl], np.asarray(values[path], dtype=float).reshape(-1)), path
+
+
+def test_controls_round_trip_through_the_words():
+    controls = np.array([-0.3, 0.25, -0.125, 0.875])
+    s = _state(controls=controls)
+    w = s.words
+    assert w.shape == (VEHICLE.words,) and np.array_equal(w[VEHICLE.words_of("controls")], controls)
+    back = VehicleState.from_words(w, "A")
+    assert np.array_equal(back.controls, controls) and np.array_equal(back.words, w)
+    # The words before the controls kept their places (the 43 of the record before them).
+    assert VEHICLE.words_of("controls") == slice(43, 47) and W["valid"] == 42
+    assert np.array_equal(_state().controls, np.zeros(4))         # no controls: zeros
+
+
+def test_controls_are_logged_as_vehicle_controls():
+    ch = {c.path: c for c in vehicle_channels("A")}["A/vehicle/controls"]
+    assert ch.shape == (4,) and ch.components == ("elevator", "aileron", "rudder", "throttle") and ch.unit == "1"
+    values: dict = {}
+    vehicle_values("A", _state(controls=np.array([0.1, 0.2, 0.3, 0.4])), "", values)
+    assert np.array_equal(values["A/vehicle/controls"], [0.1, 0.2, 0.3, 0.4])

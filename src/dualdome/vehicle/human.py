@@ -23,7 +23,8 @@ expo curve ``y = (1 - e) u + e u^3``: full stick is still full, small inputs are
 Stale input: when no :meth:`~HumanPilot.set_input` has come for more than ``hold_after_s`` of
 simulated time (or none ever came), the aircraft holds the bank and pitch attitude it had at the
 first frame it went stale, and the true airspeed it had then, with the pilots' outer loops
-(:func:`~dualdome.vehicle.pilots.roll_rate_for_bank`,
+(:func:`~dualdome.vehicle.pilots.roll_rate_for_bank`, its bank command trimmed by the integral of
+the bank error,
 :func:`~dualdome.vehicle.pilots.aileron_for_roll_rate`,
 :func:`~dualdome.vehicle.pilots.elevator_for_load_factor`,
 :func:`~dualdome.vehicle.pilots.throttle_for_speed`); rudder centred. The next input takes the
@@ -39,7 +40,7 @@ import numpy as np
 from ..errors import DualdomeInputError, require_in_range, require_positive
 from ..units import G0
 from .pilots import (LoopGains, LoopMemory, Pilot, aileron_for_roll_rate, attitude_angles,
-                     elevator_for_load_factor, roll_rate_for_bank, throttle_for_speed)
+                     elevator_for_load_factor, roll_rate_for_bank, throttle_for_speed, wrap_angle)
 from .state import VehicleState
 
 PILOT_PHASE = "pilot"
@@ -48,6 +49,12 @@ HOLD_PHASE = "attitude hold"
 # F-16's short period, about 0.5 s at Mach 0.9); largest roll rate commanded toward the held bank, rad/s.
 HOLD_PITCH_GAIN_PER_S = 0.8
 HOLD_MAX_ROLL_RATE_RAD_S = math.radians(60.0)
+# The roll-rate loop is proportional; in a turn the F-16 needs some steady aileron against its
+# overbanking tendency (about 0.035 at 30 deg of bank, Mach 0.8), which would leave a steady bank
+# error of a few degrees: the hold integrates the bank error into its bank command (1/s), within
+# +-HOLD_BANK_TRIM_LIMIT_RAD.
+HOLD_BANK_KI_PER_S = 0.5
+HOLD_BANK_TRIM_LIMIT_RAD = math.radians(15.0)
 # Least |cos(bank)| the hold divides the load factor by (past 76 deg of bank a level hold would ask
 # for more g than the hold's limit anyway); least load factor it commands, g.
 _MIN_COS_BANK = 0.25
@@ -110,6 +117,7 @@ class HumanPilot(Pilot):
         self._t_input = -math.inf         # simulated time of the last input, s (none yet)
         self._phase: str | None = None
         self._hold = None                 # (bank rad, pitch rad, true airspeed m/s) held
+        self._bank_trim = 0.0             # integral of the bank error added to the bank command, rad
         self._loops = LoopMemory(throttle_integral=self.throttle_trim)
         self._last_throttle = self.throttle_trim
 
@@ -169,6 +177,7 @@ class HumanPilot(Pilot):
                 self._hold = (float(phi), float(theta), float(state.true_airspeed))
                 # The speed loop starts from the throttle the aircraft had: no step.
                 self._loops = LoopMemory(0.0, self._last_throttle, self._loops.t_prev)
+                self._bank_trim = 0.0
             self._attitude_hold(state, dt)
             self._set_phase(HOLD_PHASE, t)
         self._loops = LoopMemory(self._loops.nz_integral, self._loops.throttle_integral, t)
@@ -181,7 +190,9 @@ class HumanPilot(Pilot):
         phi_ref, theta_ref, v_ref = self._hold
         g = self.gains
         phi, theta, _ = attitude_angles(state)
-        p_cmd = roll_rate_for_bank(phi_ref, phi, HOLD_MAX_ROLL_RATE_RAD_S, g)
+        p_cmd = roll_rate_for_bank(phi_ref + self._bank_trim, phi, HOLD_MAX_ROLL_RATE_RAD_S, g)
+        trim = self._bank_trim + HOLD_BANK_KI_PER_S * wrap_angle(phi_ref - phi) * dt
+        self._bank_trim = min(max(trim, -HOLD_BANK_TRIM_LIMIT_RAD), HOLD_BANK_TRIM_LIMIT_RAD)
         # theta_dot = q cos(phi) - r sin(phi); in a coordinated turn the load factor that keeps the
         # pitch attitude is cos(theta) / cos(phi), plus V q / g0 for the pitch-rate command.
         q_cmd = HOLD_PITCH_GAIN_PER_S * (theta_ref - theta)
@@ -230,6 +241,7 @@ class HumanPilot(Pilot):
         self._t_input = -math.inf
         self._phase = None
         self._hold = None
+        self._bank_trim = 0.0
         self._loops = LoopMemory(throttle_integral=self.throttle_trim)
         self._last_throttle = self.throttle_trim
 
