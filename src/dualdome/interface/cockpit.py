@@ -31,7 +31,7 @@ Everything here is interface computing: vehicle state in, commands out (SI; load
 Each formula is written once, in a small njit kernel (:func:`airspeed_indicator_nb`,
 :func:`heading_indicator_nb`, :func:`g_meter_nb`, :func:`attitude_indicator_nb`,
 :func:`buffet_severity_nb`, :func:`buffet_sample_nb`, :func:`gsuit_pressure_nb`,
-:func:`dynamic_pressure_nb`, :func:`stick_force_nb`): the frame
+:func:`dynamic_pressure_nb`, :func:`feel_gradient_nb`, :func:`stick_force_nb`): the frame
 kernel :func:`cockpit_frame_nb` (the run's path) calls them all, and each class is a checked
 wrapper over its own. Readable second versions are the tests' oracles
 (tests/oracles/cockpit_oracles.py).
@@ -601,6 +601,20 @@ def dynamic_pressure_nb(mach: float, altitude: float) -> float:
 
 
 @njit(cache=True)
+def feel_gradient_nb(dynamic_pressure: float, feel: np.ndarray, axis: int) -> float:
+    """Force gradient, N/m, of one control at the dynamic pressure ``dynamic_pressure`` (Pa) in the
+    schedule ``feel`` ((n, 4): q Pa increasing, then the pitch, roll and yaw gradients, N/m): linear
+    between rows, the end rows held beyond. ``axis``: the control's index, 0 pitch, 1 roll, 2 yaw."""
+    n = feel.shape[0]
+    j = 0
+    while j < n - 2 and dynamic_pressure > feel[j + 1, 0]:
+        j += 1
+    w = (dynamic_pressure - feel[j, 0]) / (feel[j + 1, 0] - feel[j, 0])
+    w = 0.0 if w < 0.0 else 1.0 if w > 1.0 else w
+    return feel[j, 1 + axis] + w * (feel[j + 1, 1 + axis] - feel[j, 1 + axis])
+
+
+@njit(cache=True)
 def stick_force_nb(deflection: np.ndarray, dynamic_pressure: float, feel: np.ndarray, breakout: np.ndarray,
                    travel: np.ndarray, out: np.ndarray) -> None:
     """Control-loader forces into ``out`` (3,), N: ``breakout sign(x) + gradient(q) x travel`` per axis.
@@ -612,7 +626,7 @@ def stick_force_nb(deflection: np.ndarray, dynamic_pressure: float, feel: np.nda
     """
     for i in range(3):
         x = deflection[i]
-        gradient = np.interp(dynamic_pressure, feel[:, 0], feel[:, 1 + i])
+        gradient = feel_gradient_nb(dynamic_pressure, feel, i)
         side = 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0
         out[i] = breakout[i] * side + gradient * x * travel[i]
 
@@ -668,7 +682,8 @@ class ControlLoader:
 
     def gradient(self, dynamic_pressure: float) -> np.ndarray:
         """Force gradients (pitch, roll, yaw), N/m, at the dynamic pressure ``dynamic_pressure`` (Pa, >= 0)."""
-        return np.array([np.interp(self._q(dynamic_pressure), self.feel[:, 0], self.feel[:, 1 + i]) for i in range(3)])
+        q = self._q(dynamic_pressure)
+        return np.array([feel_gradient_nb(q, self.feel, i) for i in range(3)])
 
     def force(self, deflection, dynamic_pressure: float) -> np.ndarray:
         """Forces (pitch, roll, yaw), N, for ``deflection`` (3 fractions of full travel in [-1, 1]) at
@@ -977,7 +992,7 @@ class CockpitDrives:
 
 
 __all__ = ["AttitudeIndicator", "BuffetBoundary", "BuffetModel", "CockpitCommands", "CockpitDrives",
-           "COCKPIT", "COCKPIT_INPUTS", "COCKPIT_PARAMS", "ControlLoader", "dynamic_pressure_nb", "stick_force_nb",
+           "COCKPIT", "COCKPIT_INPUTS", "COCKPIT_PARAMS", "ControlLoader", "dynamic_pressure_nb", "feel_gradient_nb", "stick_force_nb",
            "FlightInstruments", "GMeter", "GSuitValve", "airspeed_indicator_nb", "attitude_indicator_nb",
            "buffet_sample_nb", "buffet_severity_nb", "calibrated_airspeed_nb", "cockpit_frame_nb",
            "flight_instruments", "g_meter_nb", "gsuit_pressure_nb", "heading_indicator_nb", "impact_pressure_nb"]
