@@ -45,7 +45,7 @@ class Watch:
     def pump(self):
         self.messages.extend(self.facility.messages())
 
-    def wait_for(self, predicate, timeout=60.0):
+    def wait_for(self, predicate, timeout=300.0):   # a cold numba cache compiles the first run: minutes
         """The next message (after the last one returned) for which ``predicate`` holds."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -186,3 +186,50 @@ def test_the_system_test_runs_between_runs_and_is_refused_while_one_flies(facili
     w.wait_for(lambda m: m["type"] == "layout")
     facility.send({"command": "systest", "station": "A"})
     assert "pause" in w.wait_for(lambda m: m["type"] == "error")["error"]
+
+
+HUMAN_A = """
+title = "facility test: A flown by a person, B holds"
+mode = "noncooperative"
+duration_s = 60.0
+[vehicles.A]
+kind = "jsbsim"
+aircraft = "f16"
+initial = {altitude_ft = 20000.0, mach = 0.7}
+pilot = {kind = "human", hold_after_s = 0.5}
+[vehicles.B]
+kind = "jsbsim"
+aircraft = "f16"
+initial = {north_ft = -3000.0, altitude_ft = 20000.0, mach = 0.7}
+[outputs]
+report = false
+tacview = false
+"""
+
+
+def test_a_human_pilots_stick_reaches_the_aircraft(tmp_path):
+    """Right stick through the facility's pipe rolls A right (p > 0); released to nothing, A holds."""
+    scenario = tmp_path / "default.toml"
+    scenario.write_text(HUMAN_A)
+    fac = Facility(scenario, out_dir=tmp_path / "console", speed=1.0)
+    fac.start_process()
+    try:
+        w = Watch(fac)
+        fac.send({"command": "start"})
+        layout = w.wait_for(lambda m: m["type"] == "layout", timeout=300)   # a cold cache compiles first
+        assert [v["pilot"] for v in layout["vehicles"]] == ["human", "hold"]
+        while (w.frame() or 0) < 50:
+            time.sleep(0.05)
+        p = []
+        t_end = time.monotonic() + 1.5
+        while time.monotonic() < t_end:                 # the browser sends its axes at about 30 Hz
+            fac.send({"command": "input", "vehicle": "A", "pitch": 0.0, "roll": 1.0, "yaw": 0.0, "throttle": 0.8})
+            time.sleep(0.03)
+            p.append(fac.snapshot()["values"]["A/vehicle/omega_body"][0])
+        assert max(p) > 0.5, p[-10:]                        # rad/s: full right stick on the F-16
+        assert fac.snapshot()["values"]["A/vehicle/phase"] == "pilot"
+        time.sleep(1.5)                                     # no input for longer than hold_after_s
+        assert fac.snapshot()["values"]["A/vehicle/phase"] == "attitude hold"
+        assert not any(m["type"] == "error" for m in w.messages), [m for m in w.messages if m["type"] == "error"]
+    finally:
+        fac.close()
