@@ -277,6 +277,45 @@ def _export_command(args) -> int:
     return 0
 
 
+def _add_console(sub) -> None:
+    def tcp_port(text: str) -> int:
+        try:
+            port = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        if not 0 <= port <= 65535:
+            raise argparse.ArgumentTypeError(f"must be in [0, 65535], got {port}")
+        return port
+
+    p = sub.add_parser(
+        "console", help="the facility live: fly a scenario in real time, watched and flown from a browser",
+        description="Start the facility process (a scenario at real time x --speed) and the control "
+                    "console's web server at http://HOST:PORT/; Ctrl-C (or SIGTERM) stops both, the run's "
+                    "log closed. Any host but a loopback one needs the token printed at start.")
+    p.add_argument("scenario", nargs="?", default=None, metavar="SCENARIO",
+                   help="scenario file (default: the embedded default scenario)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to listen on (default 127.0.0.1; another than loopback requires the token)")
+    p.add_argument("--port", type=tcp_port, default=8765, help="TCP port (default %(default)s; 0: any free one)")
+    p.add_argument("--out", type=Path, default=Path("dualdome-console"),
+                   help="folder of the runs' folders (default ./dualdome-console)")
+    p.add_argument("--speed", type=bounded(0.0, 100.0, lo_open=True), default=1.0,
+                   help=range_help("real-time factor", 0.0, 100.0, lo_open=True))
+    p.set_defaults(func=_console_command)
+
+
+def _console_command(args) -> int:
+    try:
+        from .console.server import serve
+
+        serve(args.scenario, args.host, args.port, args.out, args.speed)
+    except interrupt.Interrupted as exc:
+        if not exc.when and exc.t is None:
+            exc.note = "facility and server stopped, the run's log closed"
+        raise
+    return 0
+
+
 def _make_folder(path: Path) -> Path:
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -296,6 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_gimbal(sub)
     _add_study(sub)
     _add_run_export(sub)
+    _add_console(sub)
     return parser
 
 
