@@ -20,7 +20,8 @@ RANK = {
     "sim": 5,
     "outputs": 6,
     "studies": 7, "job": 7,
-    "cli": 8, "__main__": 9,
+    "console": 8,
+    "cli": 9, "__main__": 10,
 }
 
 

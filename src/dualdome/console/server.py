@@ -267,7 +267,8 @@ class ConsoleHub:
         self.broadcast({"type": "holders", "holders": dict(self.holders)})
 
     def connect(self, websocket: WebSocket) -> Client:
-        """Register a new client and queue its hello (and the present layout)."""
+        """Register the client on ``websocket`` (its accepted connection) and queue its hello (and the
+        present layout)."""
         client = Client(f"c{next(self._ids)}", websocket)
         self.clients[client.client_id] = client
         client.post(encode({"type": "hello", "protocol": PROTOCOL_VERSION, "client_id": client.client_id,
@@ -287,13 +288,13 @@ class ConsoleHub:
             self.broadcast_holders()
 
     def refuse(self, client: Client, error: str) -> None:
-        """Answer ``client`` with an error message and count it."""
+        """Answer ``client`` with an error message whose text is ``error`` (one line) and count it."""
         client.rejected += 1
         self.rejected_messages += 1
         client.post(encode({"type": "error", "error": error, "rejected": client.rejected}))
 
     def receive(self, client: Client, raw: str | bytes) -> None:
-        """Act on one websocket message from ``client`` (text, or binary: refused)."""
+        """Act on ``raw``, one websocket message from ``client`` (text, or binary: refused)."""
         if not client.messages.take():
             self.refuse(client, f"too many messages: more than {MESSAGE_RATE_HZ:g} a second, refused unread")
             return
@@ -612,7 +613,7 @@ def bind_socket(host: str, port: int) -> socket.socket:
     Parameters
     ----------
     host : a host name or an address (IPv4, IPv6 with or without brackets)
-    port : TCP port number, 0 to 65535
+    port : TCP port number, dimensionless, 0 to 65535
 
     Raises
     ------
@@ -652,8 +653,8 @@ def server_config(app: FastAPI, sock: socket.socket):
 
 
 def console_url(host: str, port: int, token: str | None) -> str:
-    """The URL a browser opens: ``http://HOST:PORT/`` (``[v6]`` bracketed), with ``?token=`` when
-    the console needs one; ``port`` the TCP port number."""
+    """The URL a browser opens: ``http://HOST:PORT/`` for ``host`` (an IPv6 address bracketed) and
+    ``port`` (TCP port number, dimensionless), with ``?token=`` and the ``token`` when it is not None."""
     name = host.strip("[]")
     if ":" in name:
         name = f"[{name}]"
@@ -669,7 +670,7 @@ def serve(scenario: str | Path | None = None, host: str = "127.0.0.1", port: int
     ----------
     scenario : scenario file or name for the facility (None: the embedded default scenario)
     host : the address to listen on; a non-loopback one needs the token
-    port : TCP port number (0: any free one; the URL printed says which)
+    port : TCP port number, dimensionless (0: any free one; the URL printed says which)
     out_dir : folder under which each run gets its run folder
     speed : real-time factor, dimensionless (1: real time)
     token : the token a non-loopback bind requires (None: a new ``secrets.token_urlsafe(24)``);
