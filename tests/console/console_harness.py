@@ -226,3 +226,36 @@ class Console:
             rc = self.proc.wait()
         return rc, self.proc.stderr.read()
 
+
+
+def start_run(client: "Receiver", command: dict | None = None, timeout: float = 120.0) -> dict:
+    """Send a start (or ``command``) and wait for the new run's layout and its first running frame;
+    returns the layout."""
+    before = len(client.of_type("layout"))
+    client.send(command or {"type": "command", "command": "start"})
+    client.wait_count("layout", before + 1, timeout=timeout)
+    layout = client.of_type("layout")[before]
+    client.wait_for(lambda m: m["type"] == "frame" and m["running"] and not m["paused"],
+                    timeout=timeout, what="a running frame")
+    return layout
+
+
+def frames_after(client: "Receiver", t0: float) -> list[tuple[float, dict]]:
+    """(arrival time s, frame) of every frame received after monotonic time ``t0``."""
+    with client.lock:
+        return [(t, m) for t, m in client.received if t >= t0 and m.get("type") == "frame"]
+
+
+def check_log_intact(run_dir) -> int:
+    """Open the run's log; every channel has one row per frame. Returns the frame count."""
+    from dualdome.job import LOG_NAME
+    from dualdome.sim.recorder import channel_paths, n_frames, open_log
+
+    with open_log(Path(run_dir) / LOG_NAME) as log:
+        n = n_frames(log)
+        assert n > 0
+        paths = channel_paths(log)
+        assert paths
+        for path in paths:
+            assert log[path][...].shape[0] == n, path
+    return n

@@ -59,6 +59,8 @@ COMMAND_BURST = 20              # commands: the bucket's depth
 MESSAGE_RATE_HZ = 500.0         # Hz: any message per client; beyond it refused before parsing
 MESSAGE_BURST = 1000            # messages: the bucket's depth
 OUTBOX_MESSAGES = 1000          # messages queued for one client; past it the oldest are dropped
+OUTBOX_HIGH = 200               # messages queued: above it the client's next message waits (backpressure)
+YIELD_EVERY = 32                # messages read from one client between two yields to the event loop
 MAX_CLIENTS = 16                # websocket clients at once; one more is closed with 1013
 DROP_REPORT_S = 1.0             # s: a client is told of its dropped inputs at most this often
 WS_MAX_BYTES = 1 << 20          # bytes: uvicorn closes a connection sending a larger message (1009)
@@ -573,7 +575,7 @@ async def _serve_client(hub: ConsoleHub, websocket: WebSocket) -> None:
     client = hub.connect(websocket)
     sender = asyncio.create_task(hub.send_loop(client), name=f"console-send-{client.client_id}")
     try:
-        while True:
+        for count in itertools.count(1):
             message = await websocket.receive()
             if message["type"] == "websocket.disconnect":
                 break
@@ -581,6 +583,13 @@ async def _serve_client(hub: ConsoleHub, websocket: WebSocket) -> None:
             hub.receive(client, text if text is not None else message.get("bytes") or b"")
             if sender.done():             # the sender met a closed connection
                 break
+            # A receive of a message already read does not yield to the event loop: a flood would
+            # hold it, and the frame reader and the other clients with it. Yield now and then, and
+            # stop reading a client whose answers pile up (its flood then waits in TCP's buffers).
+            if count % YIELD_EVERY == 0:
+                await asyncio.sleep(0)
+            while len(client.outbox) > OUTBOX_HIGH and not sender.done():
+                await asyncio.sleep(0.005)
     except (WebSocketDisconnect, RuntimeError):
         pass
     finally:
