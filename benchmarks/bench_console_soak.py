@@ -15,8 +15,10 @@ Reported (JSON on stdout, or into ``--json FILE``):
   children (the stations' process), multiprocessing's resource tracker, and this client;
 * the machine: CPUs and load average at the end (this machine is shared: read the figures with it).
 
-Run: ``python3 benchmarks/bench_console_soak.py [--seconds 600] [--speed 1] [--json OUT]``
-(with ``PYTHONPATH=src`` in a source tree). A 20 s version runs in the tests
+Run: ``python3 benchmarks/bench_console_soak.py [--seconds 600] [--speed 1] [--baseline] [--json OUT]``
+(with ``PYTHONPATH=src`` in a source tree). ``--baseline`` is the yardstick: the same soak with no
+client streaming (each run started by a client that leaves; the figures from ``/api/status``, read once
+a second). ``DUALDOME_NO_FIFO=1`` in the environment keeps the loop off ``SCHED_FIFO``. A 20 s version runs in the tests
 (tests/console/test_server_soak.py), which prints these figures and asserts only behaviour.
 """
 
@@ -193,8 +195,53 @@ async def _stream(ws_url: str, seconds: float, meter: CpuMeter) -> tuple[list[di
     return runs, counts
 
 
+async def _idle(ws_url: str, status_url: str, seconds: float, meter: CpuMeter) -> tuple[list[dict], dict]:
+    """The baseline: the console runs with no client streaming. A client starts each run and leaves;
+    the run's figures come from ``/api/status``, read once a second."""
+    import urllib.request
+
+    import websockets
+
+    async def start() -> None:
+        async with websockets.connect(ws_url, max_size=None, open_timeout=60) as ws:
+            await ws.send(json.dumps({"type": "command", "command": "start"}))
+            while True:
+                message = json.loads(await asyncio.wait_for(ws.recv(), timeout=60.0))
+                if message.get("type") == "frame" and message.get("running"):
+                    return
+
+    def status() -> dict:
+        with urllib.request.urlopen(status_url, timeout=10) as r:
+            return json.loads(r.read())
+
+    runs: list[dict] = []
+    await start()
+    meter.start()
+    t_end = time.monotonic() + seconds
+    last = status()
+    while time.monotonic() < t_end:
+        await asyncio.sleep(1.0)
+        meter.sample()
+        now = status()
+        if not now["running"]:
+            runs.append(_status_figures(last, "ended"))
+            await start()
+            now = status()
+        last = now
+    runs.append(_status_figures(last, "soak ended"))
+    return runs, {"messages": 0, "frames": 0, "events": 0, "errors": 0}
+
+
+def _status_figures(status: dict, reason: str) -> dict:
+    return {"run_dir": status.get("run_dir"), "frames_flown": status.get("frame"), "t_s": status.get("t_s"),
+            "frames_received": 0, "frames_received_per_s": None,
+            **{k: status.get(k) for k in ("lateness_p50_ms", "lateness_p99_ms", "compute_p50_ms",
+                                          "compute_p99_ms", "overruns", "real_time_factor")},
+            "reason": reason}
+
+
 def soak(seconds: float = 600.0, scenario: str | None = None, speed: float = 1.0,
-         out_dir: Path | None = None) -> dict:
+         out_dir: Path | None = None, stream: bool = True) -> dict:
     """Run the soak; returns its figures (see the module's docstring).
 
     Parameters
@@ -203,6 +250,8 @@ def soak(seconds: float = 600.0, scenario: str | None = None, speed: float = 1.0
     scenario : scenario file for the console (None: the embedded default scenario)
     speed : real-time factor, dimensionless
     out_dir : the console's run folders (None: a temporary folder, removed afterwards)
+    stream : a client reads every frame (the soak); False: none does (the baseline: the console idle
+        beside the loop, each run started by a client that leaves)
     """
     with tempfile.TemporaryDirectory(prefix="console-soak-") as tmp:
         out = Path(out_dir) if out_dir is not None else Path(tmp)
@@ -210,7 +259,11 @@ def soak(seconds: float = 600.0, scenario: str | None = None, speed: float = 1.0
         try:
             ws_url = url.replace("http://", "ws://", 1).split("?")[0].rstrip("/") + "/ws"
             meter = CpuMeter(proc.pid)
-            runs, counts = asyncio.run(_stream(ws_url, seconds, meter))
+            if stream:
+                runs, counts = asyncio.run(_stream(ws_url, seconds, meter))
+            else:
+                status_url = url.split("?")[0].rstrip("/") + "/api/status"
+                runs, counts = asyncio.run(_idle(ws_url, status_url, seconds, meter))
             cpu = meter.stop()
             wall = meter.t1 - meter.t0
         finally:
@@ -223,7 +276,11 @@ def soak(seconds: float = 600.0, scenario: str | None = None, speed: float = 1.0
     p99 = [r["lateness_p99_ms"] for r in runs if r["lateness_p99_ms"] is not None]
     p50 = [r["lateness_p50_ms"] for r in runs if r["lateness_p50_ms"] is not None]
     return {
-        "seconds": round(wall, 1), "scenario": scenario or "default", "speed": speed, "runs": runs,
+        "seconds": round(wall, 1), "scenario": scenario or "default", "speed": speed,
+        "client": "reads every frame" if stream else "none (baseline)",
+        "scheduler": "SCHED_OTHER (DUALDOME_NO_FIFO)" if os.environ.get("DUALDOME_NO_FIFO") else
+                     "SCHED_FIFO where allowed (the facility's default)",
+        "runs": runs,
         "lateness_p99_ms_max": max(p99) if p99 else None,
         "lateness_p50_ms_median": statistics.median(p50) if p50 else None,
         "overruns_total": sum(r["overruns"] or 0 for r in runs),
@@ -241,8 +298,10 @@ def main(argv=None) -> int:
     parser.add_argument("--scenario", default=None, help="scenario file (default: the embedded default)")
     parser.add_argument("--speed", type=float, default=1.0, help="real-time factor (default 1)")
     parser.add_argument("--json", type=Path, default=None, help="also write the figures to this file")
+    parser.add_argument("--baseline", action="store_true",
+                        help="no client streams (the console idle beside the loop): the yardstick")
     args = parser.parse_args(argv)
-    figures = soak(args.seconds, args.scenario, args.speed)
+    figures = soak(args.seconds, args.scenario, args.speed, stream=not args.baseline)
     text = json.dumps(figures, indent=2)
     print(text)
     if args.json:

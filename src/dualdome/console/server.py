@@ -217,7 +217,11 @@ class ConsoleHub:
 
     def poll_frame(self) -> bool:
         """Read the facility's latest frame; if it changed, encode it and wake every client.
-        Returns whether it changed."""
+        Returns whether it changed. With no client connected nothing is read (a client that
+        connects gets the frame at the next poll)."""
+        if not self.clients:
+            self._frame_key = None
+            return False
         snap = self._call("snapshot")
         if not snap:
             return False
