@@ -228,9 +228,10 @@ class Console:
 
 
 
-def start_run(client: "Receiver", command: dict | None = None, timeout: float = 120.0) -> dict:
+def start_run(client: "Receiver", command: dict | None = None, timeout: float = 300.0) -> dict:
     """Send a start (or ``command``) and wait for the new run's layout and its first running frame;
-    returns the layout."""
+    returns the layout. The timeout covers a cold numba cache (CI starts on an empty one: the first
+    run's kernels compile for about 70 s on this machine)."""
     before = len(client.of_type("layout"))
     client.send(command or {"type": "command", "command": "start"})
     client.wait_count("layout", before + 1, timeout=timeout)
