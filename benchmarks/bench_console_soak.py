@@ -162,10 +162,12 @@ async def _stream(ws_url: str, seconds: float, meter: CpuMeter) -> tuple[list[di
             now = time.monotonic()
             if t_end is not None and now >= t_end:
                 break
+            # Until the first frame the run may be compiling (a cold numba cache: about 70 s here).
+            quiet_s = 30.0 if t_end is not None else 300.0
             try:
-                text = await asyncio.wait_for(ws.recv(), timeout=30.0)
+                text = await asyncio.wait_for(ws.recv(), timeout=quiet_s)
             except asyncio.TimeoutError:
-                raise RuntimeError("no message from the console for 30 s") from None
+                raise RuntimeError(f"no message from the console for {quiet_s:g} s") from None
             message = json.loads(text)           # the page parses every message too
             counts["messages"] += 1
             kind = message.get("type")
@@ -206,7 +208,7 @@ async def _idle(ws_url: str, status_url: str, seconds: float, meter: CpuMeter) -
         async with websockets.connect(ws_url, max_size=None, open_timeout=60) as ws:
             await ws.send(json.dumps({"type": "command", "command": "start"}))
             while True:
-                message = json.loads(await asyncio.wait_for(ws.recv(), timeout=60.0))
+                message = json.loads(await asyncio.wait_for(ws.recv(), timeout=300.0))
                 if message.get("type") == "frame" and message.get("running"):
                     return
 
