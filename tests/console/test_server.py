@@ -360,7 +360,8 @@ def test_cli_port_in_use_and_bad_host_one_line_exit_2(tmp_path):
         s.listen()
         port = s.getsockname()[1]
         for args, needle in ((["--port", str(port)], "is in use"), (["--host", "no.such.host.invalid"], "--host"),
-                             (["--port", "70000"], "--port"), (["--speed", "0"], "--speed")):
+                             (["--port", "70000"], "--port"), (["--speed", "0"], "--speed"),
+                             ([str(tmp_path / "missing.toml"), "--port", "0"], "missing.toml")):
             r = subprocess.run([sys.executable, "-m", "dualdome", "console", *args, "--out", str(tmp_path / "o")],
                                capture_output=True, text=True, env=env, timeout=120)
             assert r.returncode == 2, (args, r.stderr)
