@@ -94,8 +94,11 @@ class Facility:
         ctx = mp.get_context("spawn")
         parent, child = ctx.Pipe(duplex=True)
         config = {"scenario": self.scenario, "out_dir": str(self.out_dir), "speed": self.speed}
+        # Not a daemon: a daemonic process may not start children, and a completed run's report
+        # draws its figures in a forked child (outputs/report.py). close() ends the process; if the
+        # server dies without it, the facility reads EOF on its pipe and ends by itself.
         self._proc = ctx.Process(target=facility_main, args=(child, config), name="dualdome-facility",
-                                 daemon=True)
+                                 daemon=False)
         self._proc.start()
         child.close()
         self._conn = parent
