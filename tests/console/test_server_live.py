@@ -8,7 +8,9 @@ assertion is >= 30 frames per second of wall time, a 25 % margin below the 40 Hz
 
 from __future__ import annotations
 
+import re
 import time
+from pathlib import Path
 
 import pytest
 
@@ -153,3 +155,25 @@ def test_sigint_stops_facility_and_server(tmp_path):
     assert rc == 130, err
     assert err.strip().splitlines()[-1].startswith("dualdome console: interrupted by SIGINT")
     assert check_log_intact(layout["run"]["run_dir"]) >= 40
+
+
+def test_a_run_that_completes_and_the_next_one(tmp_path):
+    """A run that reaches its duration completes (its report written) and the facility flies the
+    next one: the default scenario cut to 3 s."""
+    default = (Path(__file__).resolve().parents[2] / "src" / "dualdome" / "scenarios" / "default.toml").read_text()
+    short = tmp_path / "short.toml"
+    short.write_text(re.sub(r"(?m)^duration_s = .*$", "duration_s = 3.0", default))
+    c = Console(tmp_path / "runs", str(short))
+    r = Receiver(c.ws())
+    try:
+        for _ in range(2):
+            layout = start_run(r)
+            ended = r.wait_for(lambda m, d=layout["run"]["run_dir"]: m["type"] == "run_ended" and m["run_dir"] == d,
+                               timeout=60, what="the run's end")
+            assert ended["reason"] == "complete", ended
+            assert (Path(layout["run"]["run_dir"]) / "report.html").is_file()
+            assert check_log_intact(layout["run"]["run_dir"]) >= 150         # 3 s at 50 Hz
+        assert get_json(c.http("/api/status"))["alive"] is True
+    finally:
+        r.close()
+        c.stop()
