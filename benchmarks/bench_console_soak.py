@@ -269,7 +269,8 @@ def soak(seconds: float = 600.0, scenario: str | None = None, speed: float = 1.0
             cpu = meter.stop()
             wall = meter.t1 - meter.t0
         finally:
-            proc.send_signal(signal.SIGINT)
+            # SIGTERM: a script's background job (how a soak is often started) has SIGINT ignored.
+            proc.send_signal(signal.SIGTERM)
             try:
                 rc = proc.wait(60)
             except subprocess.TimeoutExpired:

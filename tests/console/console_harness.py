@@ -180,13 +180,14 @@ class Receiver:
 class Console:
     """``dualdome console`` started as a subprocess (the real server and the real Facility)."""
 
-    def __init__(self, out_dir: Path, *args: str, host: str = "127.0.0.1"):
+    def __init__(self, out_dir: Path, *args: str, host: str = "127.0.0.1", ignore_sigint: bool = False):
         env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""),
                    PYTHONUNBUFFERED="1")
         self.out_dir = out_dir
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "dualdome", "console", *args, "--host", host, "--port", "0", "--out", str(out_dir)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+            preexec_fn=(lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if ignore_sigint else None)
         self.lines: list[str] = []
         deadline = time.monotonic() + 120
         self.url = None

@@ -9,6 +9,7 @@ assertion is >= 30 frames per second of wall time, a 25 % margin below the 40 Hz
 from __future__ import annotations
 
 import re
+import signal
 import time
 from pathlib import Path
 
@@ -177,3 +178,17 @@ def test_a_run_that_completes_and_the_next_one(tmp_path):
     finally:
         r.close()
         c.stop()
+
+
+def test_a_sigint_ignored_at_start_stays_ignored(tmp_path):
+    """Started with SIGINT ignored (nohup, a script's background job), the console ignores it, as every
+    dualdome command does; SIGTERM stops it (143)."""
+    c = Console(tmp_path, ignore_sigint=True)
+    c.proc.send_signal(signal.SIGINT)
+    time.sleep(2.0)
+    assert c.proc.poll() is None
+    assert get_json(c.http("/healthz")) == {"ok": True}
+    c.proc.send_signal(signal.SIGTERM)
+    rc = c.proc.wait(60)
+    assert rc == 143
+    assert c.proc.stderr.read().strip().splitlines()[-1].startswith("dualdome console: interrupted by SIGTERM")

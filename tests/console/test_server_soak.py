@@ -28,7 +28,7 @@ def _bench():
 def test_short_soak_streams_and_advances(tmp_path):
     figures = _bench().soak(SOAK_S, out_dir=tmp_path)
     print(json.dumps(figures, indent=2))
-    assert figures["console_exit_status"] == 130          # stopped by SIGINT, cleanly
+    assert figures["console_exit_status"] == 143          # stopped by SIGTERM, cleanly
     assert figures["runs"], figures
     run = figures["runs"][0]
     assert run["frames_flown"] > 0 and run["t_s"] > 0

@@ -34,6 +34,7 @@ import logging
 import math
 import os
 import secrets
+import signal
 import socket
 import time
 from pathlib import Path
@@ -674,6 +675,24 @@ def console_url(host: str, port: int, token: str | None) -> str:
     return f"http://{name}:{port}/" + (f"?token={token}" if token else "")
 
 
+def _server_class():
+    import uvicorn
+
+    class Server(uvicorn.Server):
+        """uvicorn's server, except that a signal this process was started with ignored (``nohup``,
+        a background job of a script) stays ignored, as for every dualdome command (:mod:`dualdome.interrupt`)."""
+
+        def __init__(self, config):
+            super().__init__(config)
+            self.ignored = {s for s in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(s) is signal.SIG_IGN}
+
+        def handle_exit(self, sig, frame):
+            if sig not in self.ignored:
+                super().handle_exit(sig, frame)
+
+    return Server
+
+
 def serve(scenario: str | Path | None = None, host: str = "127.0.0.1", port: int = DEFAULT_PORT,
           out_dir: Path = Path("dualdome-console"), speed: float = 1.0, *, token: str | None = None,
           server_nice: int = 5, announce=None) -> None:
@@ -714,9 +733,7 @@ def serve(scenario: str | Path | None = None, host: str = "127.0.0.1", port: int
             with contextlib.suppress(OSError):
                 os.nice(server_nice)
         app = create_app(facility, token=token)
-        import uvicorn
-
-        server = uvicorn.Server(server_config(app, sock))
+        server = _server_class()(server_config(app, sock))
         bound_port = sock.getsockname()[1]
         say(f"dualdome console: {console_url(host, bound_port, token)}")
         if not loopback:
