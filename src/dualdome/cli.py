@@ -310,6 +310,8 @@ def _add_console(sub) -> None:
                    help="folder of the runs' folders (default ./dualdome-console)")
     p.add_argument("--speed", type=bounded(0.0, 100.0, lo_open=True), default=1.0,
                    help=range_help("real-time factor", 0.0, 100.0, lo_open=True))
+    p.add_argument("--start", action="store_true",
+                   help="start the scenario's run at once (default: when the operator presses start)")
     p.set_defaults(func=_console_command)
 
 
@@ -317,7 +319,7 @@ def _console_command(args) -> int:
     try:
         from .console.server import serve
 
-        serve(args.scenario, args.host, args.port, args.out, args.speed)
+        serve(args.scenario, args.host, args.port, args.out, args.speed, start=args.start)
     except interrupt.Interrupted as exc:
         if not exc.when and exc.t is None:
             exc.note = "facility and server stopped, the run's log closed"

@@ -695,7 +695,7 @@ def _server_class():
 
 def serve(scenario: str | Path | None = None, host: str = "127.0.0.1", port: int = DEFAULT_PORT,
           out_dir: Path = Path("dualdome-console"), speed: float = 1.0, *, token: str | None = None,
-          server_nice: int = 5, announce=None) -> None:
+          server_nice: int = 5, announce=None, start: bool = False) -> None:
     """Run the console until SIGINT or SIGTERM: the facility process, then the web server.
 
     Parameters
@@ -710,6 +710,7 @@ def serve(scenario: str | Path | None = None, host: str = "127.0.0.1", port: int
     server_nice : niceness added to this (the server's) process once the facility process is
         started, a count: on a loaded machine the scheduler then favours the loop over the server
     announce : called with each line to print (None: ``print`` to stdout, flushed)
+    start : start the scenario's run at once (else the operator's start button does)
 
     Raises
     ------
@@ -729,6 +730,8 @@ def serve(scenario: str | Path | None = None, host: str = "127.0.0.1", port: int
         facility = Facility(scenario=None if scenario is None else str(scenario), out_dir=Path(out_dir),
                             speed=speed)
         facility.start_process()
+        if start:
+            facility.send({"command": "start"})
         if server_nice:
             with contextlib.suppress(OSError):
                 os.nice(server_nice)
