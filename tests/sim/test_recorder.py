@@ -287,6 +287,30 @@ def test_fast_path_row_and_columns(tmp_path):
         assert np.all(log["A/flag"][:] == 0) and np.all(log["B/phase"][:] == b"")
 
 
+def test_last_row_is_the_frame_just_committed_also_right_after_a_flush(tmp_path):
+    # The console shows the last frame: after a flush the buffers are refilled (NaN, 0, empty),
+    # so the last row must come from what was flushed. Truth: the file's own frame, read back.
+    shown = []
+    with Recorder(tmp_path / "log.h5", EVERY_KIND, frame_dt=0.1, flush_interval_s=0.5) as rec:
+        assert rec.last_row() is None
+        for k in range(23):                     # 5 frames a flush: 4 flushes, then 3 frames buffered
+            row = rec.next_row()
+            row.f8[:] = k + np.arange(row.f8.size)
+            row.i1[:] = k % 7
+            row.S[:] = f"k{k}".encode()
+            rec.commit(0.1 * k)
+            last = rec.last_row()
+            shown.append((last.f8.copy(), last.i1.copy(), last.S.copy()))
+    with open_log(tmp_path / "log.h5") as log:
+        f8 = log["_record/f8"][:]
+        i1 = log["_record/i1"][:]
+        text = log["_record/S"][:]
+    for k, (a, b, c) in enumerate(shown):
+        np.testing.assert_array_equal(a, f8[k])
+        np.testing.assert_array_equal(b, i1[k])
+        np.testing.assert_array_equal(c, text[k])
+
+
 def test_slicing_a_channel_as_h5py_slices_a_dataset(tmp_path):
     # The truth: the same data in a plain h5py dataset (what format 1 gave every reader).
     path = write_every_kind(tmp_path / "log.h5", 41, fast=False)

@@ -311,6 +311,8 @@ class Recorder:
                         if p.dtype != self._dtypes[p.kind]]
         Row = collections.namedtuple("Row", self.kinds)
         self._rows = [Row(*(self._buffers[k][r] for k in self.kinds)) for r in range(self.rows_per_flush)]
+        # The last frame of the last flush, kept for last_row (a flush refills the buffers).
+        self._flushed_row = Row(*(self._buffers[k][0].copy() for k in self.kinds))
 
     # ------------------------------------------------------------------ hot path
 
@@ -351,9 +353,9 @@ class Recorder:
 
         The recorder's own buffers: valid until the next :meth:`commit` or :meth:`append` (the
         console copies it at once)."""
-        if self.n_written == 0 and self._n_buffered == 0:
-            return None
-        return self._rows[(self._n_buffered - 1) % self.rows_per_flush]
+        if self._n_buffered:
+            return self._rows[self._n_buffered - 1]
+        return self._flushed_row if self.n_written else None
 
     def layout(self) -> dict:
         """Where each channel lives in a row: path -> (kind, start, stop, shape, dtype string)."""
@@ -430,6 +432,8 @@ class Recorder:
         self.n_written = end
         self.last_t = float(self._time[n - 1])
         self._n_buffered = 0
+        for kept, k in zip(self._flushed_row, self.kinds):
+            kept[:] = self._buffers[k][n - 1]
         for ds, buf in self._records:
             buf[:n] = _fill_value(buf.dtype)
 
