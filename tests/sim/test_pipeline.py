@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -68,12 +69,23 @@ def test_processed_default_scenario_equals_the_serial_one_bit_for_bit(tmp_path):
     _assert_same_logs(out["serial"][2], out["process"][2])
 
 
+def _children() -> set:
+    """This process's child pids, from Linux's /proc (zombies included until reaped)."""
+    out = set()
+    for task in Path(f"/proc/{os.getpid()}/task").iterdir():
+        out.update(int(p) for p in (task / "children").read_text().split())
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux's /proc to list child processes")
 def test_the_stations_process_is_reaped_after_a_run(tmp_path):
+    # Children that other tests left running (multiprocessing's resource tracker, which lives as
+    # long as this process once a test used shared memory) are not this run's.
+    before = _children()
     sim = standin_simulator(duration=0.5)
     sim.pipeline = "process"
     record(sim, tmp_path / "ok.h5")
-    with pytest.raises(ChildProcessError):      # no child left to wait for: every one was reaped
-        os.waitpid(-1, os.WNOHANG)
+    assert _children() - before == set()        # the stations' process is gone and reaped (no zombie)
 
 
 class _StationNanAt:
