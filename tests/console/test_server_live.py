@@ -192,3 +192,51 @@ def test_a_sigint_ignored_at_start_stays_ignored(tmp_path):
     rc = c.proc.wait(60)
     assert rc == 143
     assert c.proc.stderr.read().strip().splitlines()[-1].startswith("dualdome console: interrupted by SIGTERM")
+
+
+HUMAN_A = """
+title = "console server test: A flown from the websocket, B holds"
+mode = "noncooperative"
+duration_s = 60.0
+frame_rate_hz = 50.0
+[vehicles.A]
+kind = "jsbsim"
+aircraft = "f16"
+initial = {altitude_ft = 20000.0, mach = 0.7}
+pilot = {kind = "human", hold_after_s = 0.5}
+[vehicles.B]
+kind = "jsbsim"
+aircraft = "f16"
+initial = {north_ft = -3000.0, altitude_ft = 20000.0, mach = 0.7}
+[outputs]
+report = false
+tacview = false
+"""
+
+
+def test_the_holder_flies_a_human_pilot_through_the_websocket(tmp_path):
+    """Claim A, hold full right stick at 30 Hz (as the page sends it): A rolls right (p > 0.5 rad/s);
+    another client's stick for A is refused and changes nothing."""
+    scenario = tmp_path / "human.toml"
+    scenario.write_text(HUMAN_A)
+    c = Console(tmp_path / "runs", str(scenario))
+    pilot, other = Receiver(c.ws()), Receiver(c.ws())
+    try:
+        layout = start_run(pilot)
+        assert {v["name"]: v["pilot"] for v in layout["vehicles"]}["A"] == "human"
+        other.wait_for(lambda m: m["type"] == "layout")
+        pilot.send({"type": "claim", "vehicle": "A"})
+        other.wait_for(lambda m: m["type"] == "holders" and m["holders"]["A"] is not None)
+        other.send({"type": "input", "vehicle": "A", "pitch": 0.0, "roll": -1.0, "yaw": 0.0, "throttle": 0.8})
+        assert "not held by this client" in other.wait_for(lambda m: m["type"] == "error")["error"]
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 1.5:
+            pilot.send({"type": "input", "vehicle": "A", "pitch": 0.0, "roll": 1.0, "yaw": 0.0, "throttle": 0.8})
+            time.sleep(1 / 30)
+        p = [m["values"]["A/vehicle/omega_body"][0] for _, m in frames_after(pilot, t0)]
+        assert max(p) > 0.5, p[-10:]                    # rad/s: full right stick on the F-16
+        assert pilot.of_type("error") == []
+    finally:
+        pilot.close()
+        other.close()
+        c.stop()
