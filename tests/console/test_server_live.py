@@ -234,10 +234,9 @@ def test_the_holder_flies_a_human_pilot_through_the_websocket(tmp_path):
             pilot.send({"type": "input", "vehicle": "A", "pitch": 0.0, "roll": 1.0, "yaw": 0.0, "throttle": 0.8})
             time.sleep(1 / 30)
         p = [m["values"]["A/vehicle/omega_body"][0] for _, m in frames_after(pilot, t0)]
-        # A frame at a flush of the log (frame 49 here; the log flushes once a simulated second) came
-        # with 41 of its 117 scalar channels non-finite (null): Recorder.last_row() seems to point at a
-        # buffer the flush refilled (reported to the lead; sim/recorder.py). Such frames are left out.
-        p = [x for x in p if x is not None]
+        # Every frame streamed is whole, also the one at each flush of the log (once a simulated
+        # second; Recorder.last_row keeps the flushed frame): no value is missing.
+        assert all(x is not None for x in p), p
         assert max(p) > 0.5, p[-10:]                    # rad/s: full right stick on the F-16
         assert pilot.of_type("error") == []
     finally:

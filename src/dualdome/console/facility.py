@@ -292,6 +292,9 @@ def facility_main(conn, config: dict) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     try:
         facility = _FacilityLoop(conn, config)
+    except DualdomeInputError as exc:                  # the user's scenario: its own one line
+        conn.send({"type": "error", "error": str(exc)})
+        return
     except Exception as exc:                           # noqa: BLE001 -- reported to the server
         conn.send({"type": "error", "error": f"{type(exc).__name__}: {exc}"})
         return

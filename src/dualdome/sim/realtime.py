@@ -42,6 +42,7 @@ in microseconds for a fraction of a core (SPIN_S / P: 1.5 % at 50 Hz).
 from __future__ import annotations
 
 import contextlib
+import gc
 import math
 import os
 import time
@@ -88,6 +89,27 @@ def realtime_scheduling(priority: int = REALTIME_PRIORITY):
     follows a run must not run ahead of every other process). The environment variable
     ``DUALDOME_NO_FIFO`` (any value) keeps the default scheduler. Yields the policy in force, by name.
     """
+    with _frozen_heap():
+        yield from _scheduler(priority)
+
+
+@contextlib.contextmanager
+def _frozen_heap():
+    """Everything allocated before the loop moved out of the garbage collector's sight.
+
+    A full collection walks every tracked object (numba's, JSBSim's, h5py's: a large heap), and
+    one landing in a frame is a pause of milliseconds to tens of them; ``gc.freeze`` puts what
+    exists now in the permanent generation, so a collection during the run walks only what the
+    run allocates. Unfrozen at the end."""
+    gc.collect()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+
+
+def _scheduler(priority: int):
     if not hasattr(os, "sched_setscheduler"):
         yield "default (no real-time scheduling on this OS)"
         return
