@@ -45,14 +45,6 @@ DEFAULT_SCENARIO = REPO / "src" / "dualdome" / "scenarios" / "default.toml"
 SCREENSHOT_ENV = "DUALDOME_CONSOLE_SCREENSHOT"
 
 
-def _server_exists() -> bool:
-    try:
-        from dualdome.console import server  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 def _missing() -> str | None:
     if sync_playwright is None:
         return "playwright is not installed (python3 -m pip install '.[test]')"
@@ -88,16 +80,6 @@ def _scenario_text(*, human_a: bool) -> str:
         end = text.index("[vehicles.B]")
         text = text[:start] + '[vehicles.A.pilot]\nkind = "human"\n\n' + text[end:]
     return text
-
-
-def _human_kind_exists() -> bool:
-    from dualdome.errors import DualdomeInputError
-    from dualdome.sim.scenario import parse_scenario
-    try:
-        parse_scenario(_scenario_text(human_a=True), "human_a.toml")
-    except DualdomeInputError:
-        return False
-    return True
 
 
 def _get_json(url: str):
@@ -179,8 +161,6 @@ class Console:
 
 @pytest.fixture(scope="module")
 def console(tmp_path_factory):
-    if not _server_exists():
-        pytest.skip("the console's web server (dualdome.console.server) is not in this dualdome yet")
     reason = _missing()
     if reason:
         _skip_or_fail(reason)
@@ -388,8 +368,6 @@ def _roll_rates(run_dir: Path):
         return log["time"][()], log["A/vehicle/omega_body"][()][:, 0]
 
 
-@pytest.mark.skipif(not _human_kind_exists(), reason="pilot kind 'human' is not in this dualdome yet "
-                    "(the human helper's scenario table): the test runs once it exists")
 def test_fly_a_with_the_keyboard_and_the_log_answers(page, console):
     _start(page, "human_a")
     page.keyboard.down("ArrowRight")          # not held yet: nothing may be sent
@@ -434,18 +412,6 @@ def test_fly_a_with_the_keyboard_and_the_log_answers(page, console):
         assert sign * peak > 0.3, f"{key}: roll rate p peaked at {peak:.3f} rad/s, want {sign:+d} x > 0.3 rad/s"
 
 
-def _systest_exists() -> bool:
-    try:
-        from dualdome.hardware.system_test import system_test  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-SYSTEST_MISSING = "the hardware twin's system test (hardware/system_test.py) is not in this dualdome yet: " \
-                  "the test runs once it exists"
-
-
 def _run_systest(page, station: str = "A"):
     """Pause the run, press the station's system test button, wait for its verdict, resume."""
     page.get_by_test_id("pause").click()
@@ -459,7 +425,6 @@ def _run_systest(page, station: str = "A"):
     return verdict, result
 
 
-@pytest.mark.skipif(not _systest_exists(), reason=SYSTEST_MISSING)
 def test_system_test_passes(page, console):
     _start(page)
     verdict, result = _run_systest(page)
@@ -470,25 +435,21 @@ def test_system_test_passes(page, console):
 
 
 def test_screenshot(page, console, tmp_path):
-    """The page as the user guide shows it: a run under way, A flown from the keyboard where the human
-    pilot exists, a system test's table where the system test exists."""
-    human = _human_kind_exists()
-    _start(page, "human_a" if human else "console_test")
+    """The page as the user guide shows it: a run under way, A flown from the keyboard, a system
+    test's table."""
+    _start(page, "human_a")
     page.wait_for_timeout(8000)               # some history on the strip charts
-    if _systest_exists():
-        _run_systest(page)
-    if human:
-        page.get_by_test_id("claim-A").click()
-        expect(page.get_by_test_id("claim-A")).to_have_text("release A", timeout=UI_TIMEOUT_MS)
-        page.keyboard.down("ArrowRight")
-        page.keyboard.down("s")
+    _run_systest(page)
+    page.get_by_test_id("claim-A").click()
+    expect(page.get_by_test_id("claim-A")).to_have_text("release A", timeout=UI_TIMEOUT_MS)
+    page.keyboard.down("ArrowRight")
+    page.keyboard.down("s")
     page.wait_for_timeout(1500)
     page.evaluate("() => window.scrollTo(0, 0)")   # the sticky control bar at the top of a full-page shot
     shot = tmp_path / "console.png"
     page.screenshot(path=str(shot), full_page=True)
-    if human:
-        page.keyboard.up("ArrowRight")
-        page.keyboard.up("s")
+    page.keyboard.up("ArrowRight")
+    page.keyboard.up("s")
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if os.environ.get(SCREENSHOT_ENV):
         dest = Path(os.environ[SCREENSHOT_ENV])

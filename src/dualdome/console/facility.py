@@ -321,7 +321,6 @@ class _FacilityLoop:
         self.laws = sorted(LAWS)
         self.settings: dict[str, dict] = {}            # station -> fields set by "configure"
         self.next_run = self._first_free_run()
-        self.run = None                                # the run under way (_Run), or None
         self.quitting = False                          # "quit" arrived during a run
 
     # -------------------------------------------------------------- scenarios
@@ -495,7 +494,6 @@ class _Run:
         self.head = None
         self.rows = None
         self.pending_start = None
-        self.limits = None
 
     # -------------------------------------------------------------- the run
 
